@@ -1,0 +1,85 @@
+"""Static equilibrium under gravity (MODEL.md §8): the nonlinear contact makes it
+a root-finding problem, solved by Newton's method from a linearized guess."""
+from __future__ import annotations
+
+import numpy as np
+
+from .dynamics import N_ANGLES, accelerations
+from .model import GROUND, N_DOF, Model
+
+
+class EquilibriumError(RuntimeError):
+    """No static equilibrium was found."""
+
+
+def _stiffness_matrix(model: Model) -> np.ndarray:
+    """The linear springs as a (22, 22) stiffness matrix (N/m)."""
+    k = np.zeros((N_DOF, N_DOF))
+    for a, b, kk in zip(model.conn_a, model.conn_b, model.conn_k):
+        for ax in range(2):
+            ia = 2 * a + ax
+            k[ia, ia] += kk[ax]
+            if b != GROUND:
+                ib = 2 * b + ax
+                k[ib, ib] += kk[ax]
+                k[ia, ib] -= kk[ax]
+                k[ib, ia] -= kk[ax]
+    return k
+
+
+def _linear_guess(model: Model, k_bearing: float = 1e8) -> np.ndarray:
+    """Displacements with each bearing a linear spring that engages after its clearance."""
+    k = _stiffness_matrix(model)
+    f = model.gravity.copy()
+    for i, o, d0 in zip(model.bear_inner, model.bear_outer, model.bear_delta0):
+        for ax in range(2):
+            ii, io = 2 * i + ax, 2 * o + ax
+            k[ii, ii] += k_bearing
+            k[io, io] += k_bearing
+            k[ii, io] -= k_bearing
+            k[io, ii] -= k_bearing
+        # Spring rest length: the inner ring drops by the clearance before it bears.
+        f[2 * i + 1] -= k_bearing * d0
+        f[2 * o + 1] += k_bearing * d0
+    return np.linalg.solve(k, f)
+
+
+def static_equilibrium(model: Model, release: np.ndarray, tol_n: float = 1e-8,
+                       max_iter: int = 60) -> np.ndarray:
+    """Displacements q (22,) in m where gravity, springs and contacts balance at t = 0.
+
+    release (4, z_max): the defect's clearance release per ball at t = 0 (m).
+    Raises EquilibriumError when Newton's method does not converge.
+    """
+    mass = 1.0 / model.inv_mass
+    cos_a = np.cos(model.angle_phase)
+    sin_a = np.sin(model.angle_phase)
+    static = list(model.kernel_args())
+    static[6] = np.zeros(2)     # no unbalance in the static problem
+    v = np.zeros(N_DOF)
+    out = np.zeros(N_DOF)
+
+    def force(q):
+        accelerations(q, v, cos_a, sin_a, release, out, *static)
+        return out * mass
+
+    q = _linear_guess(model)
+    scale = np.abs(model.gravity).sum()
+    step = 1e-10
+    for _ in range(max_iter):
+        f = force(q)
+        if np.abs(f).max() < tol_n * max(scale, 1.0):
+            return q
+        jac = np.empty((N_DOF, N_DOF))
+        for j in range(N_DOF):
+            dq = np.zeros(N_DOF)
+            dq[j] = step
+            jac[:, j] = (force(q + dq) - force(q - dq)) / (2 * step)
+        dq = np.linalg.solve(jac, -f)
+        # Damped Newton: halve the step until the residual falls.
+        lam, norm0 = 1.0, np.linalg.norm(f)
+        while lam > 1e-4 and np.linalg.norm(force(q + lam * dq)) >= norm0:
+            lam /= 2
+        q = q + lam * dq
+    raise EquilibriumError("no static equilibrium: Newton's method did not converge; "
+                           "check the stiffnesses, clearances and masses")

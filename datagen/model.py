@@ -1,0 +1,165 @@
+"""The 22-DOF model assembled from a validated config, as flat arrays for the kernels.
+
+Bodies (MODEL.md §1), each with an x and a y DOF (index 2*b and 2*b + 1):
+rp1, rR1, rL1, wR1, wL1, bR1, bL1, rp2, rR2, rL2, c. A twelfth body, ``GROUND``,
+stands for the foundation and absolute dampers; it never moves.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .bearings import Bearing, cage_speed
+
+BODIES = ("rp1", "rR1", "rL1", "wR1", "wL1", "bR1", "bL1", "rp2", "rR2", "rL2", "c")
+BODY = {name: i for i, name in enumerate(BODIES)}
+GROUND = len(BODIES)
+N_DOF = 2 * len(BODIES)
+
+# Bearings in kernel order; inner ring body, outer ring body.
+BEARING_LOCATIONS = ("support_right", "support_left", "intermediate_right", "intermediate_left")
+BEARING_BODIES = (("rR1", "wR1"), ("rL1", "wL1"), ("rR2", "rR1"), ("rL2", "rL1"))
+
+# The measured channels (MODEL.md §7): body and axis.
+CHANNELS = {
+    "acc_bR1_x": ("bR1", 0), "acc_bR1_y": ("bR1", 1),
+    "acc_bL1_x": ("bL1", 0), "acc_bL1_y": ("bL1", 1),
+    "acc_c_x": ("c", 0), "acc_c_y": ("c", 1),
+}
+
+
+@dataclass
+class Model:
+    """Kernel arrays (SI) for one scenario.
+
+    inv_mass (22,); conn_* (n_conn,): the linear springs and dampers between two
+    bodies (``GROUND`` for the foundation), x and y; gravity (22,) N;
+    unbalance_amp (2,) N on rp1, rp2; bearings: inner/outer body (4,), C_b (4,),
+    delta0 (4,) m, n_balls (4,), ball_cos/ball_sin (4, z_max) of 2 pi j / Z.
+    angle_rate (6,) rad/s and angle_phase (6,) rad: cage angles of the four
+    bearings, then the HP and LP unbalance angles.
+    """
+
+    inv_mass: np.ndarray
+    conn_a: np.ndarray
+    conn_b: np.ndarray
+    conn_k: np.ndarray      # (n_conn, 2) x, y
+    conn_c: np.ndarray      # (n_conn, 2)
+    gravity: np.ndarray
+    unbalance_amp: np.ndarray
+    unbalance_dof: np.ndarray   # (2,) x DOF of rp1, rp2
+    bear_inner: np.ndarray
+    bear_outer: np.ndarray
+    bear_cb: np.ndarray
+    bear_delta0: np.ndarray
+    bear_z: np.ndarray
+    ball_cos: np.ndarray
+    ball_sin: np.ndarray
+    angle_rate: np.ndarray
+    angle_phase: np.ndarray
+    bearings: tuple[Bearing, ...]
+    ring_speeds_hz: tuple[tuple[float, float], ...]   # (inner, outer) per bearing
+
+    def kernel_args(self) -> tuple:
+        """The arrays in the order the numba kernels take them."""
+        return (self.inv_mass, self.conn_a, self.conn_b, self.conn_k, self.conn_c,
+                self.gravity, self.unbalance_amp, self.unbalance_dof,
+                self.bear_inner, self.bear_outer, self.bear_cb, self.bear_delta0,
+                self.bear_z, self.ball_cos, self.ball_sin)
+
+
+def build_model(cfg: dict) -> Model:
+    """Assemble the kernel arrays from a validated config tree (:func:`load_config`)."""
+    m, k, c, loads, op = cfg["masses"], cfg["stiffness"], cfg["damping"], cfg["loads"], cfg["operating"]
+    mass = np.zeros(len(BODIES))
+    mass[BODY["rp1"]] = m["hp_disc_kg"]
+    mass[BODY["rR1"]] = mass[BODY["rL1"]] = m["hp_end_kg"] + m["intermediate_outer_ring_kg"]
+    mass[BODY["wR1"]] = mass[BODY["wL1"]] = m["support_outer_ring_kg"]
+    mass[BODY["bR1"]] = mass[BODY["bL1"]] = m["seat_kg"]
+    mass[BODY["rp2"]] = m["lp_disc_kg"]
+    mass[BODY["rR2"]] = mass[BODY["rL2"]] = m["lp_end_kg"]
+    mass[BODY["c"]] = m["casing_kg"]
+
+    def iso(value):
+        return (value, value)
+
+    # (body a, body b, (kx, ky), (cx, cy)); the force on a is -k (q_a - q_b) - c (v_a - v_b).
+    conns = [
+        ("rp1", "rR1", iso(k["hp_shaft_n_per_m"]), iso(0.0)),
+        ("rp1", "rL1", iso(k["hp_shaft_n_per_m"]), iso(0.0)),
+        ("rp1", None, iso(0.0), iso(c["hp_disc_ns_per_m"])),
+        ("rR1", None, iso(0.0), iso(c["hp_end_ns_per_m"])),
+        ("rL1", None, iso(0.0), iso(c["hp_end_ns_per_m"])),
+        ("rp2", "rR2", iso(k["lp_shaft_n_per_m"]), iso(0.0)),
+        ("rp2", "rL2", iso(k["lp_shaft_n_per_m"]), iso(0.0)),
+        ("rp2", None, iso(0.0), iso(c["lp_disc_ns_per_m"])),
+        ("rR2", None, iso(0.0), iso(c["lp_end_ns_per_m"])),
+        ("rL2", None, iso(0.0), iso(c["lp_end_ns_per_m"])),
+    ]
+    for side in "RL":
+        conns.append((f"w{side}1", f"b{side}1",
+                      (k["support_h_n_per_m"], k["support_v_n_per_m"]),
+                      (c["support_h_ns_per_m"], c["support_v_ns_per_m"])))
+        conns.append((f"b{side}1", "c",
+                      (k["seat_casing_h_n_per_m"], k["seat_casing_v_n_per_m"]),
+                      (c["seat_casing_h_ns_per_m"], c["seat_casing_v_ns_per_m"])))
+    conns.append(("c", None,
+                  (k["casing_foundation_h_n_per_m"], k["casing_foundation_v_n_per_m"]),
+                  (c["casing_foundation_h_ns_per_m"], c["casing_foundation_v_ns_per_m"])))
+
+    gravity = np.zeros(N_DOF)
+    gravity[1::2] = -mass * loads["gravity_m_per_s2"]
+
+    omega1 = 2 * math.pi * op["hp_speed_hz"]
+    omega2 = omega1 / op["speed_ratio"]
+    f1, f2 = op["hp_speed_hz"], op["hp_speed_hz"] / op["speed_ratio"]
+
+    catalog = cfg["catalog"]
+    support = Bearing.from_catalog(cfg["bearings"]["support"], catalog[cfg["bearings"]["support"]])
+    inter = Bearing.from_catalog(cfg["bearings"]["intermediate"],
+                                 catalog[cfg["bearings"]["intermediate"]])
+    bearings = (support, support, inter, inter)
+    ring_speeds = ((f1, 0.0), (f1, 0.0), (f2, f1), (f2, f1))
+    z_max = max(b.n_balls for b in bearings)
+    ball_cos = np.zeros((4, z_max))
+    ball_sin = np.zeros((4, z_max))
+    for i, b in enumerate(bearings):
+        alpha = 2 * math.pi * np.arange(b.n_balls) / b.n_balls
+        ball_cos[i, :b.n_balls] = np.cos(alpha)
+        ball_sin[i, :b.n_balls] = np.sin(alpha)
+    cage_phase = math.radians(op["cage_phase_deg"])
+    cage_rates = [2 * math.pi * cage_speed(b, fi, fo) for b, (fi, fo) in zip(bearings, ring_speeds)]
+
+    return Model(
+        inv_mass=np.repeat(1.0 / mass, 2),
+        conn_a=np.array([BODY[a] for a, *_ in conns], dtype=np.int64),
+        conn_b=np.array([GROUND if b is None else BODY[b] for _, b, *_ in conns], dtype=np.int64),
+        conn_k=np.array([kk for *_, kk, _ in conns], dtype=float),
+        conn_c=np.array([cc for *_, cc in conns], dtype=float),
+        gravity=gravity,
+        unbalance_amp=np.array([
+            mass[BODY["rp1"]] * loads["hp_eccentricity_m"] * omega1 ** 2,
+            mass[BODY["rp2"]] * loads["lp_eccentricity_m"] * omega2 ** 2]),
+        unbalance_dof=np.array([2 * BODY["rp1"], 2 * BODY["rp2"]], dtype=np.int64),
+        bear_inner=np.array([BODY[i] for i, _ in BEARING_BODIES], dtype=np.int64),
+        bear_outer=np.array([BODY[o] for _, o in BEARING_BODIES], dtype=np.int64),
+        bear_cb=np.array([b.contact_stiffness for b in bearings]),
+        bear_delta0=np.array([b.clearance_m for b in bearings]),
+        bear_z=np.array([b.n_balls for b in bearings], dtype=np.int64),
+        ball_cos=ball_cos,
+        ball_sin=ball_sin,
+        angle_rate=np.array([*cage_rates, omega1, omega2]),
+        angle_phase=np.array([cage_phase] * 4 + [math.radians(loads["hp_unbalance_phase_deg"]),
+                                                 math.radians(loads["lp_unbalance_phase_deg"])]),
+        bearings=bearings,
+        ring_speeds_hz=ring_speeds,
+    )
+
+
+def fault_bearing_index(location: str) -> int:
+    """Kernel index (0..3) of a bearing location name."""
+    return BEARING_LOCATIONS.index(location)
+
+
