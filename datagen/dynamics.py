@@ -16,37 +16,37 @@ N_ANGLES = 6          # four cage angles, then the HP and LP unbalance angles
 STATUS_OK, STATUS_NONFINITE, STATUS_RUNAWAY = 0, 1, 2
 
 
-@njit(cache=True, fastmath=False)
-def accelerations(q, v, cos_a, sin_a, release, out,
-                  inv_mass, conn_a, conn_b, conn_k, conn_c, gravity, unbalance_amp,
-                  unbalance_dof, bear_inner, bear_outer, bear_cb, bear_delta0, bear_z,
-                  ball_cos, ball_sin):
+@njit(cache=True, fastmath=True, inline="always")
+def accelerations(q, v, cos_a, sin_a, release, out, inv_mass, gravity, conn_idx, conn_coef,
+                  unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
     """Write the 22 accelerations (m/s^2) for displacements q and velocities v (22,).
 
     cos_a, sin_a (6,): cosine and sine of the cage and unbalance angles at this
-    time; release (4, z_max): the defect's clearance release per ball (m).
+    time; release (4, z_max): the defect's clearance release per ball (m); the
+    remaining arrays are ``MODEL``.
     """
     for i in range(N_DOF):
         out[i] = gravity[i]
-    for n in range(conn_a.shape[0]):
-        a = conn_a[n]
-        b = conn_b[n]
+    for n in range(conn_idx.shape[0]):
+        a = conn_idx[n, 0]
+        b = conn_idx[n, 1]
         for ax in range(2):
             ia = 2 * a + ax
             if b < N_DOF // 2:
                 ib = 2 * b + ax
-                f = conn_k[n, ax] * (q[ia] - q[ib]) + conn_c[n, ax] * (v[ia] - v[ib])
+                f = conn_coef[n, ax] * (q[ia] - q[ib]) + conn_coef[n, 2 + ax] * (v[ia] - v[ib])
                 out[ib] += f
             else:
-                f = conn_k[n, ax] * q[ia] + conn_c[n, ax] * v[ia]
+                f = conn_coef[n, ax] * q[ia] + conn_coef[n, 2 + ax] * v[ia]
             out[ia] -= f
     for r in range(2):
         ix = unbalance_dof[r]
         out[ix] += unbalance_amp[r] * cos_a[4 + r]
         out[ix + 1] += unbalance_amp[r] * sin_a[4 + r]
+    n_ball = ball_cos.shape[1]
     for br in range(4):
-        ii = 2 * bear_inner[br]
-        io = 2 * bear_outer[br]
+        ii = 2 * bear_idx[br, 0]
+        io = 2 * bear_idx[br, 1]
         x = q[ii] - q[io]
         y = q[ii + 1] - q[io + 1]
         c = cos_a[br]
@@ -56,14 +56,17 @@ def accelerations(q, v, cos_a, sin_a, release, out,
         yc = y * c - x * s
         fx = 0.0
         fy = 0.0
-        d0 = bear_delta0[br]
-        for j in range(bear_z[br]):
-            delta = xc * ball_cos[br, j] + yc * ball_sin[br, j] - d0 - release[br, j]
-            if delta > 0.0:
-                f = delta * math.sqrt(delta)
-                fx += f * ball_cos[br, j]
-                fy += f * ball_sin[br, j]
-        cb = bear_cb[br]
+        d0 = bear_coef[br, 1]
+        bc = ball_cos[br]
+        bs = ball_sin[br]
+        rel = release[br]
+        # Branch-free over a fixed count: padding balls (cos = sin = 0) never touch.
+        for j in range(n_ball):
+            delta = max(xc * bc[j] + yc * bs[j] - d0 - rel[j], 0.0)
+            f = delta * math.sqrt(delta)
+            fx += f * bc[j]
+            fy += f * bs[j]
+        cb = bear_coef[br, 0]
         fx_frame = cb * (fx * c - fy * s)
         fy_frame = cb * (fx * s + fy * c)
         out[ii] -= fx_frame
@@ -74,31 +77,18 @@ def accelerations(q, v, cos_a, sin_a, release, out,
         out[i] *= inv_mass[i]
 
 
-@njit(cache=True)
-def bearing_force(x, y, cage_angle, z, cb, delta0, release):
-    """Contact force (N) of one bearing on its outer ring, for the relative
-    displacement (x, y) = inner - outer (m); release (z,) per ball (m)."""
-    fx = 0.0
-    fy = 0.0
-    for j in range(z):
-        theta = cage_angle + 2.0 * math.pi * j / z
-        delta = x * math.cos(theta) + y * math.sin(theta) - delta0 - release[j]
-        if delta > 0.0:
-            f = cb * delta * math.sqrt(delta)
-            fx += f * math.cos(theta)
-            fy += f * math.sin(theta)
-    return fx, fy
-
-
-@njit(cache=True)
-def _rhs(t_unused, y, dy, cos_a, sin_a, release, model):
+@njit(cache=True, inline="always")
+def _rhs(y, dy, cos_a, sin_a, release, inv_mass, gravity, conn_idx, conn_coef,
+         unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
     n = N_DOF
     for i in range(n):
         dy[i] = y[n + i]
-    accelerations(y[:n], y[n:], cos_a, sin_a, release, dy[n:], *model)
+    accelerations(y[:n], y[n:], cos_a, sin_a, release, dy[n:], inv_mass, gravity, conn_idx,
+                  conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos,
+                  ball_sin)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rotate(cos_a, sin_a, rot_c, rot_s, out_c, out_s):
     for k in range(N_ANGLES):
         c = cos_a[k] * rot_c[k] - sin_a[k] * rot_s[k]
@@ -107,7 +97,7 @@ def _rotate(cos_a, sin_a, rot_c, rot_s, out_c, out_s):
         out_s[k] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _apply_events(t, ei, ev_t, ev_w, ev_state, win_ball, depth, count, release_row):
     """Apply every event with time <= t from index ei; return the next index."""
     n_ev = ev_t.shape[0]
@@ -136,6 +126,8 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     status, time of failure): status 1 for a non-finite state, 2 for a bearing
     displacement beyond ``max_disp`` (m).
     """
+    (inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx,
+     bear_coef, ball_cos, ball_sin) = model
     n = N_DOF
     n_state = 2 * n
     acc = np.zeros((n_samples, acc_dofs.shape[0]))
@@ -145,7 +137,7 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     k3 = np.zeros(n_state)
     k4 = np.zeros(n_state)
     tmp = np.zeros(n_state)
-    release = np.zeros((4, model[13].shape[1]))
+    release = np.zeros((4, ball_cos.shape[1]))
     for b in range(count.shape[0]):
         if count[b] > 0:
             release[fault_bearing, b] = depth
@@ -163,8 +155,6 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
         rc_full[k] = math.cos(angle_rate[k] * h / 2)
         rs_full[k] = math.sin(angle_rate[k] * h / 2)
     ei = 0
-    bi = model[8]
-    bo = model[9]
     t = 0.0
     for step in range(n_steps):
         t_end = (step + 1) * h
@@ -193,7 +183,8 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                 if not split:
                     ei = _apply_events(t, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
-                _rhs(t, y, k1, c0, s0, release, model)
+                _rhs(y, k1, c0, s0, release,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 if first and record:
                     row = (step - first_record_step) // steps_per_sample
                     for i in range(acc_dofs.shape[0]):
@@ -206,16 +197,19 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                 if not split:
                     ei = _apply_events(t + 0.5 * dt, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
-                _rhs(t + 0.5 * dt, tmp, k2, ch, sh, release, model)
+                _rhs(tmp, k2, ch, sh, release,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     tmp[i] = y[i] + 0.5 * dt * k2[i]
-                _rhs(t + 0.5 * dt, tmp, k3, ch, sh, release, model)
+                _rhs(tmp, k3, ch, sh, release,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     tmp[i] = y[i] + dt * k3[i]
                 if not split:
                     ei = _apply_events(t + dt, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
-                _rhs(t + dt, tmp, k4, c1, s1, release, model)
+                _rhs(tmp, k4, c1, s1, release,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 for k in range(N_ANGLES):
@@ -228,8 +222,8 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                                count, release[fault_bearing])
         t = t_end
         for br in range(4):
-            dx = y[2 * bi[br]] - y[2 * bo[br]]
-            dyy = y[2 * bi[br] + 1] - y[2 * bo[br] + 1]
+            dx = y[2 * bear_idx[br, 0]] - y[2 * bear_idx[br, 1]]
+            dyy = y[2 * bear_idx[br, 0] + 1] - y[2 * bear_idx[br, 1] + 1]
             if not (math.isfinite(dx) and math.isfinite(dyy)):
                 return acc, states, STATUS_NONFINITE, t
             if abs(dx) > max_disp or abs(dyy) > max_disp:

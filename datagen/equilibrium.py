@@ -15,15 +15,15 @@ class EquilibriumError(RuntimeError):
 def _stiffness_matrix(model: Model) -> np.ndarray:
     """The linear springs as a (22, 22) stiffness matrix (N/m)."""
     k = np.zeros((N_DOF, N_DOF))
-    for a, b, kk in zip(model.conn_a, model.conn_b, model.conn_k):
+    for (a, b), coef in zip(model.conn_idx, model.conn_coef):
         for ax in range(2):
             ia = 2 * a + ax
-            k[ia, ia] += kk[ax]
+            k[ia, ia] += coef[ax]
             if b != GROUND:
                 ib = 2 * b + ax
-                k[ib, ib] += kk[ax]
-                k[ia, ib] -= kk[ax]
-                k[ib, ia] -= kk[ax]
+                k[ib, ib] += coef[ax]
+                k[ia, ib] -= coef[ax]
+                k[ib, ia] -= coef[ax]
     return k
 
 
@@ -31,7 +31,7 @@ def _linear_guess(model: Model, k_bearing: float = 1e8) -> np.ndarray:
     """Displacements with each bearing a linear spring that engages after its clearance."""
     k = _stiffness_matrix(model)
     f = model.gravity.copy()
-    for i, o, d0 in zip(model.bear_inner, model.bear_outer, model.bear_delta0):
+    for (i, o), (_, d0) in zip(model.bear_idx, model.bear_coef):
         for ax in range(2):
             ii, io = 2 * i + ax, 2 * o + ax
             k[ii, ii] += k_bearing
@@ -55,7 +55,7 @@ def static_equilibrium(model: Model, release: np.ndarray, tol_n: float = 1e-8,
     cos_a = np.cos(model.angle_phase)
     sin_a = np.sin(model.angle_phase)
     static = list(model.kernel_args())
-    static[6] = np.zeros(2)     # no unbalance in the static problem
+    static[4] = np.zeros(2)     # no unbalance in the static problem
     v = np.zeros(N_DOF)
     out = np.zeros(N_DOF)
 

@@ -34,27 +34,24 @@ CHANNELS = {
 class Model:
     """Kernel arrays (SI) for one scenario.
 
-    inv_mass (22,); conn_* (n_conn,): the linear springs and dampers between two
-    bodies (``GROUND`` for the foundation), x and y; gravity (22,) N;
-    unbalance_amp (2,) N on rp1, rp2; bearings: inner/outer body (4,), C_b (4,),
-    delta0 (4,) m, n_balls (4,), ball_cos/ball_sin (4, z_max) of 2 pi j / Z.
+    inv_mass (22,) 1/kg; gravity (22,) N; conn_idx (n_conn, 2): the two bodies of
+    each linear spring-damper (``GROUND`` for the foundation), conn_coef
+    (n_conn, 4): kx, ky (N/m), cx, cy (N s/m); unbalance_amp (2,) N on the
+    unbalance_dof (2,) (x DOF of rp1, rp2); bear_idx (4, 2): inner and outer ring
+    body of each bearing, bear_coef (4, 2): C_b (N/m^1.5) and clearance (m);
+    ball_cos, ball_sin (4, z_max) of 2 pi j / Z, zero for padding balls.
     angle_rate (6,) rad/s and angle_phase (6,) rad: cage angles of the four
     bearings, then the HP and LP unbalance angles.
     """
 
     inv_mass: np.ndarray
-    conn_a: np.ndarray
-    conn_b: np.ndarray
-    conn_k: np.ndarray      # (n_conn, 2) x, y
-    conn_c: np.ndarray      # (n_conn, 2)
     gravity: np.ndarray
+    conn_idx: np.ndarray
+    conn_coef: np.ndarray
     unbalance_amp: np.ndarray
-    unbalance_dof: np.ndarray   # (2,) x DOF of rp1, rp2
-    bear_inner: np.ndarray
-    bear_outer: np.ndarray
-    bear_cb: np.ndarray
-    bear_delta0: np.ndarray
-    bear_z: np.ndarray
+    unbalance_dof: np.ndarray
+    bear_idx: np.ndarray
+    bear_coef: np.ndarray
     ball_cos: np.ndarray
     ball_sin: np.ndarray
     angle_rate: np.ndarray
@@ -64,10 +61,9 @@ class Model:
 
     def kernel_args(self) -> tuple:
         """The arrays in the order the numba kernels take them."""
-        return (self.inv_mass, self.conn_a, self.conn_b, self.conn_k, self.conn_c,
-                self.gravity, self.unbalance_amp, self.unbalance_dof,
-                self.bear_inner, self.bear_outer, self.bear_cb, self.bear_delta0,
-                self.bear_z, self.ball_cos, self.ball_sin)
+        return (self.inv_mass, self.gravity, self.conn_idx, self.conn_coef,
+                self.unbalance_amp, self.unbalance_dof, self.bear_idx, self.bear_coef,
+                self.ball_cos, self.ball_sin)
 
 
 def build_model(cfg: dict) -> Model:
@@ -134,20 +130,16 @@ def build_model(cfg: dict) -> Model:
 
     return Model(
         inv_mass=np.repeat(1.0 / mass, 2),
-        conn_a=np.array([BODY[a] for a, *_ in conns], dtype=np.int64),
-        conn_b=np.array([GROUND if b is None else BODY[b] for _, b, *_ in conns], dtype=np.int64),
-        conn_k=np.array([kk for *_, kk, _ in conns], dtype=float),
-        conn_c=np.array([cc for *_, cc in conns], dtype=float),
         gravity=gravity,
+        conn_idx=np.array([(BODY[a], GROUND if b is None else BODY[b]) for a, b, *_ in conns],
+                          dtype=np.int64),
+        conn_coef=np.array([(*kk, *cc) for *_, kk, cc in conns], dtype=float),
         unbalance_amp=np.array([
             mass[BODY["rp1"]] * loads["hp_eccentricity_m"] * omega1 ** 2,
             mass[BODY["rp2"]] * loads["lp_eccentricity_m"] * omega2 ** 2]),
         unbalance_dof=np.array([2 * BODY["rp1"], 2 * BODY["rp2"]], dtype=np.int64),
-        bear_inner=np.array([BODY[i] for i, _ in BEARING_BODIES], dtype=np.int64),
-        bear_outer=np.array([BODY[o] for _, o in BEARING_BODIES], dtype=np.int64),
-        bear_cb=np.array([b.contact_stiffness for b in bearings]),
-        bear_delta0=np.array([b.clearance_m for b in bearings]),
-        bear_z=np.array([b.n_balls for b in bearings], dtype=np.int64),
+        bear_idx=np.array([(BODY[i], BODY[o]) for i, o in BEARING_BODIES], dtype=np.int64),
+        bear_coef=np.array([(b.contact_stiffness, b.clearance_m) for b in bearings]),
         ball_cos=ball_cos,
         ball_sin=ball_sin,
         angle_rate=np.array([*cage_rates, omega1, omega2]),

@@ -10,7 +10,7 @@ import numpy as np
 
 from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
-from .defects import active_at, check_width, defect_windows, window_events
+from .defects import Windows, active_at, check_width, defect_windows, window_events
 from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .model import BEARING_LOCATIONS, BODY, CHANNELS, N_DOF, Model, build_model
@@ -66,21 +66,41 @@ def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
     return meta
 
 
-def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] | None = None,
-             states: tuple[str, ...] = ()) -> SimResult:
-    """Simulate one scenario.
+@dataclass
+class Prepared:
+    """A scenario made ready for an integrator: the model, the defect windows and
+    their events over the whole run, the initial state and the sample grid."""
 
-    config: a TOML path (read on top of the paper defaults), an already validated
-    tree from :func:`load_config`, or None for the paper case; overrides: dotted
-    keys to values. states: extra DOFs to record, e.g. ``("y_rR1", "vx_c")``.
-    Raises ConfigError for a bad config and SimulationDiverged for a run that blows up.
-    """
-    cfg = config if isinstance(config, dict) else load_config(config, overrides)
-    if isinstance(config, dict) and overrides:
-        raise ValueError("pass overrides with a config path, not with a loaded tree")
+    cfg: dict
+    model: Model
+    windows: Windows
+    fault_bearing: int
+    fs: float
+    steps_per_sample: int
+    n_settle: int
+    n_samples: int
+    events: tuple[np.ndarray, np.ndarray, np.ndarray]
+    open_count: np.ndarray      # (z_max,) windows open per ball at t = 0
+    y0: np.ndarray              # (44,) static equilibrium, at rest
+
+    @property
+    def step_s(self) -> float:
+        return 1.0 / (self.fs * self.steps_per_sample)
+
+    @property
+    def n_steps(self) -> int:
+        return (self.n_settle + self.n_samples) * self.steps_per_sample
+
+    @property
+    def sample_times(self) -> np.ndarray:
+        """Times (s, from the start at rest) of the recorded samples, (n_samples,)."""
+        return (self.n_settle + np.arange(self.n_samples)) / self.fs
+
+
+def prepare(cfg: dict) -> Prepared:
+    """Build the model, the defect windows and the static equilibrium of a validated config."""
     model = build_model(cfg)
     sim, fault, op = cfg["simulation"], cfg["fault"], cfg["operating"]
-
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = model.bearings[index]
     f_in, f_out = model.ring_speeds_hz[index]
@@ -91,48 +111,81 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
     windows = defect_windows(fault["type"], bearing, f_in, f_out,
                              math.radians(op["cage_phase_deg"]), math.radians(fault["phase_deg"]),
                              fault["width_mm"] * 1e-3, fault["depth_mm"] * 1e-3)
-
     fs = sim["fs_hz"]
     sps = sim["steps_per_sample"]
-    h = 1.0 / (fs * sps)
     n_settle = round(sim["settle_s"] * fs)
     n_samples = round(sim["duration_s"] * fs)
-    n_steps = (n_settle + n_samples) * sps
-    ev_t, ev_w, ev_state = window_events(windows, n_steps * h)
-
+    t_end = (n_settle + n_samples) / fs
     z_max = model.ball_cos.shape[1]
     count = np.zeros(z_max, dtype=np.int64)
     np.add.at(count, windows.ball[active_at(windows, 0.0)], 1)
     release0 = np.zeros((4, z_max))
     release0[index, count > 0] = windows.depth_m
-
     q0 = static_equilibrium(model, release0)
-    y = np.concatenate([q0, np.zeros(N_DOF)])
-    acc_dofs = np.array([2 * BODY[body] + axis for body, axis in CHANNELS.values()], dtype=np.int64)
+    return Prepared(cfg=cfg, model=model, windows=windows, fault_bearing=index, fs=fs,
+                    steps_per_sample=sps, n_settle=n_settle, n_samples=n_samples,
+                    events=window_events(windows, t_end), open_count=count,
+                    y0=np.concatenate([q0, np.zeros(N_DOF)]))
+
+
+def acc_dofs() -> np.ndarray:
+    """DOF indices (22-vector) of the measured channels, in CHANNELS order."""
+    return np.array([2 * BODY[body] + axis for body, axis in CHANNELS.values()], dtype=np.int64)
+
+
+def integrate_prepared(prep: Prepared, states: tuple[str, ...] = (),
+                       split: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Run the numba RK4 on a prepared scenario.
+
+    Returns accelerations (n_samples, 6) in CHANNELS order (m/s^2) and the states
+    asked for (n_samples, len(states)). ``split`` None takes
+    simulation.split_at_defect_edges. Raises SimulationDiverged.
+    """
+    sim = prep.cfg["simulation"]
+    split = sim["split_at_defect_edges"] if split is None else split
     state_idx = np.array([_state_index(s) for s in states], dtype=np.int64)
+    ev_t, ev_w, ev_state = prep.events
     acc, rec, status, t_fail = integrate(
-        y, h, n_steps, sps, n_settle * sps, n_samples, model.angle_rate, model.angle_phase,
-        ev_t, ev_w, ev_state, windows.ball, index, windows.depth_m, count,
-        sim["split_at_defect_edges"], acc_dofs, state_idx, sim["max_displacement_m"],
-        model.kernel_args())
+        prep.y0.copy(), prep.step_s, prep.n_steps, prep.steps_per_sample,
+        prep.n_settle * prep.steps_per_sample, prep.n_samples,
+        prep.model.angle_rate, prep.model.angle_phase, ev_t, ev_w, ev_state,
+        prep.windows.ball, prep.fault_bearing, prep.windows.depth_m, prep.open_count.copy(),
+        split, acc_dofs(), state_idx, sim["max_displacement_m"], prep.model.kernel_args())
     if status != STATUS_OK:
         why = ("the state became non-finite" if status == STATUS_NONFINITE else
                f"a bearing displacement exceeded simulation.max_displacement_m = "
                f"{sim['max_displacement_m']:g} m")
         raise SimulationDiverged(f"simulation diverged at t = {t_fail:.6f} s: {why}; "
                                  "try more simulation.steps_per_sample or check the parameters")
+    return acc, rec
 
+
+def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] | None = None,
+             states: tuple[str, ...] = ()) -> SimResult:
+    """Simulate one scenario.
+
+    config: a TOML path (read on top of the paper defaults), an already validated
+    tree from :func:`load_config`, or None for the paper case; overrides: dotted
+    keys to values. states: extra DOFs to record, e.g. ``("y_rR1", "vx_c")``.
+    Raises ConfigError for a bad config and SimulationDiverged for a run that blows up.
+    """
+    if isinstance(config, dict) and overrides:
+        raise ValueError("pass overrides with a config path, not with a loaded tree")
+    cfg = config if isinstance(config, dict) else load_config(config, overrides)
+    prep = prepare(cfg)
+    acc, rec = integrate_prepared(prep, states)
+    op = cfg["operating"]
     metadata = {
-        "fs": fs,
-        "n_samples": n_samples,
+        "fs": prep.fs,
+        "n_samples": prep.n_samples,
         "hp_speed_hz": op["hp_speed_hz"],
         "lp_speed_hz": op["hp_speed_hz"] / op["speed_ratio"],
         "hp_speed_rpm": op["hp_speed_hz"] * 60.0,
         "lp_speed_rpm": op["hp_speed_hz"] / op["speed_ratio"] * 60.0,
         "speed_ratio": op["speed_ratio"],
-        **fault_metadata(cfg, model),
+        **fault_metadata(cfg, prep.model),
     }
     channels = {name: acc[:, i].copy() for i, name in enumerate(CHANNELS)}
     recorded = {name: rec[:, i].copy() for i, name in enumerate(states)}
-    t = np.arange(n_samples) / fs
+    t = np.arange(prep.n_samples) / prep.fs
     return SimResult(channels=channels, t=t, metadata=metadata, states=recorded)
