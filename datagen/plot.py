@@ -1,0 +1,48 @@
+"""Figure of one simulated channel: waveform, spectrum, envelope spectrum with the
+BPFI harmonics and their shaft-speed sidebands marked."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .spectra import amplitude_spectrum, envelope_spectrum
+
+
+def plot_channel(x: np.ndarray, fs: float, metadata: dict, path: str | Path,
+                 channel: str = "acc_bR1_y", band: tuple[float, float] | None = None,
+                 n_harmonics: int = 4) -> None:
+    """Write a PNG of x (n,) m/s^2 at fs Hz. ``band`` is the demodulation band (Hz):
+    None takes 1 kHz to 0.45 fs."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    band = band or (1000.0, 0.45 * fs)
+    t = np.arange(len(x)) / fs
+    bpfi, shaft = metadata["bpfi_hz"], metadata["order_reference_hz"]
+    fig, (ax_t, ax_f, ax_e) = plt.subplots(3, 1, figsize=(10, 10))
+    shown = t < min(t[-1], 0.2)
+    ax_t.plot(t[shown] * 1e3, x[shown], lw=0.6)
+    ax_t.set(xlabel="time (ms)", ylabel=f"{channel} (m/s²)",
+             title=f"{metadata['fault_type']} fault, {metadata['fault_location']}, "
+                   f"f_r = {shaft:g} Hz, BPFI = {bpfi:.2f} Hz")
+    freqs, spec = amplitude_spectrum(x, fs)
+    ax_f.semilogy(freqs, spec, lw=0.6)
+    ax_f.set(xlabel="frequency (Hz)", ylabel="amplitude (m/s²)", xlim=(0, fs / 2))
+    e_freqs, e_spec = envelope_spectrum(x, fs, band)
+    top = (n_harmonics + 1.5) * bpfi
+    keep = (e_freqs > 0) & (e_freqs < top)
+    ax_e.plot(e_freqs[keep], e_spec[keep], lw=0.8, color="k")
+    for k in range(1, n_harmonics + 1):
+        ax_e.axvline(k * bpfi, color="tab:red", ls="--", lw=0.9,
+                     label="BPFI harmonics" if k == 1 else None)
+        for side in (-1, 1):
+            ax_e.axvline(k * bpfi + side * shaft, color="tab:orange", ls=":", lw=0.9,
+                         label="±f_r sidebands" if k == 1 and side == 1 else None)
+    ax_e.set(xlabel="frequency (Hz)", ylabel="squared envelope (m²/s⁴)",
+             title=f"envelope spectrum, band {band[0]:.0f}–{band[1]:.0f} Hz")
+    ax_e.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

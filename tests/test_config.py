@@ -1,0 +1,80 @@
+"""Bad configurations give one line naming the key, the value and what is allowed."""
+import pytest
+
+from datagen.config import ConfigError, load_config, parse_assignment
+
+
+def error_of(**overrides):
+    with pytest.raises(ConfigError) as info:
+        load_config(overrides={k.replace("__", "."): v for k, v in overrides.items()})
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+def test_paper_config_loads_with_every_model_md_value():
+    cfg = load_config()
+    assert cfg["operating"]["hp_speed_hz"] == 30.0
+    assert cfg["masses"]["hp_disc_kg"] == 14.06
+    assert cfg["stiffness"]["casing_foundation_v_n_per_m"] == 2.5e9
+    assert cfg["damping"]["lp_disc_ns_per_m"] == 2200.0
+    assert cfg["catalog"]["JIS6306"]["contact_stiffness_n_per_m1p5"] == 13.34e9
+    assert cfg["catalog"]["SKF6002"]["clearance_um"] == 2.0
+    assert cfg["fault"]["location"] == "support_right"
+
+
+def test_unknown_key_is_named():
+    message = error_of(fault__widht_mm=0.3)
+    assert "fault.widht_mm" in message and "width_mm" in message
+
+
+def test_wrong_type_is_named_with_value():
+    message = error_of(operating__hp_speed_hz="fast")
+    assert "operating.hp_speed_hz" in message and "'fast'" in message and "number" in message
+
+
+def test_out_of_range_gives_the_range():
+    message = error_of(operating__hp_speed_hz=-5.0)
+    assert "operating.hp_speed_hz" in message and "-5.0" in message and "[1, 500]" in message
+
+
+def test_bad_choice_lists_choices():
+    message = error_of(fault__type="crack")
+    assert "fault.type" in message and "inner" in message and "ball" in message
+
+
+def test_unknown_bearing_lists_the_catalog():
+    message = error_of(bearings__support="NOPE")
+    assert "bearings.support" in message and "6205-2RS" in message
+
+
+def test_missing_file_is_one_line(tmp_path):
+    with pytest.raises(ConfigError, match="not found"):
+        load_config(tmp_path / "absent.toml")
+
+
+def test_malformed_toml_is_one_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[operating\nhp_speed_hz = 3")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config(path)
+
+
+def test_user_config_overrides_and_adds_a_bearing(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text('[operating]\nhp_speed_hz = 45\n[bearings]\nsupport = "MY1"\n'
+                    '[catalog.MY1]\nouter_race_diameter_mm = 60.0\ninner_race_diameter_mm = 40.0\n'
+                    'n_balls = 10\ncontact_stiffness_n_per_m1p5 = 1e10\nclearance_um = 3.0\n')
+    cfg = load_config(path)
+    assert cfg["operating"]["hp_speed_hz"] == 45.0
+    assert cfg["bearings"]["support"] == "MY1"
+    assert cfg["masses"]["casing_kg"] == 50.0
+
+
+def test_assignment_parsing():
+    assert parse_assignment("fault.type=outer") == ("fault.type", "outer")
+    assert parse_assignment("operating.hp_speed_hz=42") == ("operating.hp_speed_hz", 42)
+    assert parse_assignment("simulation.split_at_defect_edges=false") == (
+        "simulation.split_at_defect_edges", False)
+    with pytest.raises(ConfigError):
+        parse_assignment("no_equals_sign")

@@ -1,0 +1,161 @@
+"""The kernel against MODEL.md's equations, solve_ivp, and its own convergence."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from datagen.config import load_config
+from datagen.defects import release_depth, window_events, active_at
+from datagen.dynamics import accelerations
+from datagen.model import BODY, N_DOF, build_model
+from datagen.reference import solve_ivp_accelerations
+from datagen.simulate import SimulationDiverged, integrate_prepared, prepare, simulate
+
+
+def eq2_force(x, y, cage_angle, z, cb, delta0, release):
+    """MODEL.md Eq. (2) written out ball by ball: the force on the outer ring (N)."""
+    f = np.zeros(2)
+    for j in range(z):
+        theta = cage_angle + 2 * math.pi * j / z
+        delta = x * math.cos(theta) + y * math.sin(theta) - delta0 - release[j]
+        if delta > 0:
+            f += cb * delta ** 1.5 * np.array([math.cos(theta), math.sin(theta)])
+    return f
+
+
+def test_bearing_forces_follow_eq2_and_restore():
+    cfg = load_config(overrides={"loads.gravity_m_per_s2": 0.0, "operating.cage_phase_deg": 17.0})
+    model = build_model(cfg)
+    rng = np.random.default_rng(0)
+    q = rng.normal(scale=8e-6, size=N_DOF)
+    release = np.zeros((4, model.ball_cos.shape[1]))
+    release[0, 3] = 1e-6
+    phases = model.angle_phase
+    out = np.zeros(N_DOF)
+    args = list(model.kernel_args())
+    args[4] = np.zeros(2)
+    # Only the bearing forces: no springs, no dampers.
+    args[3] = np.zeros_like(args[3])
+    accelerations(q, np.zeros(N_DOF), np.cos(phases), np.sin(phases), release, out, *args)
+    force = out / model.inv_mass
+    for b, (inner, outer) in enumerate(model.bear_idx):
+        bearing = model.bearings[b]
+        x = q[2 * inner] - q[2 * outer]
+        y = q[2 * inner + 1] - q[2 * outer + 1]
+        expected = eq2_force(x, y, phases[b], bearing.n_balls, bearing.contact_stiffness,
+                             bearing.clearance_m, release[b])
+        if b < 2:     # wR1 / wL1 carry only their support bearing: +F
+            np.testing.assert_allclose(force[2 * outer:2 * outer + 2], expected, atol=1e-9)
+        else:         # rR2 / rL2 carry only their intermediate bearing: -F
+            np.testing.assert_allclose(force[2 * inner:2 * inner + 2], -expected, atol=1e-9)
+
+
+def test_contact_restores():
+    cfg = load_config(overrides={"loads.gravity_m_per_s2": 0.0})
+    model = build_model(cfg)
+    q = np.zeros(N_DOF)
+    q[2 * BODY["rR1"] + 1] = -20e-6          # push the right HP end down into its bearing
+    out = np.zeros(N_DOF)
+    args = list(model.kernel_args())
+    args[4] = np.zeros(2)
+    args[3] = np.zeros_like(args[3])
+    phases = model.angle_phase
+    accelerations(q, np.zeros(N_DOF), np.cos(phases), np.sin(phases),
+                  np.zeros((4, model.ball_cos.shape[1])), out, *args)
+    assert out[2 * BODY["rR1"] + 1] > 0       # pushed back up
+    assert out[2 * BODY["wR1"] + 1] < 0       # its outer ring pushed down
+
+
+def test_rotor_ends_rest_on_their_bearings_under_gravity():
+    cfg = load_config(overrides={"fault.type": "none"})
+    prep = prepare(cfg)
+    q = prep.y0[:N_DOF]
+    g = cfg["loads"]["gravity_m_per_s2"]
+    m = cfg["masses"]
+    weight_per_support = g * (m["hp_disc_kg"] + 2 * (m["hp_end_kg"] + m["intermediate_outer_ring_kg"])
+                              + m["lp_disc_kg"] + 2 * m["lp_end_kg"]) / 2
+    bearing = prep.model.bearings[0]
+    # The deflection that carries that weight on JIS6306 by Eq. (2): y < 0 (inner below outer).
+    y_expected = brentq(lambda y: -eq2_force(0.0, y, 0.0, bearing.n_balls, bearing.contact_stiffness,
+                                             bearing.clearance_m, np.zeros(8))[1] - weight_per_support,
+                        -1e-4, -bearing.clearance_m)
+    for side in "RL":
+        y_rel = q[2 * BODY[f"r{side}1"] + 1] - q[2 * BODY[f"w{side}1"] + 1]
+        assert y_rel < -bearing.clearance_m          # below the outer ring, past the clearance
+        assert y_rel == pytest.approx(y_expected, rel=1e-4)
+        assert y_rel > -bearing.clearance_m - 20e-6  # a Hertz deflection of microns, not through
+    # The LP rotor hangs on the HP rotor through the intermediate bearings.
+    inter = prep.model.bearings[2]
+    assert q[2 * BODY["rR2"] + 1] - q[2 * BODY["rR1"] + 1] < -inter.clearance_m
+
+
+def short_window(fault_type, steps_per_sample=1, **extra):
+    overrides = {"fault.type": fault_type, "fault.phase_deg": -90.0,
+                 "simulation.duration_s": 0.04, "simulation.settle_s": 0.0,
+                 "simulation.steps_per_sample": steps_per_sample, **extra}
+    return prepare(load_config(overrides=overrides))
+
+
+def rel_l2(a, b):
+    return np.linalg.norm(a - b) / np.linalg.norm(b)
+
+
+@pytest.fixture(scope="module")
+def dop853_inner():
+    acc, _ = solve_ivp_accelerations(short_window("inner"), method="DOP853", rtol=1e-10, atol=1e-13)
+    return acc
+
+
+def test_agrees_with_solve_ivp_dop853(dop853_inner):
+    acc, _ = integrate_prepared(short_window("inner"))
+    for channel in range(acc.shape[1]):
+        assert rel_l2(acc[:, channel], dop853_inner[:, channel]) < 5e-3
+
+
+def test_split_steps_keep_fourth_order_and_plain_steps_do_not(dop853_inner):
+    ref = dop853_inner[:, 1]
+    split = [rel_l2(integrate_prepared(short_window("inner", n))[0][:, 1], ref) for n in (1, 2, 4)]
+    plain = [rel_l2(integrate_prepared(short_window("inner", n), split=False)[0][:, 1], ref)
+             for n in (2, 8)]
+    orders = np.log2(np.array(split[:-1]) / np.array(split[1:]))
+    assert orders.min() > 3.5, orders
+    plain_order = np.log2(plain[0] / plain[1]) / 2
+    assert plain_order < 2.0, plain_order
+    assert plain[1] > 10 * split[1]
+
+
+def test_defect_events_match_the_kinematics():
+    prep = short_window("inner", **{"simulation.duration_s": 0.2})
+    times, index, state = prep.events
+    assert len(times) > 0 and np.all(np.diff(times) >= 0)
+    for t, w, s in zip(times[:40], index[:40], state[:40]):
+        before = active_at(prep.windows, t - 1e-9)[w]
+        after = active_at(prep.windows, t + 1e-9)[w]
+        assert (before, after) == (not s, bool(s))
+    # Each ball meets the defect once per relative revolution: BPFI / Z per ball.
+    bpfi = simulate(load_config(overrides={"simulation.duration_s": 0.01}))\
+        .metadata["bpfi_hz"]
+    entries = np.sum(state == 1)
+    assert entries == pytest.approx(bpfi * 0.2, abs=prep.windows.ball.size)
+
+
+def test_release_depth_formulas():
+    from datagen.bearings import Bearing
+    b = Bearing("JIS6306", 63.9e-3, 40.1e-3, 8, 13.34e9, 5e-6)
+    width, depth = 0.3e-3, 2.5e-3
+    c_dr = b.ball_m / 2 - math.sqrt((b.ball_m / 2) ** 2 - (width / 2) ** 2)
+    c_di = b.inner_race_m / 2 - math.sqrt((b.inner_race_m / 2) ** 2 - (width / 2) ** 2)
+    c_do = b.outer_race_m / 2 - math.sqrt((b.outer_race_m / 2) ** 2 - (width / 2) ** 2)
+    assert release_depth("inner", b, width, depth) == pytest.approx(c_dr + c_di)
+    assert release_depth("inner", b, width, 1e-7) == pytest.approx(1e-7 + c_di)
+    assert release_depth("outer", b, width, depth) == pytest.approx(c_dr - c_do)
+    assert release_depth("ball", b, width, depth) == pytest.approx(c_dr)
+
+
+def test_divergence_is_reported():
+    # A 1 ms step is far beyond RK4's stability limit for the kHz contact modes.
+    cfg = load_config(overrides={"simulation.duration_s": 0.5, "simulation.settle_s": 0.0,
+                                 "simulation.fs_hz": 1000.0})
+    with pytest.raises(SimulationDiverged, match="diverged at t = "):
+        simulate(cfg)

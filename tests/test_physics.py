@@ -1,0 +1,93 @@
+"""The simulator against what the paper shows (Sec. 5.2) and MODEL.md §9."""
+import numpy as np
+import pytest
+
+from datagen import simulate
+from datagen.spectra import amplitude_spectrum, envelope_spectrum, squared_envelope
+
+BAND_HZ = (1000.0, 11000.0)
+
+
+def line_strength(freqs, spec, f0, half_hz=20.0):
+    """(peak within one bin of f0) / (median of the neighbourhood without the peak), and its frequency."""
+    df = freqs[1] - freqs[0]
+    k = int(np.argmin(np.abs(freqs - f0)))
+    near = slice(k - 1, k + 2)
+    around = (np.abs(freqs - f0) < half_hz) & (np.abs(freqs - f0) > 3 * df)
+    return spec[near].max() / np.median(spec[around]), freqs[near][np.argmax(spec[near])]
+
+
+@pytest.fixture(scope="module")
+def paper_case():
+    return simulate()      # the paper's Sec. 5.2 defaults: 1 s after 0.2 s settle
+
+
+@pytest.fixture(scope="module", params=["none", "inner", "outer", "ball"])
+def by_type(request):
+    return request.param, simulate(overrides={"fault.type": request.param, "fault.phase_deg": -90.0})
+
+
+def test_paper_case_envelope_shows_bpfi_with_shaft_sidebands(paper_case):
+    x, meta = paper_case.channels["acc_bR1_y"], paper_case.metadata
+    assert meta["bpfi_hz"] == pytest.approx(147.46, abs=0.01)
+    freqs, env = envelope_spectrum(x, meta["fs"], BAND_HZ)
+    df = freqs[1] - freqs[0]
+    strength, at = line_strength(freqs, env, meta["bpfi_hz"])
+    assert abs(at - 147.46) <= df and strength > 20
+    for harmonic in (2, 3):
+        assert line_strength(freqs, env, harmonic * meta["bpfi_hz"])[0] > 10
+    for side in (-30.0, 30.0):
+        assert line_strength(freqs, env, meta["bpfi_hz"] + side)[0] > 10
+    assert line_strength(freqs, env, 30.0)[0] > 10          # lines at f_r
+
+
+def test_paper_case_strongest_impacts_repeat_once_per_revolution(paper_case):
+    x, meta = paper_case.channels["acc_bR1_y"], paper_case.metadata
+    fs, f_r, bpfi = meta["fs"], meta["hp_speed_hz"], meta["bpfi_hz"]
+    env = squared_envelope(x, fs, BAND_HZ)
+    per_rev = int(round(fs / f_r))
+    peaks = np.array([k * per_rev + np.argmax(env[k * per_rev:(k + 1) * per_rev])
+                      for k in range(len(env) // per_rev)]) / fs
+    # The defect turns through the load zone once per revolution: the biggest impact of
+    # each revolution comes 1/f_r after the last, give or take one ball passage.
+    assert np.all(np.abs(np.diff(peaks) - 1 / f_r) < 1 / bpfi)
+    # ... and it stands well above the impacts outside the load zone.
+    impact = np.array([env[int(round(t * fs))] for t in peaks])
+    assert np.median(impact) > 5 * np.median(env)
+
+
+def test_healthy_bearing_shows_varying_compliance():
+    result = simulate(overrides={"fault.type": "none"})
+    meta = result.metadata
+    assert meta["fvc_hz"] == pytest.approx(92.54, abs=0.01)
+    freqs, spec = amplitude_spectrum(result.channels["acc_bR1_y"], meta["fs"])
+    strength, at = line_strength(freqs, spec, meta["fvc_hz"])
+    assert strength > 50 and abs(at - meta["fvc_hz"]) <= freqs[1]
+    assert line_strength(freqs, spec, 2 * meta["fvc_hz"])[0] > 10
+
+
+def test_each_defect_type_gives_its_own_line(by_type):
+    fault, result = by_type
+    meta = result.metadata
+    freqs, env = envelope_spectrum(result.channels["acc_bR1_y"], meta["fs"], BAND_HZ)
+    s = {k: line_strength(freqs, env, f)[0] for k, f in (
+        ("bpfi", meta["bpfi_hz"]), ("bpfo", meta["bpfo_hz"]), ("2bsf", 2 * meta["bsf_hz"]))}
+    if fault == "none":
+        assert max(s.values()) < 20
+    elif fault == "inner":
+        assert s["bpfi"] > 50 and s["bpfi"] > 10 * s["bpfo"]
+    elif fault == "outer":
+        assert s["bpfo"] > 200 and s["bpfo"] > 10 * s["bpfi"]
+    else:   # a ball defect strikes both races: twice the spin frequency
+        assert s["2bsf"] > 8 and s["2bsf"] > 3 * s["bpfo"]
+
+
+def test_faults_on_other_bearings_and_speeds_run():
+    for location in ("support_left", "intermediate_right", "intermediate_left"):
+        result = simulate(overrides={"fault.location": location, "simulation.duration_s": 0.2,
+                                     "operating.hp_speed_hz": 45.0, "operating.speed_ratio": 1.3})
+        assert result.metadata["bearing_model"] == ("JIS6306" if location.startswith("support")
+                                                    else "SKF6002")
+        assert result.metadata["order_reference_hz"] == pytest.approx(
+            45.0 if location.startswith("support") else 45.0 / 1.3)
+        assert all(np.isfinite(v).all() for v in result.channels.values())
