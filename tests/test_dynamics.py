@@ -159,3 +159,15 @@ def test_divergence_is_reported():
                                  "simulation.fs_hz": 1000.0})
     with pytest.raises(SimulationDiverged, match="diverged at t = "):
         simulate(cfg)
+
+
+def test_recorded_displacement_is_consistent_with_the_acceleration():
+    result = simulate(load_config(overrides={"simulation.duration_s": 0.05, "simulation.settle_s": 0.05,
+                                             "simulation.fs_hz": 102400.0}),
+                      states=("y_bR1", "vy_bR1"))
+    fs = result.metadata["fs"]
+    y, vy, acc = result.states["y_bR1"], result.states["vy_bR1"], result.channels["acc_bR1_y"]
+    np.testing.assert_allclose(np.gradient(y, 1 / fs)[2:-2], vy[2:-2], rtol=0, atol=2e-3 * np.abs(vy).max())
+    np.testing.assert_allclose(np.gradient(vy, 1 / fs)[2:-2], acc[2:-2], rtol=0, atol=2e-2 * np.abs(acc).max())
+    with pytest.raises(Exception, match="state 'z_rp1'"):
+        simulate(load_config(overrides={"simulation.duration_s": 0.01}), states=("z_rp1",))

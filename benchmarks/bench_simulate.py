@@ -1,0 +1,99 @@
+"""Speed and accuracy of the simulator on the paper case (MODEL.md §9), one core.
+
+Prints simulated seconds per wall second, the relative L2 error of the right
+seat's vertical acceleration against a converged reference, and the same for
+scipy's solve_ivp (RK45, rtol 1e-6) and for a plain fixed-step RK4 that steps
+over the defect's jumps, as ratios against the project's integrator measured
+in the same run.
+
+    NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_simulate.py [--duration 4]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from datagen.config import load_config  # noqa: E402
+from datagen.reference import solve_ivp_accelerations  # noqa: E402
+from datagen.simulate import integrate_prepared, prepare, simulate  # noqa: E402
+
+CHANNEL = 1     # acc_bR1_y
+
+
+def rel_l2(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+def best_of(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=4.0, help="recorded seconds per timed run")
+    parser.add_argument("--error-window", type=float, default=0.5,
+                        help="seconds compared against the converged reference")
+    parser.add_argument("--scipy-window", type=float, default=0.05,
+                        help="seconds run through solve_ivp RK45")
+    args = parser.parse_args()
+
+    def cfg(duration, settle=0.2, **extra):
+        return load_config(overrides={"simulation.duration_s": duration,
+                                      "simulation.settle_s": settle, **extra})
+
+    simulate(cfg(0.01))     # compile (or load the cache) outside the timings
+    wall = best_of(lambda: simulate(cfg(args.duration)), 3)
+    simulated = args.duration + 0.2
+    rate = simulated / wall
+
+    # Accuracy: one step per sample against 16 steps per sample (converged: the
+    # integrator keeps fourth order, so its error there is ~1e-8).
+    window = cfg(args.error_window)
+    ours = integrate_prepared(prepare(window))[0][:, CHANNEL]
+    converged = integrate_prepared(prepare(cfg(args.error_window, **{
+        "simulation.steps_per_sample": 16})))[0][:, CHANNEL]
+    err = rel_l2(ours, converged)
+
+    # A plain fixed-step RK4 at 5 us (8 steps per 25.6 kHz sample) over the jumps.
+    plain_prep = prepare(cfg(args.error_window, **{"simulation.steps_per_sample": 8}))
+    plain_wall = best_of(lambda: integrate_prepared(plain_prep, split=False), 2)
+    plain_err = rel_l2(integrate_prepared(plain_prep, split=False)[0][:, CHANNEL], converged)
+    plain_rate = (args.error_window + 0.2) / plain_wall
+
+    # scipy's solve_ivp RK45 on the same compiled right-hand side, from rest.
+    short = prepare(cfg(args.scipy_window, settle=0.0))
+    start = time.perf_counter()
+    rk45, nfev = solve_ivp_accelerations(short, method="RK45", rtol=1e-6, atol=1e-12)
+    scipy_wall = time.perf_counter() - start
+    short_ours = integrate_prepared(short)[0][:, CHANNEL]
+    short_ref = integrate_prepared(prepare(cfg(args.scipy_window, settle=0.0, **{
+        "simulation.steps_per_sample": 16})))[0][:, CHANNEL]
+    scipy_rate = args.scipy_window / scipy_wall
+    dop853 = solve_ivp_accelerations(short, method="DOP853", rtol=1e-10, atol=1e-13)[0][:, CHANNEL]
+
+    print(f"paper case (inner race, 0.3 mm x 2.5 mm, f_r = 30 Hz), fs = 25.6 kHz, one core")
+    print(f"{'integrator':44s} {'sim s / wall s':>14s} {'ratio':>7s} {'rel. L2 error':>14s}")
+    print(f"{'RK4, steps split at defect edges, 1/sample':44s} {rate:14.1f} {1.0:7.2f} {err:14.2e}")
+    print(f"{'RK4, fixed 4.9 us step over the jumps':44s} {plain_rate:14.2f} "
+          f"{plain_rate / rate:7.3f} {plain_err:14.2e}")
+    print(f"{'solve_ivp RK45 rtol 1e-6 (' + str(nfev) + ' evaluations)':44s} {scipy_rate:14.3f} "
+          f"{scipy_rate / rate:7.4f} {rel_l2(rk45[:, CHANNEL], short_ref):14.2e}")
+    print(f"timed run: {simulated:.1f} s simulated (settle included) in {wall:.3f} s")
+    print(f"error windows: {args.error_window} s after 0.2 s settle against RK4 x16; "
+          f"solve_ivp {args.scipy_window} s from rest against RK4 x16")
+    print(f"cross-check, same {args.scipy_window} s window: RK4 1/sample vs DOP853 rtol 1e-10: "
+          f"{rel_l2(short_ours, dop853):.2e}; RK4 x16 vs DOP853: {rel_l2(short_ref, dop853):.2e}")
+
+
+if __name__ == "__main__":
+    main()
