@@ -54,11 +54,16 @@ def release_depth(kind: str, bearing: Bearing, width_m: float, depth_m: float) -
 
 
 def check_width(kind: str, bearing: Bearing, width_m: float) -> str | None:
-    """Why ``width_m`` cannot fit the defect's surface, or None when it fits."""
-    limit = {"inner": bearing.inner_race_m, "outer": bearing.outer_race_m,
-             "ball": bearing.ball_m}[kind]
+    """Why ``width_m`` cannot fit the defect's surface, or None when it fits.
+
+    The width must be a chord of both the surface it lies on and the ball (C_dr).
+    """
+    surface = {"inner": bearing.inner_race_m, "outer": bearing.outer_race_m,
+               "ball": bearing.ball_m}[kind]
+    limit = min(surface, bearing.ball_m)
     if width_m >= limit:
-        return f"{width_m * 1e3:g} mm is not less than the diameter it lies on ({limit * 1e3:g} mm)"
+        return (f"{width_m * 1e3:g} mm is not less than the {bearing.name} "
+                f"{'ball' if limit == bearing.ball_m else 'raceway'} diameter ({limit * 1e3:g} mm)")
     return None
 
 
