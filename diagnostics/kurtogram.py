@@ -1,0 +1,219 @@
+"""Fast kurtogram: spectral kurtosis on a 1/3-binary tree of filter banks.
+
+After J. Antoni, "Fast computation of the kurtogram for the detection of transient
+faults", Mechanical Systems and Signal Processing 21 (2007). The band [0, fs/2] is
+split in halves by a quasi-analytic lowpass/highpass FIR pair followed by
+decimation by 2, level after level (level k: 2**k bands); every binary node is also
+split in thirds by a three-filter bank and decimation by 3 (level k + log2(3):
+3 * 2**k bands). In each band the spectral kurtosis of the complex envelope c is
+
+    K = mean(|c|**4) / mean(|c|**2)**2 - 2,
+
+zero for Gaussian noise, -1 for a pure tone, large for repeated transients.
+
+The filters are applied circularly (products of FFTs) to the record followed by its
+mirror image, taken as one period: neither a start-up transient at the record's
+edges nor a jump where the period wraps around shows up as a false transient.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy import fft as sfft, signal
+
+MIN_BAND_SAMPLES = 128  # default depth: the narrowest band keeps this many samples
+_TAPS_HALF = 48  # FIR length of the half-band pair (ripple vs. time spread)
+_TAPS_THIRD = 72  # FIR length of the three-band bank
+# Samples at each end of a band left out of its kurtosis: the cascade of FIR filters
+# down to any level spans less than this many output samples on either side.
+_MARGIN = _TAPS_HALF // 2
+_MIN_ROW = 2 * _MARGIN + 16  # shortest band a caller may ask for (samples)
+
+
+class SignalError(ValueError):
+    """A signal or a frequency argument that the analysis cannot use (one line)."""
+
+
+def as_signal(x, fs: float, min_samples: int = 2) -> np.ndarray:
+    """Check ``x`` (1-D, finite, at least ``min_samples`` long) and ``fs`` (> 0, Hz).
+
+    Returns ``x`` as a float64 array; raises :class:`SignalError`.
+    """
+    if not (isinstance(fs, (int, float, np.number)) and math.isfinite(fs) and fs > 0):
+        raise SignalError(f"fs={fs!r}: the sampling rate must be a positive number of Hz")
+    arr = np.asarray(x)
+    if arr.ndim != 1:
+        raise SignalError(f"signal of shape {arr.shape}: expected a 1-D array")
+    if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise SignalError(f"signal of dtype {arr.dtype}: expected real numbers")
+    if arr.size < min_samples:
+        raise SignalError(f"signal of {arr.size} samples: at least {min_samples} needed")
+    arr = arr.astype(np.float64, copy=False)
+    if not np.all(np.isfinite(arr)):
+        raise SignalError("signal contains NaN or infinite samples")
+    return arr
+
+
+@dataclass(frozen=True)
+class Kurtogram:
+    """A fast kurtogram and its maximum.
+
+    kurtosis: (n_rows, n_columns) spectral kurtosis; row r holds level ``levels[r]``
+        with ``n_bands[r]`` equal bands over [0, fs/2], each band's value repeated over
+        the ``n_columns // n_bands[r]`` columns it covers (n_columns = 3 * 2**n_levels);
+    levels: (n_rows,) 0, 1, 1.585, 2, 2.585, ..., n_levels - 0.415, n_levels;
+    n_bands: (n_rows,) bands in each row; bandwidth_hz: (n_rows,) fs / 2 / n_bands;
+    column_hz: (n_columns,) centre frequency of each column (Hz);
+    best_*: the band of largest kurtosis among those at least ``min_bandwidth_hz``
+        wide (centre and width in Hz, its level and kurtosis).
+    """
+
+    kurtosis: np.ndarray
+    levels: np.ndarray
+    n_bands: np.ndarray
+    bandwidth_hz: np.ndarray
+    column_hz: np.ndarray
+    best_level: float
+    best_center_hz: float
+    best_bandwidth_hz: float
+    best_kurtosis: float
+
+    @property
+    def best_band_hz(self) -> tuple[float, float]:
+        """(low, high) edges of the best band in Hz."""
+        half = self.best_bandwidth_hz / 2
+        return self.best_center_hz - half, self.best_center_hz + half
+
+
+def default_levels(n_samples: int) -> int:
+    """Depth at which the narrowest band still holds ``MIN_BAND_SAMPLES`` samples (>= 1)."""
+    return max(1, int(math.floor(math.log2(max(n_samples, 2)))) - int(math.log2(MIN_BAND_SAMPLES)))
+
+
+def _band_kurtosis(c: np.ndarray) -> np.ndarray:
+    """(rows, n) complex envelopes of the mirrored record -> (rows,) spectral kurtosis
+    of the first half, the record itself, less ``_MARGIN`` samples at each end where
+    the filters saw the mirror image (0 for a silent band)."""
+    power = np.abs(c[:, _MARGIN: c.shape[1] // 2 - _MARGIN]) ** 2
+    m2 = power.mean(axis=1)
+    m4 = (power**2).mean(axis=1)
+    silent = m2 <= np.finfo(float).tiny
+    return np.where(silent, 0.0, m4 / np.where(silent, 1.0, m2) ** 2 - 2.0)
+
+
+def _bank(n_bands: int, n_taps: int) -> list[np.ndarray]:
+    """Complex FIR filters splitting [0, 1/2] cycles/sample into ``n_bands`` equal bands.
+
+    A lowpass prototype of half-width 1 / (4 n_bands) is shifted to each band's centre;
+    returned as (n_taps + 1,) impulse responses centred at index n_taps // 2.
+    """
+    prototype = signal.firwin(n_taps + 1, 1.0 / (4 * n_bands), fs=1.0)
+    n = np.arange(n_taps + 1) - n_taps // 2
+    centres = (np.arange(n_bands) + 0.5) / (2 * n_bands)
+    return [prototype * np.exp(2j * np.pi * f * n) for f in centres]
+
+
+def _transfer(h: np.ndarray, n: int) -> np.ndarray:
+    """(n,) frequency response of the centred FIR ``h`` applied circularly (zero delay)."""
+    kernel = np.zeros(n, dtype=complex)
+    np.add.at(kernel, (np.arange(h.size) - h.size // 2) % n, h)
+    return sfft.fft(kernel)
+
+
+def _decimate(spectra: np.ndarray, step: int) -> np.ndarray:
+    """Spectra (rows, n) of signals -> spectra (rows, n // step) of one sample in ``step``.
+
+    Keeping every step-th sample folds the spectrum: the sum of its ``step`` segments.
+    """
+    rows, n = spectra.shape
+    return spectra.reshape(rows, step, n // step).sum(axis=1) / step
+
+
+def _thirds(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
+    """Complex envelopes (3 rows, ascending frequency, per row) of the three-band split
+    of signals given by their spectra (rows, n), decimated by 3."""
+    n = spectra.shape[1]
+    if n % 3:
+        children = [sfft.ifft(spectra * _transfer(g, n), axis=1)[:, ::3] for g in bank]
+    else:
+        children = [sfft.ifft(_decimate(spectra * _transfer(g, n), 3), axis=1) for g in bank]
+    return np.stack(children, axis=1).reshape(3 * spectra.shape[0], -1)
+
+
+def _halves(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
+    """Spectra (2 rows per row) of the two-band split of signals given by their spectra
+    (rows, n), decimated by 2.
+
+    Rows hold signals whose band of interest is [0, 1/2] cycles/sample. The upper
+    child lands in [-1/2, 0]; multiplying it by (-1)**m, a shift of its spectrum by
+    half its length, brings it back to [0, 1/2] in the same order, so that every
+    child can be split again the same way.
+    """
+    n = spectra.shape[1]
+    low = _decimate(spectra * _transfer(bank[0], n), 2)
+    high = np.roll(_decimate(spectra * _transfer(bank[1], n), 2), n // 4, axis=1)
+    return np.stack([low, high], axis=1).reshape(2 * spectra.shape[0], n // 2)
+
+
+def fast_kurtogram(x, fs: float, n_levels: int | None = None,
+                   min_bandwidth_hz: float = 0.0) -> Kurtogram:
+    """Fast kurtogram of ``x`` (1-D, any unit) sampled at ``fs`` Hz.
+
+    n_levels: depth of the binary tree (the narrowest bands are fs / 2**(n_levels+1)
+        wide); default :func:`default_levels`, so that they keep 128 samples.
+    min_bandwidth_hz: only bands at least this wide compete for the best one (the
+        matrix holds them all); it must leave at least the full band, fs / 2.
+
+    The record is truncated to a multiple of 2**n_levels samples (at most
+    2**n_levels - 1 dropped). Raises :class:`SignalError`.
+    """
+    x = as_signal(x, fs)
+    if n_levels is None:
+        n_levels = default_levels(x.size)
+    if isinstance(n_levels, bool) or not isinstance(n_levels, (int, np.integer)) or n_levels < 1:
+        raise SignalError(f"n_levels={n_levels!r}: expected an integer >= 1")
+    if x.size < _MIN_ROW * 2**n_levels:
+        raise SignalError(f"signal of {x.size} samples: n_levels={n_levels} needs at least "
+                          f"{_MIN_ROW * 2**n_levels}")
+    if not (math.isfinite(min_bandwidth_hz) and 0 <= min_bandwidth_hz <= fs / 2):
+        raise SignalError(f"min_bandwidth_hz={min_bandwidth_hz!r}: expected a value in "
+                          f"[0, fs/2 = {fs / 2:g}]")
+
+    x = x[: x.size - x.size % 2**n_levels]
+    x = x - x.mean()
+    halves, thirds = _bank(2, _TAPS_HALF), _bank(3, _TAPS_THIRD)
+    # The record followed by its mirror image: no jump where the period wraps around.
+    # Level 0 is its analytic signal; the quasi-analytic filters split the real signal.
+    mirrored = np.concatenate([x, x[::-1]])[None, :]
+    per_level: list[tuple[float, np.ndarray]] = [(0.0, _band_kurtosis(signal.hilbert(mirrored)))]
+    spectra = sfft.fft(mirrored, axis=1)
+    for k in range(n_levels):
+        if k <= n_levels - 2:
+            per_level.append((k + math.log2(3), _band_kurtosis(_thirds(spectra, thirds))))
+        spectra = _halves(spectra, halves)
+        per_level.append((float(k + 1), _band_kurtosis(sfft.ifft(spectra, axis=1))))
+    per_level.sort(key=lambda item: item[0])
+
+    n_columns = 3 * 2**n_levels
+    levels = np.array([lev for lev, _ in per_level])
+    n_bands = np.array([kurt.size for _, kurt in per_level])
+    bandwidth = fs / 2 / n_bands
+    matrix = np.stack([np.repeat(kurt, n_columns // kurt.size) for _, kurt in per_level])
+
+    eligible = bandwidth >= min_bandwidth_hz * (1 - 1e-12)
+    masked = np.where(eligible[:, None], matrix, -np.inf)
+    row, col = np.unravel_index(np.argmax(masked), masked.shape)
+    band = col // (n_columns // n_bands[row])
+    return Kurtogram(
+        kurtosis=matrix,
+        levels=levels,
+        n_bands=n_bands,
+        bandwidth_hz=bandwidth,
+        column_hz=(np.arange(n_columns) + 0.5) * fs / 2 / n_columns,
+        best_level=float(levels[row]),
+        best_center_hz=float((band + 0.5) * bandwidth[row]),
+        best_bandwidth_hz=float(bandwidth[row]),
+        best_kurtosis=float(matrix[row, col]),
+    )
