@@ -82,9 +82,11 @@ class Kurtogram:
 
     @property
     def best_band_hz(self) -> tuple[float, float]:
-        """(low, high) edges of the best band in Hz."""
+        """(low, high) edges of the best band in Hz, within [0, fs/2] (rounding of the
+        1/3-binary levels' centres can otherwise put an edge a hair past fs/2)."""
         half = self.best_bandwidth_hz / 2
-        return self.best_center_hz - half, self.best_center_hz + half
+        nyquist = float(self.bandwidth_hz[0] * self.n_bands[0])
+        return max(self.best_center_hz - half, 0.0), min(self.best_center_hz + half, nyquist)
 
 
 def default_levels(n_samples: int) -> int:

@@ -1,0 +1,97 @@
+"""Command line: ``datagen simulate | generate | info | verify | import``.
+
+Every expected failure (a bad config, a missing file, a diverging run, a corrupt
+dataset) ends in one line on stderr and a non-zero exit: 2 for a bad config or
+bad arguments, 1 for the rest.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from pathlib import Path
+import sys
+
+from . import cli_dataset, cli_import
+from .config import ConfigError, default_config_path, load_config, parse_assignment
+from .dataset import DatasetError, FAULT_TYPE_NAMES, encode_shard, records_table, write_atomic
+from .simulate import SimulationDiverged, simulate
+
+
+def _overrides(assignments: list[str]) -> dict:
+    return dict(parse_assignment(a) for a in assignments)
+
+
+def _print_frequencies(meta: dict) -> None:
+    print(f"{meta['fault_type']} fault on {meta['fault_location']} ({meta['bearing_model']}), "
+          f"HP {meta['hp_speed_hz']:g} Hz, LP {meta['lp_speed_hz']:g} Hz; "
+          f"orders of the inner ring's {meta['order_reference_hz']:g} Hz:")
+    for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc"):
+        print(f"  {name.upper():5s} {meta[name + '_hz']:9.3f} Hz  {meta[name + '_order']:8.4f} x")
+
+
+def cmd_simulate(args: argparse.Namespace) -> None:
+    config = args.config or default_config_path()
+    cfg = load_config(config, _overrides(args.set))
+    result = simulate(cfg)
+    meta = dict(result.metadata)
+    _print_frequencies(meta)
+    run_id = hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:16]
+    meta["fault_type"] = FAULT_TYPE_NAMES[meta["fault_type"]]
+    record = {"record_id": f"{run_id}-clean", "run_id": run_id, "split": "test", **meta,
+              "snr_db": float("inf"), "noise_kind": "none", "noise_seed": 0,
+              **result.channels}
+    table = records_table([record], list(result.channels))
+    out = Path(args.out)
+    write_atomic(out, encode_shard(table))
+    print(f"wrote {out} (1 record, {len(result.t)} samples at {meta['fs']:g} Hz, "
+          f"{len(result.channels)} channels)")
+    if args.plot:
+        from .plot import plot_channel
+        if args.channel not in result.channels:
+            raise ConfigError(f"--channel {args.channel!r}: expected one of "
+                              + ", ".join(result.channels))
+        plot_channel(result.channels[args.channel], meta["fs"], meta, args.plot,
+                     channel=args.channel)
+        print(f"wrote {args.plot}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="datagen", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate", help="run one scenario and write one record")
+    sim.add_argument("--config", help="scenario TOML, read on top of the paper defaults "
+                                      "(default: the packaged paper config)")
+    sim.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                     help="override one key (repeatable)")
+    sim.add_argument("--out", required=True, help="output Parquet file (one record)")
+    sim.add_argument("--plot", help="PNG: waveform, spectrum and envelope spectrum")
+    sim.add_argument("--channel", default="acc_bR1_y", help="channel to plot")
+    sim.set_defaults(func=cmd_simulate)
+    cli_dataset.add_commands(sub)
+    cli_import.add_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except ConfigError as err:
+        print(f"datagen: error: {err}", file=sys.stderr)
+        return 2
+    except (SimulationDiverged, DatasetError) as err:
+        print(f"datagen: error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:
+        print(f"datagen: error: {err.filename or ''}: {err.strerror}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("datagen: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

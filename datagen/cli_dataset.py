@@ -1,0 +1,113 @@
+"""The dataset commands: ``generate``, ``info`` and ``verify``.
+
+``add_commands(subparsers)`` adds them to the main CLI (each sets ``func``);
+``python -m datagen.cli_dataset`` runs them standalone with the same error
+handling: ConfigError -> exit 2, DatasetError -> exit 1, one line on stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .config import ConfigError
+from .dataset import DatasetError, describe, verify
+from .generate import generate
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text}: expected an integer >= 1")
+    return value
+
+
+def _os_errors(command):
+    """Report a file-system error as a DatasetError (one line) instead of a traceback."""
+    def run(args: argparse.Namespace) -> None:
+        try:
+            command(args)
+        except OSError as err:
+            where = f"{err.filename}: " if err.filename else ""
+            raise DatasetError(f"{where}{err.strerror or err}") from None
+    return run
+
+
+@_os_errors
+def _generate(args: argparse.Namespace) -> None:
+    manifest = generate(args.config, args.out, workers=args.workers, scheduler=args.scheduler,
+                        resume=args.resume, overwrite=args.overwrite, seed=args.seed,
+                        progress=not args.no_progress, connect_timeout_s=args.connect_timeout)
+    counts = manifest["counts"]
+    size = sum(s["bytes"] for s in manifest["shards"]) / 1e6
+    print(f"{args.out}: {counts['runs']} runs, {counts['records']} records in "
+          f"{counts['shards']} shards ({size:.1f} MB)")
+
+
+@_os_errors
+def _info(args: argparse.Namespace) -> None:
+    print(describe(args.dir))
+
+
+@_os_errors
+def _verify(args: argparse.Namespace) -> None:
+    problems = verify(args.dir)
+    for line in problems:
+        print(line)
+    if problems:
+        more = f" (and {len(problems) - 1} more, listed above)" if len(problems) > 1 else ""
+        raise DatasetError(f"{args.dir}: verification failed: {problems[0]}{more}")
+    print(f"{args.dir}: ok (checksums, row counts, schema and splits)")
+
+
+def add_commands(subparsers) -> None:
+    """Add generate, info and verify to an argparse subparsers object."""
+    gen = subparsers.add_parser(
+        "generate", help="run a sweep into a Parquet dataset",
+        description="Simulate every run of a sweep config and write the dataset "
+                    "(manifest.json, runs.parquet, records/part-NNNNN.parquet).")
+    gen.add_argument("config", nargs="?", default=None,
+                     help="sweep TOML (default: the packaged quick.toml; with --resume, "
+                          "the config stored in DIR)")
+    gen.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    gen.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                     help="local worker processes (default: all cores)")
+    gen.add_argument("--scheduler", default=None, metavar="ADDR",
+                     help="run on a Dask distributed cluster, e.g. tcp://host:8786")
+    gen.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                     help="seconds to wait for the scheduler (default 5)")
+    mode = gen.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="complete an interrupted generation in DIR")
+    mode.add_argument("--overwrite", action="store_true", help="replace the dataset in DIR")
+    gen.add_argument("--seed", type=int, default=None, help="replace the config's seed")
+    gen.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gen.set_defaults(func=_generate)
+
+    info = subparsers.add_parser("info", help="counts, size and schema of a dataset")
+    info.add_argument("dir", metavar="DIR")
+    info.set_defaults(func=_info)
+
+    ver = subparsers.add_parser("verify", help="check a dataset's checksums, row counts and schema")
+    ver.add_argument("dir", metavar="DIR")
+    ver.set_defaults(func=_verify)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Standalone entry point: parse, run, turn known errors into one line."""
+    parser = argparse.ArgumentParser(prog="datagen")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except ConfigError as err:
+        print(f"datagen: error: {err}", file=sys.stderr)
+        return 2
+    except DatasetError as err:
+        print(f"datagen: error: {err}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,300 @@
+"""Run a sweep into a dataset: local processes by default, Dask distributed on request.
+
+A job is one shard: a fixed, contiguous block of runs (by run index), each run
+simulated once and reused for every noise level. The worker returns the shard's
+Parquet bytes; the main process writes them atomically, appends the shard to
+``journal.jsonl`` and, when every shard is in, writes runs.parquet's entry and
+the manifest, then drops the journal. At most ``2 * workers`` jobs are in flight,
+so memory stays bounded whatever the sweep's size. A generation that was killed
+resumes from its journal: stray temporary files and shards that the journal does
+not vouch for are removed, the missing shards are run again. Shard content
+depends only on the config and seed, not on the worker count or the scheduler.
+"""
+from __future__ import annotations
+
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+import hashlib
+import itertools
+import json
+import multiprocessing
+import os
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator
+
+import pyarrow as pa
+
+from . import __version__
+from .config import ConfigError, config_dir
+from .dataset import (FAULT_TYPE_NAMES, JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION,
+                      TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
+                      is_dataset_dir, records_table, sha256_file, shard_entry, table_bytes,
+                      write_atomic, write_manifest)
+from .model import CHANNELS
+from .noise import noisy_channels
+from .simulate import SimulationDiverged, simulate
+from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
+
+CHANNEL_NAMES = list(CHANNELS)
+
+
+class GenerationError(DatasetError):
+    """A run failed, or the output directory cannot be used or resumed."""
+
+
+class SchedulerError(DatasetError):
+    """The Dask scheduler cannot be reached."""
+
+
+@dataclass(frozen=True)
+class ShardJob:
+    """Shard ``index``: its runs and the sweep's noise levels."""
+
+    index: int
+    runs: tuple[Run, ...]
+    noise: tuple[NoiseLevel, ...]
+
+
+def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
+    """Simulate ``run`` once; one record dict per noise level (schema of datagen.dataset)."""
+    try:
+        result = simulate(None, run.overrides)
+    except (ConfigError, SimulationDiverged) as err:
+        raise GenerationError(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
+                              f"{err}") from None
+    meta = dict(result.metadata)
+    meta["fault_type"] = FAULT_TYPE_NAMES[meta["fault_type"]]
+    records = []
+    for level, seed in zip(noise, run.noise_seeds):
+        channels = (result.channels if level.kind == "none"
+                    else noisy_channels(result.channels, level.snr_db, level.kind, seed))
+        records.append({"record_id": f"{run.run_id}-{level.label}", "run_id": run.run_id,
+                        "split": run.split, **meta, "snr_db": level.snr_db,
+                        "noise_kind": level.kind, "noise_seed": seed,
+                        **{name: x.astype("float32") for name, x in channels.items()}})
+    return records
+
+
+def build_shard(job: ShardJob) -> tuple[int, bytes, int]:
+    """(index, Parquet bytes, rows) of one shard; runs in a worker."""
+    tables = [records_table(run_records(run, job.noise), CHANNEL_NAMES) for run in job.runs]
+    table = pa.concat_tables(tables)
+    return job.index, encode_shard(table), table.num_rows
+
+
+def shard_jobs(sweep: Sweep, runs: list[Run]) -> list[ShardJob]:
+    """Runs cut into shards of ``runs_per_shard`` consecutive runs."""
+    size = runs_per_shard(sweep, runs, len(CHANNEL_NAMES))
+    return [ShardJob(i // size, tuple(runs[i:i + size]), sweep.noise)
+            for i in range(0, len(runs), size)]
+
+
+def runs_table(runs: list[Run]) -> pa.Table:
+    """runs.parquet: run_index, run_id, split, group, realization, then every swept key."""
+    keys = list(runs[0].params) if runs else []
+    columns = {"run_index": [r.index for r in runs], "run_id": [r.run_id for r in runs],
+               "split": [r.split for r in runs], "group": [r.group for r in runs],
+               "realization": [r.realization for r in runs]}
+    columns.update({k: [r.params[k] for r in runs] for k in keys})
+    return pa.table(columns)
+
+
+def plan_digest(sweep: Sweep) -> str:
+    """Fingerprint of what a generation produces: its config, seed included."""
+    return hashlib.sha256(json.dumps(sweep.tree, sort_keys=True).encode()).hexdigest()
+
+
+def _local_results(fn: Callable, jobs: list, workers: int) -> Iterator:
+    """fn over jobs in ``workers`` processes (in this process for 1), unordered, at most
+    2 * workers in flight."""
+    if workers == 1:
+        yield from map(fn, jobs)
+        return
+    # Workers fork from a clean server that has imported datagen: quick to start,
+    # and no thread of this process (Arrow's, tqdm's) is forked.
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])
+    pending, todo = set(), iter(jobs)
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        try:
+            while True:
+                while len(pending) < 2 * workers and (job := next(todo, None)) is not None:
+                    pending.add(pool.submit(fn, job))
+                if not pending:
+                    return
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield future.result()
+        except BrokenProcessPool:
+            raise GenerationError("a worker process died (out of memory, or killed); the "
+                                  "finished shards are kept: run again with --resume") from None
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+def connect_scheduler(address: str, timeout_s: float):
+    """A dask.distributed Client on ``address``, or SchedulerError in one line."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout_s, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise SchedulerError(f"cannot reach the Dask scheduler at {address!r} within "
+                             f"{timeout_s:g} s ({type(err).__name__}: {err})") from None
+
+
+def _dask_results(client, fn: Callable, jobs: list) -> Iterator:
+    """fn over jobs on a Dask cluster, unordered, at most 2 * (its threads) in flight
+    (closing the client cancels the rest)."""
+    from distributed import KilledWorker, as_completed
+
+    window = 2 * max(1, sum(client.nthreads().values()))
+    todo = iter(jobs)
+    queue = as_completed([client.submit(fn, job, pure=False)
+                          for job in itertools.islice(todo, window)], loop=client.loop)
+    for future in queue:
+        try:
+            result = future.result()
+        except KilledWorker as err:
+            raise GenerationError(f"a Dask worker died running {err.task}; the finished "
+                                  "shards are kept: run again with --resume") from None
+        future.release()
+        job = next(todo, None)
+        if job is not None:
+            queue.add(client.submit(fn, job, pure=False))
+        yield result
+
+
+def _read_journal(root: Path) -> tuple[dict, list[dict]]:
+    """The journal's header and the complete shard lines (a torn last line is dropped)."""
+    lines = (root / JOURNAL).read_text().splitlines()
+    try:
+        header = json.loads(lines[0])
+    except (IndexError, json.JSONDecodeError):
+        raise GenerationError(f"{root / JOURNAL}: unreadable journal; use --overwrite") from None
+    entries = []
+    for line in lines[1:]:
+        try:
+            entries.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+    return header, entries
+
+
+def _recover(root: Path, entries: list[dict]) -> dict[int, dict]:
+    """Shards of the journal that are intact on disk; every other file under
+    records/ (temporary, unjournaled or damaged) is removed."""
+    done = {}
+    for entry in entries:
+        path = root / entry["path"]
+        if path.is_file() and sha256_file(path) == entry["sha256"]:
+            done[entry["index"]] = entry
+    keep = {root / e["path"] for e in done.values()}
+    for path in [*(root / RECORDS_DIR).glob("*"), *root.glob("*" + TMP_SUFFIX)]:
+        if path.is_file() and path not in keep:
+            path.unlink()
+    return done
+
+
+def _journal_append(root: Path, entry: dict) -> None:
+    with open(root / JOURNAL, "a") as f:
+        f.write(json.dumps(entry, sort_keys=True) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _start(root: Path, header: dict, done: dict[int, dict]) -> None:
+    """(Re)write the journal with its header and the intact shards."""
+    lines = [json.dumps(header, sort_keys=True)] + [
+        json.dumps(done[i], sort_keys=True) for i in sorted(done)]
+    write_atomic(root / JOURNAL, ("\n".join(lines) + "\n").encode())
+
+
+def _resume_state(root: Path, sweep: Sweep | None, config: Any) -> tuple[Sweep, list[dict] | None]:
+    """The sweep to resume and its journal's shard entries (None: the dataset is complete)."""
+    if (root / JOURNAL).is_file():
+        header, entries = _read_journal(root)
+    elif (root / MANIFEST).is_file():
+        header, entries = json.loads((root / MANIFEST).read_text()), None
+    else:
+        raise GenerationError(f"{root}: no generation to resume (no {JOURNAL} or {MANIFEST})")
+    if header.get("schema_version") != SCHEMA_VERSION:
+        raise GenerationError(f"{root}: written with schema version "
+                              f"{header.get('schema_version')!r}, this is {SCHEMA_VERSION}; "
+                              "use --overwrite")
+    stored = load_sweep(header["config"])
+    if sweep is None:
+        sweep = stored
+    elif plan_digest(sweep) != plan_digest(stored):
+        raise GenerationError(f"{root}: was generated from another config or seed than "
+                              f"{config}; resume with the same one, or use --overwrite")
+    return sweep, entries
+
+
+def generate(config: str | Path | dict | None, out: str | Path, *, workers: int | None = None,
+             scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
+             seed: int | None = None, progress: bool = True,
+             connect_timeout_s: float = 5.0) -> dict:
+    """Generate the dataset of sweep ``config`` (path, parsed dict, or None: the
+    packaged quick config; on resume None means the stored one) into ``out``.
+
+    workers: local processes (default: all cores; a script that uses more than
+    one needs the ``if __name__ == "__main__":`` guard); scheduler: a Dask
+    scheduler address instead. Returns the manifest. Every check (config, every
+    scenario, the output directory, the scheduler) passes before anything is written.
+    """
+    root = Path(out)
+    if resume and overwrite:
+        raise GenerationError("--resume and --overwrite exclude each other")
+    if config is None and not (resume and is_dataset_dir(root)):
+        config = config_dir() / "quick.toml"
+    sweep = None if config is None else load_sweep(config, seed)
+    entries: list[dict] | None = []
+    if resume and root.is_dir() and any(root.iterdir()):
+        sweep, entries = _resume_state(root, sweep, config)
+    else:
+        check_output_dir(root, overwrite)
+    runs = plan_runs(sweep)
+    jobs = shard_jobs(sweep, runs)
+    if entries is None:
+        return json.loads((root / MANIFEST).read_text())
+    client = connect_scheduler(scheduler, connect_timeout_s) if scheduler else None
+    try:
+        done = _recover(root, entries) if entries else {}
+        if not done:
+            clear_output_dir(root)
+        _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION}, done)
+        todo = [job for job in jobs if job.index not in done]
+        if client is not None:
+            results = _dask_results(client, build_shard, todo)
+        else:
+            workers = workers or len(os.sched_getaffinity(0))
+            results = _local_results(build_shard, todo, max(1, min(workers, len(todo))))
+        _collect(root, results, done, jobs, len(runs), progress)
+    finally:
+        if client is not None:
+            client.close()
+    runs_entry = {"path": RUNS, "rows": len(runs), **write_atomic(root / RUNS,
+                                                                  table_bytes(runs_table(runs)))}
+    manifest = write_manifest(root, source="datagen generate", config=sweep.tree, seed=sweep.seed,
+                              channels=CHANNEL_NAMES, shards=list(done.values()), runs=runs_entry,
+                              package_version=__version__)
+    (root / JOURNAL).unlink()
+    return manifest
+
+
+def _collect(root: Path, results: Iterable, done: dict[int, dict], jobs: list[ShardJob],
+             n_runs: int, progress: bool) -> None:
+    """Write each finished shard and journal it, with a progress bar over runs."""
+    from tqdm import tqdm
+
+    size = {job.index: len(job.runs) for job in jobs}
+    with tqdm(total=n_runs, initial=sum(size[i] for i in done), unit="run", desc="generate",
+              disable=not progress, dynamic_ncols=True) as bar:
+        for index, data, rows in results:
+            entry = shard_entry(root, index, data, rows)
+            _journal_append(root, entry)
+            done[index] = entry
+            bar.update(size[index])

@@ -1,0 +1,499 @@
+"""A sweep config in, the deterministic list of runs out.
+
+A sweep TOML (see configs/quick.toml, configs/default.toml) has::
+
+    seed = 7                      # sweep seed (the CLI's --seed replaces it)
+    name = "quick"                # optional label
+    [base]                        # scenario overrides on top of the paper config
+    simulation.duration_s = 0.5   #   (nested tables or dotted keys)
+    [sweep]
+    realizations = 2              # random draws per grid point (a group may override)
+    [sweep.grid]                  # every group: a list is levels, a scalar is fixed
+    "operating.speed_ratio" = [1.3, 1.5]
+    [sweep.random]                # every group, drawn per run:
+    "fault.phase_deg" = { uniform = [0.0, 360.0] }   # or loguniform = [a, b], choice = [...]
+    [[sweep.group]]               # conditional groups, each its own grid / random factors
+    name = "inner"
+    grid = { "fault.type" = "inner", "fault.width_mm" = [0.1, 0.3] }
+    [noise]
+    clean = true                  # keep the noise-free record
+    kinds = ["white", "pink"]
+    snr_db = [10.0, 0.0]          # one record per (kind, level), plus the clean one
+    [split]
+    train = 0.7                   # fractions of the runs of each group (not held out)
+    val = 0.15
+    test = 0.15
+    [[split.holdout]]             # runs matching go to test: above, below, equals or in
+    key = "operating.hp_speed_hz"
+    above = 50.0
+    [output]
+    max_shard_mb = 64.0           # bound on a shard's raw signal bytes
+
+Runs are ordered by group, then grid point (the last key varies fastest), then
+realization. Run i draws its random factors from ``SeedSequence(seed,
+spawn_key=(0, i))`` and the noise of its k-th noise level from ``spawn_key=(1, i,
+k)``, so nothing depends on how the runs are later scheduled. Every scenario is
+validated with :func:`datagen.config.load_config` before anything runs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import hashlib
+import itertools
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import CATALOG_FIELDS, SCHEMA, ConfigError, Field, load_config, read_toml
+from .dataset import SPLITS
+from .defects import check_width
+from .model import BEARING_LOCATIONS, build_model
+from .noise import NOISE_KINDS
+
+RANDOM_KINDS = ("uniform", "loguniform", "choice")
+HOLDOUT_OPS = ("above", "below", "equals", "in")
+_TOP_KEYS = ("seed", "name", "base", "sweep", "noise", "split", "output")
+_SNR_RANGE = (-60.0, 120.0)
+
+
+@dataclass(frozen=True)
+class NoiseLevel:
+    """One record per run: kind ``none`` (clean, snr_db +inf), ``white`` or ``pink``."""
+
+    kind: str
+    snr_db: float
+
+    @property
+    def label(self) -> str:
+        return "clean" if self.kind == "none" else f"{self.kind}{self.snr_db:+g}dB"
+
+
+@dataclass(frozen=True)
+class RandomFactor:
+    """A factor drawn per run: uniform or log-uniform on [low, high], or a choice."""
+
+    kind: str
+    values: tuple
+
+    def draw(self, rng: np.random.Generator) -> Any:
+        if self.kind == "choice":
+            return self.values[int(rng.integers(len(self.values)))]
+        low, high = self.values
+        if self.kind == "loguniform":
+            return float(math.exp(rng.uniform(math.log(low), math.log(high))))
+        return float(rng.uniform(low, high))
+
+
+@dataclass(frozen=True)
+class Group:
+    """A conditional block of the sweep: its own grid and random factors."""
+
+    name: str
+    realizations: int
+    grid: dict[str, list]
+    random: dict[str, RandomFactor]
+
+
+@dataclass(frozen=True)
+class Holdout:
+    """Runs whose scenario value at ``key`` satisfies ``op value`` go to test."""
+
+    key: str
+    op: str
+    value: Any
+    groups: tuple[str, ...] | None
+
+    def matches(self, group: str, cfg: dict) -> bool:
+        if self.groups is not None and group not in self.groups:
+            return False
+        got = get_dotted(cfg, self.key)
+        if self.op == "above":
+            return got > self.value
+        if self.op == "below":
+            return got < self.value
+        options = self.value if self.op == "in" else [self.value]
+        return any(_same(got, option) for option in options)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep config; ``tree`` is the TOML as given, seed filled in."""
+
+    seed: int
+    base: dict[str, Any]
+    groups: tuple[Group, ...]
+    noise: tuple[NoiseLevel, ...]
+    fractions: dict[str, float]
+    holdouts: tuple[Holdout, ...]
+    max_shard_mb: float
+    tree: dict
+
+
+@dataclass(frozen=True)
+class Run:
+    """One simulation: ``overrides`` (dotted keys) on top of the paper config.
+
+    params: the value of every swept key in the validated scenario;
+    noise_seeds: one per noise level of the sweep (0 for the clean record).
+    """
+
+    index: int
+    run_id: str
+    group: str
+    realization: int
+    overrides: dict[str, Any]
+    split: str
+    noise_seeds: tuple[int, ...]
+    n_samples: int
+    params: dict[str, Any]
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+def get_dotted(tree: dict, key: str) -> Any:
+    """The value at a dotted ``key`` of a nested dict."""
+    node = tree
+    for part in key.split("."):
+        node = node[part]
+    return node
+
+
+def _table(where: str, value: Any) -> dict:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where} = {value!r}: expected a table")
+    return value
+
+
+def _known_keys(where: str, table: dict, allowed: tuple[str, ...]) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ConfigError(f"unknown key {where}.{key}: expected one of " + ", ".join(allowed))
+
+
+def _is_random_spec(value: Any) -> bool:
+    return isinstance(value, dict) and len(value) == 1 and next(iter(value)) in RANDOM_KINDS
+
+
+def _flatten(table: dict, prefix: str = "", leaf=lambda name, value: False) -> dict:
+    """Nested tables to dotted keys; a non-table or ``leaf(name, value)`` stops the descent."""
+    out = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if not isinstance(value, dict) or leaf(name, value):
+            out[name] = value
+        else:
+            out.update(_flatten(value, name + ".", leaf))
+    return out
+
+
+def _field_of(key: str) -> Field | None:
+    """The field of a scenario config key (section.key or catalog.NAME.field), else None."""
+    parts = key.split(".")
+    if len(parts) == 2 and parts[0] in SCHEMA:
+        return SCHEMA[parts[0]].get(parts[1])
+    if len(parts) == 3 and parts[0] == "catalog":
+        return CATALOG_FIELDS.get(parts[2])
+    return None
+
+
+def _scenario_key(where: str, key: str) -> Field:
+    """The field of a scenario config key, or ConfigError naming it."""
+    field = _field_of(key)
+    if field is not None:
+        return field
+    raise ConfigError(f"{where}: unknown scenario key {key!r}: expected section.key of "
+                      + ", ".join(SCHEMA) + " (or catalog.NAME.field)")
+
+
+def _check_scenario_value(where: str, key: str, value: Any, base: dict) -> None:
+    """Validate one value of ``key`` on top of the sweep's base overrides."""
+    try:
+        load_config(None, {**base, key: value})
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
+
+
+def _int(where: str, value: Any, low: int) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < low:
+        raise ConfigError(f"{where} = {value!r}: expected an integer >= {low}")
+    return value
+
+
+def _number(where: str, value: Any, low: float, high: float) -> float:
+    if (not isinstance(value, (int, float)) or isinstance(value, bool)
+            or not math.isfinite(value) or not low <= value <= high):
+        raise ConfigError(f"{where} = {value!r}: expected a number in [{low:g}, {high:g}]")
+    return float(value)
+
+
+def _grid(where: str, table: Any, base: dict) -> dict[str, list]:
+    out = {}
+    for key, value in _flatten(_table(where, table)).items():
+        _scenario_key(where, key)
+        levels = value if isinstance(value, list) else [value]
+        if not levels:
+            raise ConfigError(f"{where}.{key} = []: expected a value or a non-empty list")
+        for level in levels:
+            _check_scenario_value(f"{where}.{key}", key, level, base)
+        out[key] = levels
+    return out
+
+
+def _random(where: str, table: Any, base: dict) -> dict[str, RandomFactor]:
+    def leaf(name: str, value: dict) -> bool:
+        return _is_random_spec(value) or _field_of(name) is not None
+
+    out = {}
+    for key, spec in _flatten(_table(where, table), leaf=leaf).items():
+        _scenario_key(where, key)
+        if not _is_random_spec(spec):
+            raise ConfigError(f"{where}.{key} = {spec!r}: expected a table with one of "
+                              + ", ".join(RANDOM_KINDS))
+        kind, values = next(iter(spec.items()))
+        here = f"{where}.{key}.{kind}"
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{here} = {values!r}: expected a non-empty list")
+        if kind != "choice":
+            ok = (len(values) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                           for v in values) and values[0] <= values[1])
+            if not ok or (kind == "loguniform" and values[0] <= 0):
+                raise ConfigError(f"{here} = {values!r}: expected [low, high] with low <= high"
+                                  + (" and low > 0" if kind == "loguniform" else ""))
+            values = [float(v) for v in values]
+        for value in values:
+            _check_scenario_value(here, key, value, base)
+        out[key] = RandomFactor(kind, tuple(values))
+    return out
+
+
+def _groups(sweep: dict, base: dict) -> tuple[Group, ...]:
+    _known_keys("sweep", sweep, ("realizations", "grid", "random", "group"))
+    realizations = _int("sweep.realizations", sweep.get("realizations", 1), 1)
+    grid = _grid("sweep.grid", sweep.get("grid", {}), base)
+    random = _random("sweep.random", sweep.get("random", {}), base)
+    _disjoint("sweep", grid, random)
+    specs = sweep.get("group", [{"name": "all"}])
+    if not isinstance(specs, list) or not specs:
+        raise ConfigError(f"sweep.group = {specs!r}: expected one or more [[sweep.group]] tables")
+    groups = []
+    for i, spec in enumerate(specs):
+        spec = _table(f"sweep.group[{i}]", spec)
+        name = spec.get("name")
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"sweep.group[{i}].name = {name!r}: expected a non-empty string")
+        where = f"sweep.group[{name}]"
+        _known_keys(where, spec, ("name", "realizations", "grid", "random"))
+        if any(g.name == name for g in groups):
+            raise ConfigError(f"{where}: two groups are named {name!r}")
+        own_grid = _grid(f"{where}.grid", spec.get("grid", {}), base)
+        own_random = _random(f"{where}.random", spec.get("random", {}), base)
+        _disjoint(where, own_grid, own_random)
+        groups.append(Group(
+            name=name,
+            realizations=_int(f"{where}.realizations", spec.get("realizations", realizations), 1),
+            grid={**{k: v for k, v in grid.items() if k not in own_random}, **own_grid},
+            random={**{k: v for k, v in random.items() if k not in own_grid}, **own_random}))
+    return tuple(groups)
+
+
+def _disjoint(where: str, grid: dict, random: dict) -> None:
+    both = [k for k in grid if k in random]
+    if both:
+        raise ConfigError(f"{where}: {both[0]} is both a grid and a random factor")
+
+
+def _noise(noise: Any) -> tuple[NoiseLevel, ...]:
+    noise = _table("noise", noise)
+    _known_keys("noise", noise, ("clean", "kinds", "snr_db"))
+    clean = noise.get("clean", True)
+    if not isinstance(clean, bool):
+        raise ConfigError(f"noise.clean = {clean!r}: expected true or false")
+    kinds = noise.get("kinds", ["white"])
+    if not isinstance(kinds, list) or any(k not in NOISE_KINDS for k in kinds) \
+            or len(set(kinds)) != len(kinds):
+        raise ConfigError(f"noise.kinds = {kinds!r}: expected a list of distinct "
+                          + ", ".join(NOISE_KINDS))
+    levels = noise.get("snr_db", [])
+    if not isinstance(levels, list):
+        raise ConfigError(f"noise.snr_db = {levels!r}: expected a list of numbers")
+    snrs = [_number("noise.snr_db", v, *_SNR_RANGE) for v in levels]
+    if len(set(snrs)) != len(snrs):
+        raise ConfigError(f"noise.snr_db = {levels!r}: expected distinct levels")
+    out = ([NoiseLevel("none", math.inf)] if clean else []) + [
+        NoiseLevel(kind, snr) for kind in kinds for snr in snrs]
+    if not out:
+        raise ConfigError("noise: no record per run (set clean = true or give kinds and snr_db)")
+    return tuple(out)
+
+
+def _split(split: Any, group_names: list[str],
+           base: dict) -> tuple[dict[str, float], tuple[Holdout, ...]]:
+    split = _table("split", split)
+    _known_keys("split", split, (*SPLITS, "holdout"))
+    defaults = {"train": 0.7, "val": 0.15, "test": 0.15}
+    fractions = {s: _number(f"split.{s}", split.get(s, defaults[s]), 0.0, 1.0) for s in SPLITS}
+    if not math.isclose(sum(fractions.values()), 1.0, abs_tol=1e-9):
+        raise ConfigError("split: train + val + test = "
+                          f"{sum(fractions.values()):g}: expected 1")
+    holdouts = []
+    specs = split.get("holdout", [])
+    if not isinstance(specs, list):
+        raise ConfigError(f"split.holdout = {specs!r}: expected [[split.holdout]] tables")
+    for i, spec in enumerate(specs):
+        where = f"split.holdout[{i}]"
+        spec = _table(where, spec)
+        _known_keys(where, spec, ("key", "groups", *HOLDOUT_OPS))
+        key = spec.get("key")
+        if not isinstance(key, str):
+            raise ConfigError(f"{where}.key = {key!r}: expected a scenario key such as "
+                              "'operating.hp_speed_hz'")
+        field = _scenario_key(f"{where}.key", key)
+        ops = [op for op in HOLDOUT_OPS if op in spec]
+        if len(ops) != 1:
+            raise ConfigError(f"{where}: expected exactly one of " + ", ".join(HOLDOUT_OPS))
+        op, value = ops[0], spec[ops[0]]
+        if op in ("above", "below"):
+            if field.kind not in (int, float):
+                raise ConfigError(f"{where}.{op}: {key} is not a number; use equals or in")
+            value = _number(f"{where}.{op}", value, -math.inf, math.inf)
+        else:
+            if op == "in" and not isinstance(value, list):
+                raise ConfigError(f"{where}.in = {value!r}: expected a list")
+            for v in value if op == "in" else [value]:
+                _check_scenario_value(f"{where}.{op}", key, v, base)
+        groups = spec.get("groups")
+        if groups is not None and (not isinstance(groups, list)
+                                   or any(g not in group_names for g in groups)):
+            raise ConfigError(f"{where}.groups = {groups!r}: expected a list of group names: "
+                              + ", ".join(group_names))
+        holdouts.append(Holdout(key, op, value, None if groups is None else tuple(groups)))
+    return fractions, tuple(holdouts)
+
+
+def load_sweep(source: str | Path | dict, seed: int | None = None) -> Sweep:
+    """Read and validate a sweep config (a TOML path or an already parsed dict).
+
+    seed replaces the config's ``seed``. Raises ConfigError in one line that names
+    the bad key (and the file).
+    """
+    if isinstance(source, dict):
+        return _parse(source, seed)
+    try:
+        return _parse(read_toml(source), seed)
+    except ConfigError as err:
+        message = str(err)
+        prefix = f"{Path(source).name}: "
+        raise ConfigError(message if str(source) in message else prefix + message) from None
+
+
+def _parse(tree: dict, seed: int | None) -> Sweep:
+    _known_keys("sweep config", tree, _TOP_KEYS)
+    tree = dict(tree)
+    if seed is not None:
+        tree["seed"] = seed
+    seed = tree.setdefault("seed", 0)
+    _int("seed", seed, 0)
+    if not isinstance(tree.get("name", ""), str):
+        raise ConfigError(f"name = {tree['name']!r}: expected a string")
+    base = _flatten(_table("base", tree.get("base", {})))
+    for key in base:
+        _scenario_key("base", key)
+    try:
+        load_config(None, base)
+    except ConfigError as err:
+        raise ConfigError(f"base: {err}") from None
+    groups = _groups(_table("sweep", tree.get("sweep", {})), base)
+    noise = _noise(tree.get("noise", {}))
+    fractions, holdouts = _split(tree.get("split", {}), [g.name for g in groups], base)
+    output = _table("output", tree.get("output", {}))
+    _known_keys("output", output, ("max_shard_mb",))
+    max_shard_mb = _number("output.max_shard_mb", output.get("max_shard_mb", 64.0), 1e-3, 1e5)
+    return Sweep(seed=seed, base=base, groups=groups, noise=noise, fractions=fractions,
+                 holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree)
+
+
+def _noise_seed(seed: int, index: int, level: int) -> int:
+    state = np.random.SeedSequence(seed, spawn_key=(1, index, level)).generate_state(1, np.uint64)
+    return int(state[0] >> np.uint64(1))
+
+
+def _run_id(overrides: dict) -> str:
+    """16 hex digits of the SHA-256 of the scenario (its overrides, canonical JSON)."""
+    return hashlib.sha256(json.dumps(overrides, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _scenario(sweep: Sweep, group: Group, point: dict, index: int) -> tuple[dict, dict]:
+    """The overrides and validated config of run ``index`` (raises ConfigError naming it)."""
+    rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(0, index)))
+    overrides = {**sweep.base, **point, **{k: f.draw(rng) for k, f in group.random.items()}}
+    try:
+        cfg = load_config(None, overrides)
+        fault = cfg["fault"]
+        if fault["type"] != "none":
+            bearing = build_model(cfg).bearings[BEARING_LOCATIONS.index(fault["location"])]
+            problem = check_width(fault["type"], bearing, fault["width_mm"] * 1e-3)
+            if problem:
+                raise ConfigError(f"fault.width_mm = {fault['width_mm']!r}: {problem}")
+    except ConfigError as err:
+        raise ConfigError(f"sweep.group[{group.name}], run {index}: {err}") from None
+    return {k: get_dotted(cfg, k) for k in overrides}, cfg
+
+
+def plan_runs(sweep: Sweep) -> list[Run]:
+    """Every run of the sweep, validated, with its run_id, split and noise seeds."""
+    swept = list(dict.fromkeys(itertools.chain(
+        sweep.base, *(list(g.grid) + list(g.random) for g in sweep.groups))))
+    drafts = []
+    for group in sweep.groups:
+        keys = list(group.grid)
+        for values in itertools.product(*(group.grid[k] for k in keys)):
+            for realization in range(group.realizations):
+                index = len(drafts)
+                overrides, cfg = _scenario(sweep, group, dict(zip(keys, values)), index)
+                drafts.append((group.name, realization, overrides, cfg))
+    splits = assign_splits(sweep, [(name, cfg) for name, _, _, cfg in drafts])
+    runs, seen = [], {}
+    for index, ((name, realization, overrides, cfg), split) in enumerate(zip(drafts, splits)):
+        run_id = _run_id(overrides)
+        if run_id in seen:
+            raise ConfigError(f"sweep.group[{name}]: runs {seen[run_id]} and {index} are the same "
+                              "scenario; add a random factor or set realizations = 1")
+        seen[run_id] = index
+        sim = cfg["simulation"]
+        runs.append(Run(
+            index=index, run_id=run_id, group=name, realization=realization,
+            overrides=overrides, split=split,
+            noise_seeds=tuple(0 if level.kind == "none" else _noise_seed(sweep.seed, index, k)
+                              for k, level in enumerate(sweep.noise)),
+            n_samples=round(sim["duration_s"] * sim["fs_hz"]),
+            params={k: get_dotted(cfg, k) for k in swept}))
+    return runs
+
+
+def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]]) -> list[str]:
+    """Split of each (group name, validated config): held-out runs go to test, the
+    others of each group are shuffled (seeded) and cut by the fractions."""
+    out = ["test"] * len(runs)
+    for g, group in enumerate(sweep.groups):
+        free = [i for i, (name, cfg) in enumerate(runs) if name == group.name
+                and not any(h.matches(name, cfg) for h in sweep.holdouts)]
+        rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(2, g)))
+        order = [free[i] for i in rng.permutation(len(free))]
+        n_train = round(sweep.fractions["train"] * len(free))
+        n_val = min(round(sweep.fractions["val"] * len(free)), len(free) - n_train)
+        for rank, i in enumerate(order):
+            out[i] = "train" if rank < n_train else "val" if rank < n_train + n_val else "test"
+    return out
+
+
+def runs_per_shard(sweep: Sweep, runs: list[Run], n_channels: int) -> int:
+    """How many runs a shard holds so that its raw float32 signals stay under max_shard_mb."""
+    per_run = max(r.n_samples for r in runs) * n_channels * 4 * len(sweep.noise)
+    return max(1, int(sweep.max_shard_mb * 1e6 // per_run))

@@ -1,0 +1,219 @@
+"""Hand-crafted features of windows and the scikit-learn baselines built on them.
+
+The transformers take either an array of windows, (n, c, length) or (n, length),
+or a DataFrame from :func:`window_frame`: one row per window, its samples in the
+``window`` column next to its metadata. :class:`EnvelopeOrderFeatures` needs the
+DataFrame, because it reads each window's own ``fs`` and shaft speed
+(``order_reference_hz``) and the bearing's characteristic orders (``*_order``):
+orders carry across speeds, Hz do not.
+"""
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.ensemble import RandomForestClassifier
+from sklearn.linear_model import LogisticRegression
+from sklearn.pipeline import FeatureUnion, Pipeline
+from sklearn.preprocessing import StandardScaler
+
+TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak", "skewness", "kurtosis",
+                 "crest_factor", "shape_factor", "impulse_factor", "clearance_factor")
+FAULT_ORDERS = ("bpfi", "bpfo", "bsf", "ftf")
+ORDER_COLUMNS = ("fs", "order_reference_hz") + tuple(f"{name}_order" for name in FAULT_ORDERS)
+PIPELINES = ("rf", "linear")
+FEATURE_SETS = ("time", "envelope")
+
+
+def window_frame(X: np.ndarray, meta: pd.DataFrame) -> pd.DataFrame:
+    """meta (one row per window) with the windows X (n, c, length) in a ``window`` column."""
+    X = np.asarray(X)
+    if X.ndim != 3 or len(X) != len(meta):
+        raise ValueError(f"windows {X.shape} and meta ({len(meta)} rows): expected (n, c, length) "
+                         "and n rows")
+    frame = meta.reset_index(drop=True).copy()
+    frame["window"] = list(X)
+    return frame
+
+
+def _windows(X) -> np.ndarray:
+    """(n, c, length) float64 windows from an array or a window_frame."""
+    if isinstance(X, pd.DataFrame):
+        if "window" not in X:
+            raise ValueError("DataFrame input: expected a 'window' column (see window_frame)")
+        X = np.stack(X["window"].to_numpy()) if len(X) else np.zeros((0, 1, 0))
+    X = np.asarray(X, dtype=np.float64)
+    if X.ndim == 2:
+        X = X[:, None, :]
+    if X.ndim != 3 or X.shape[-1] < 2:
+        raise ValueError(f"windows of shape {X.shape}: expected (n, c, length) or (n, length), "
+                         "length >= 2")
+    return X
+
+
+def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """num / den, 0 where den is 0 (a constant window)."""
+    return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+
+
+def time_features(X) -> np.ndarray:
+    """(n, c, length) windows -> (n, c, len(TIME_FEATURES)) statistics, in TIME_FEATURES order.
+
+    kurtosis is Pearson's (3 for Gaussian noise, 1.5 for a sine); crest = peak / rms,
+    shape = rms / mean|x|, impulse = peak / mean|x|, clearance = peak / mean(sqrt|x|)^2,
+    with peak = max|x|. The ratios read 0 for a constant-zero window.
+    """
+    x = _windows(X)
+    a = np.abs(x)
+    rms = np.sqrt(np.mean(x ** 2, axis=-1))
+    centred = x - x.mean(axis=-1, keepdims=True)
+    var = np.mean(centred ** 2, axis=-1)
+    std = np.sqrt(var)
+    mean_abs = a.mean(axis=-1)
+    peak = a.max(axis=-1)
+    feats = {
+        "rms": rms,
+        "std": std,
+        "mean_abs": mean_abs,
+        "peak_to_peak": x.max(axis=-1) - x.min(axis=-1),
+        "skewness": _ratio(np.mean(centred ** 3, axis=-1), std ** 3),
+        "kurtosis": _ratio(np.mean(centred ** 4, axis=-1), var ** 2),
+        "crest_factor": _ratio(peak, rms),
+        "shape_factor": _ratio(rms, mean_abs),
+        "impulse_factor": _ratio(peak, mean_abs),
+        "clearance_factor": _ratio(peak, np.mean(np.sqrt(a), axis=-1) ** 2),
+    }
+    return np.stack([feats[name] for name in TIME_FEATURES], axis=-1)
+
+
+class TimeFeatures(TransformerMixin, BaseEstimator):
+    """Time-domain statistics (TIME_FEATURES) of every channel: (n, c * 10) out."""
+
+    def fit(self, X, y=None):
+        self.n_channels_ = _windows(X).shape[1]
+        return self
+
+    def transform(self, X) -> np.ndarray:
+        feats = time_features(X)
+        if feats.shape[1] != self.n_channels_:
+            raise ValueError(f"windows with {feats.shape[1]} channels: fitted on {self.n_channels_}")
+        return feats.reshape(len(feats), -1)
+
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
+        return np.array([f"ch{c}_{name}" for c in range(self.n_channels_) for name in TIME_FEATURES])
+
+
+def _default_envelope_function() -> Callable:
+    try:
+        from .envelope import envelope_order_features
+    except ImportError as exc:
+        raise ImportError(f"EnvelopeOrderFeatures needs diagnostics.envelope: {exc}") from None
+    return envelope_order_features
+
+
+class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
+    """Squared-envelope-spectrum amplitudes at the orders of the shaft speed where
+    bearing faults show: 1x shaft, BPFI, BPFO, BSF and FTF, each with harmonics
+    1..``harmonics``, and BPFI +- 1x shaft (the inner-race sidebands) if ``sidebands``.
+
+    Input: a :func:`window_frame` DataFrame with the columns ``window``, ``fs`` (Hz),
+    ``order_reference_hz`` (shaft speed, Hz) and ``bpfi_order``, ``bpfo_order``,
+    ``bsf_order``, ``ftf_order``. Output: (n, c * n_orders), log10 of the amplitudes
+    (floored at 1e-6) if ``log``. func: ``f(x (length,), fs, shaft_hz, orders) ->
+    (n_orders,)``; None uses :func:`diagnostics.envelope.envelope_order_features`.
+    Orders above the window's Nyquist rate are left out of the lookup and read 0
+    (the floor, under ``log``).
+    """
+
+    def __init__(self, harmonics: int = 3, sidebands: bool = True, log: bool = True,
+                 func: Callable | None = None):
+        self.harmonics = harmonics
+        self.sidebands = sidebands
+        self.log = log
+        self.func = func
+
+    def _order_terms(self) -> list[tuple[str, str, int, int]]:
+        """(feature name, base order, multiplier, offset): order = multiplier * base + offset."""
+        terms = [(f"{base}_{k}x", base, k, 0) for base in ("shaft", *FAULT_ORDERS)
+                 for k in range(1, self.harmonics + 1)]
+        if self.sidebands:
+            terms += [("bpfi_minus_shaft", "bpfi", 1, -1), ("bpfi_plus_shaft", "bpfi", 1, 1)]
+        return terms
+
+    def _orders(self, frame: pd.DataFrame) -> np.ndarray:
+        """(n, n_orders) orders of every window."""
+        ones = np.ones(len(frame))
+        base = {"shaft": ones, **{name: frame[f"{name}_order"].to_numpy(dtype=float)
+                                  for name in FAULT_ORDERS}}
+        return np.stack([k * base[name] + offset for _, name, k, offset in self._order_terms()],
+                        axis=-1)
+
+    def _check(self, X) -> pd.DataFrame:
+        if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, (int, np.integer)) \
+                or self.harmonics < 1:
+            raise ValueError(f"harmonics = {self.harmonics!r}: expected an integer >= 1")
+        if not isinstance(X, pd.DataFrame):
+            raise ValueError("EnvelopeOrderFeatures: expected a DataFrame from window_frame "
+                             "(windows with fs, order_reference_hz and *_order columns)")
+        missing = [c for c in ("window", *ORDER_COLUMNS) if c not in X]
+        if missing:
+            raise ValueError("EnvelopeOrderFeatures: missing column(s) " + ", ".join(missing))
+        return X
+
+    def fit(self, X, y=None):
+        self.n_channels_ = _windows(self._check(X)).shape[1]
+        return self
+
+    def transform(self, X) -> np.ndarray:
+        frame = self._check(X)
+        windows = _windows(frame)
+        if windows.shape[1] != self.n_channels_:
+            raise ValueError(f"windows with {windows.shape[1]} channels: fitted on "
+                             f"{self.n_channels_}")
+        func = self.func or _default_envelope_function()
+        fs = frame["fs"].to_numpy(dtype=float)
+        shaft = frame["order_reference_hz"].to_numpy(dtype=float)
+        orders = self._orders(frame)
+        out = np.zeros((len(windows), self.n_channels_, orders.shape[1]))
+        for i, window in enumerate(windows):
+            # the lookup reaches order * (1 + tolerance): keep a 5 % margin below Nyquist
+            usable = (orders[i] > 0) & (orders[i] * shaft[i] * 1.05 < fs[i] / 2)
+            if usable.any():
+                for c, x in enumerate(window):
+                    out[i, c, usable] = func(x, fs[i], shaft[i], orders[i, usable])
+        if self.log:
+            out = np.log10(np.maximum(out, 1e-6))
+        return out.reshape(len(out), -1)
+
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
+        return np.array([f"ch{c}_env_{name}" for c in range(self.n_channels_)
+                         for name, _, _, _ in self._order_terms()])
+
+
+def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed: int = 0,
+                  envelope_func: Callable | None = None) -> Pipeline:
+    """A feature baseline: the chosen feature sets side by side, then a classifier.
+
+    kind: ``rf`` (RandomForestClassifier, 300 trees, all cores; trees need no
+    scaling) or ``linear`` (StandardScaler + multinomial LogisticRegression).
+    features: ``time`` (:class:`TimeFeatures`) and/or ``envelope``
+    (:class:`EnvelopeOrderFeatures`, which needs window_frame input); seed fixes
+    the classifier's randomness. envelope_func: passed to EnvelopeOrderFeatures.
+    """
+    if kind not in PIPELINES:
+        raise ValueError(f"pipeline {kind!r}: expected one of " + ", ".join(PIPELINES))
+    features = tuple(features)
+    if not features or any(f not in FEATURE_SETS for f in features) or len(set(features)) != len(features):
+        raise ValueError(f"features = {list(features)!r}: expected distinct names among "
+                         + ", ".join(FEATURE_SETS))
+    makers = {"time": TimeFeatures, "envelope": lambda: EnvelopeOrderFeatures(func=envelope_func)}
+    steps = [("features", FeatureUnion([(name, makers[name]()) for name in features]))]
+    if kind == "rf":
+        steps.append(("classifier", RandomForestClassifier(n_estimators=300, n_jobs=-1,
+                                                           random_state=seed)))
+    else:
+        steps += [("scaler", StandardScaler()),
+                  ("classifier", LogisticRegression(max_iter=2000, random_state=seed))]
+    return Pipeline(steps)

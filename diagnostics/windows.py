@@ -1,0 +1,403 @@
+"""Windows cut from the records of a dataset at read time.
+
+A dataset root holds ``records/part-NNNNN.parquet`` shards; one row is one record
+(a simulation run at one noise level, or one measured file) with a full-length
+float32 list column per channel (the columns named ``acc_*``). Windows are cut
+inside one record, so the windows of one run never land in two splits.
+
+Two readers share one code path: :class:`WindowDataset` streams windows for torch
+without loading the dataset, :func:`load_windows` returns the windows of a split as
+numpy arrays (held in memory: meant for small datasets and for evaluation).
+A record's index is its position among the selected records, in shard order
+(files sorted by name, then row groups, then rows); :func:`record_table` lists
+the records in that order.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Sequence
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as ds
+from scipy.signal import resample_poly
+import torch
+from torch.utils.data import IterableDataset, get_worker_info
+
+from datagen.dataset import CHANNEL_PREFIX, FAULT_TYPE_NAMES, DatasetError
+
+CLASSES = tuple(FAULT_TYPE_NAMES.values())   # normal, inner, outer, rolling_element
+SPLITS = ("train", "val", "test")
+NORMALIZATIONS = ("none", "window", "record")
+CHANNEL_PREFERENCE = ("acc_bR1_y", "acc_bR1_x", "acc_bL1_y", "acc_bL1_x", "acc_c_y", "acc_c_x",
+                      "acc_DE", "acc_FE", "acc_BA")
+REQUIRED_COLUMNS = ("record_id", "split", "fault_type", "fs")
+MAX_RESAMPLE_DENOMINATOR = 10_000
+_TINY = 1e-30
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    """How windows are cut from a record.
+
+    channels: channel column names (None: the first of CHANNEL_PREFERENCE that the
+    dataset has); length, overlap: window length and overlap of consecutive windows,
+    in samples (0 <= overlap < length); normalization: ``none``, ``window`` (z-score
+    of each window and channel) or ``record`` (standardize each channel of a whole
+    record); target_fs: resample each record to this rate in Hz first (None: keep
+    each record's own fs).
+    """
+
+    channels: tuple[str, ...] | None = None
+    length: int = 2048
+    overlap: int = 0
+    normalization: str = "none"
+    target_fs: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.channels is not None:
+            channels = (self.channels,) if isinstance(self.channels, str) else tuple(self.channels)
+            if not channels or len(set(channels)) != len(channels):
+                raise DatasetError(f"channels = {list(channels)!r}: expected distinct channel names")
+            for name in channels:
+                if not isinstance(name, str) or not name.startswith(CHANNEL_PREFIX):
+                    raise DatasetError(f"channel {name!r}: channel names start with {CHANNEL_PREFIX!r}")
+            object.__setattr__(self, "channels", channels)
+        if isinstance(self.length, bool) or not isinstance(self.length, (int, np.integer)) \
+                or self.length < 2:
+            raise DatasetError(f"length = {self.length!r}: expected an integer >= 2 (samples)")
+        if isinstance(self.overlap, bool) or not isinstance(self.overlap, (int, np.integer)) \
+                or not 0 <= self.overlap < self.length:
+            raise DatasetError(f"overlap = {self.overlap!r}: expected an integer in "
+                               f"[0, {self.length - 1}] (samples)")
+        if self.normalization not in NORMALIZATIONS:
+            raise DatasetError(f"normalization = {self.normalization!r}: expected one of "
+                               + ", ".join(NORMALIZATIONS))
+        if self.target_fs is not None and not (np.isfinite(self.target_fs) and self.target_fs > 0):
+            raise DatasetError(f"target_fs = {self.target_fs!r}: expected a positive rate in Hz")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields (channels as a list)."""
+        out = asdict(self)
+        out["channels"] = None if self.channels is None else list(self.channels)
+        return out
+
+
+def encode_labels(fault_types: Iterable[str]) -> np.ndarray:
+    """fault_type strings -> (n,) int64 indices into CLASSES; DatasetError for another name."""
+    index = {name: i for i, name in enumerate(CLASSES)}
+    out = []
+    for name in fault_types:
+        if name not in index:
+            raise DatasetError(f"fault_type {name!r}: expected one of " + ", ".join(CLASSES))
+        out.append(index[name])
+    return np.asarray(out, dtype=np.int64)
+
+
+def resample(signal: np.ndarray, fs: float, target_fs: float) -> np.ndarray:
+    """Resample (..., n) samples at ``fs`` Hz to ``target_fs`` Hz along the last axis
+    (polyphase, scipy.signal.resample_poly); the length becomes ceil(n * up / down)."""
+    if fs == target_fs:
+        return signal
+    ratio = target_fs / fs
+    frac = Fraction(ratio).limit_denominator(MAX_RESAMPLE_DENOMINATOR)
+    if abs(float(frac) - ratio) > 1e-9 * ratio:
+        raise DatasetError(f"cannot resample {fs:g} Hz to {target_fs:g} Hz: the ratio is not a "
+                           f"fraction with a denominator <= {MAX_RESAMPLE_DENOMINATOR}")
+    return resample_poly(signal, frac.numerator, frac.denominator, axis=-1)
+
+
+def _standardize(x: np.ndarray) -> np.ndarray:
+    """z-score along the last axis; a constant stays at zero."""
+    std = x.std(axis=-1, keepdims=True)
+    return (x - x.mean(axis=-1, keepdims=True)) / np.where(std > _TINY, std, 1.0)
+
+
+def window_starts(n_samples: int, length: int, overlap: int = 0) -> np.ndarray:
+    """First sample of every whole window of ``length`` with ``overlap`` in n_samples."""
+    if n_samples < length:
+        return np.zeros(0, dtype=np.int64)
+    return np.arange(0, n_samples - length + 1, length - overlap, dtype=np.int64)
+
+
+def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec
+                   ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Cut one record into windows.
+
+    signal: (c, n) samples at fs Hz. Returns windows (k, c, length) float32, their
+    first samples (k,) in the (resampled) record, and the windows' fs in Hz.
+    A record shorter than one window gives k = 0.
+    """
+    x = np.asarray(signal, dtype=np.float64)
+    out_fs = float(fs)
+    if spec.target_fs is not None:
+        x = resample(x, fs, spec.target_fs)
+        out_fs = float(spec.target_fs)
+    if spec.normalization == "record":
+        x = _standardize(x)
+    starts = window_starts(x.shape[-1], spec.length, spec.overlap)
+    if len(starts) == 0:
+        return np.zeros((0, x.shape[0], spec.length), dtype=np.float32), starts, out_fs
+    windows = np.lib.stride_tricks.sliding_window_view(x, spec.length, axis=-1)
+    windows = windows[:, starts].transpose(1, 0, 2)
+    if spec.normalization == "window":
+        windows = _standardize(windows)
+    return np.ascontiguousarray(windows, dtype=np.float32), starts, out_fs
+
+
+def shard_paths(root: str | Path) -> list[Path]:
+    """The record shards ``<root>/records/*.parquet``, sorted by name."""
+    folder = Path(root) / "records"
+    if not folder.is_dir():
+        raise DatasetError(f"{root}: not a dataset (no records/ folder)")
+    paths = sorted(folder.glob("*.parquet"))
+    if not paths:
+        raise DatasetError(f"{folder}: no .parquet shards")
+    return paths
+
+
+def _one_line(exc: Exception) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _split_names(split: str | Sequence[str] | None) -> tuple[str, ...] | None:
+    if split is None:
+        return None
+    names = (split,) if isinstance(split, str) else tuple(split)
+    for name in names:
+        if name not in SPLITS:
+            raise DatasetError(f"split {name!r}: expected one of " + ", ".join(SPLITS))
+    return names
+
+
+class _Records:
+    """The selected records of a dataset, as row-group units with their first record index."""
+
+    def __init__(self, root: str | Path, split: str | Sequence[str] | None):
+        self.root = Path(root)
+        self.splits = _split_names(split)
+        paths = shard_paths(root)
+        self.filter = None if self.splits is None else ds.field("split").isin(list(self.splits))
+        self.units: list[tuple[ds.Fragment, int]] = []
+        total = 0
+        for path in paths:
+            try:
+                dataset = ds.dataset(str(path), format="parquet")
+                if path == paths[0]:
+                    self.schema = dataset.schema
+                    self._check_schema(path)
+                for fragment in next(iter(dataset.get_fragments())).split_by_row_group():
+                    count = fragment.count_rows(filter=self.filter)
+                    if count:
+                        self.units.append((fragment, total))
+                        total += count
+            except (pa.ArrowException, OSError) as exc:
+                raise DatasetError(f"{path}: cannot read the shard: {_one_line(exc)}") from None
+        self.n_records = total
+        if total == 0:
+            what = "records" if self.splits is None else f"records in split {'/'.join(self.splits)}"
+            raise DatasetError(f"{root}: no {what}")
+
+    def _check_schema(self, path: Path) -> None:
+        missing = [c for c in REQUIRED_COLUMNS if c not in self.schema.names]
+        if missing:
+            raise DatasetError(f"{path}: missing column(s) " + ", ".join(missing))
+        if not self.channel_names:
+            raise DatasetError(f"{path}: no channel columns (named {CHANNEL_PREFIX}*)")
+
+    @property
+    def channel_names(self) -> list[str]:
+        return [n for n in self.schema.names if n.startswith(CHANNEL_PREFIX)]
+
+    @property
+    def scalar_names(self) -> list[str]:
+        return [n for n in self.schema.names if not n.startswith(CHANNEL_PREFIX)]
+
+    def resolve_channels(self, channels: Sequence[str] | None) -> tuple[str, ...]:
+        """The given channels, checked against the schema, or the default one."""
+        available = self.channel_names
+        if channels is None:
+            preferred = [c for c in CHANNEL_PREFERENCE if c in available]
+            return (preferred[0] if preferred else available[0],)
+        for name in channels:
+            if name not in available:
+                raise DatasetError(f"channel {name!r} is not in {self.root}; available: "
+                                   + ", ".join(available))
+        return tuple(channels)
+
+    def batches(self, unit: int, columns: list[str], batch_size: int) -> Iterator[pa.RecordBatch]:
+        fragment = self.units[unit][0]
+        scanner = ds.Scanner.from_fragment(fragment, schema=self.schema, columns=columns,
+                                           filter=self.filter, batch_size=batch_size)
+        try:
+            yield from scanner.to_batches()
+        except (pa.ArrowException, OSError) as exc:
+            raise DatasetError(f"{fragment.path}: cannot read the shard: {_one_line(exc)}") from None
+
+
+def _signals(batch: pa.RecordBatch, channels: Sequence[str]) -> list[np.ndarray]:
+    """The (c, n) float32 signal of every row of a batch."""
+    per_channel = []
+    for name in channels:
+        column = batch.column(name)
+        if column.null_count:
+            raise DatasetError(f"channel {name!r} has a null signal")
+        flat = column.flatten().to_numpy(zero_copy_only=False)
+        lengths = pc.list_value_length(column).to_numpy(zero_copy_only=False)
+        per_channel.append(np.split(flat, np.cumsum(lengths)[:-1]))
+    out = []
+    for row in range(batch.num_rows):
+        lengths = {len(per_channel[c][row]) for c in range(len(channels))}
+        if len(lengths) != 1:
+            raise DatasetError(f"record {batch.column('record_id')[row].as_py()!r}: channels "
+                               "of different lengths")
+        out.append(np.stack([per_channel[c][row] for c in range(len(channels))]))
+    return out
+
+
+@dataclass
+class _RecordWindows:
+    index: int
+    label: int
+    windows: np.ndarray
+    starts: np.ndarray
+    fs: float
+    meta: dict[str, Any]
+
+
+def _iter_windows(records: _Records, spec: WindowSpec, channels: tuple[str, ...],
+                  scalars: list[str], units: Iterable[int], keep: Callable[[int], bool],
+                  batch_size: int) -> Iterator[_RecordWindows]:
+    """The windows of every kept record of the given units, in order."""
+    columns = list(dict.fromkeys([*REQUIRED_COLUMNS, *scalars, *channels]))
+    for unit in units:
+        index = records.units[unit][1]
+        for batch in records.batches(unit, columns, batch_size):
+            meta = batch.select([c for c in columns if c not in channels]).to_pylist()
+            labels = encode_labels(row["fault_type"] for row in meta)
+            for row, signal in enumerate(_signals(batch, channels)):
+                if keep(index):
+                    windows, starts, fs = record_windows(signal, meta[row]["fs"], spec)
+                    yield _RecordWindows(index, int(labels[row]), windows, starts, fs, meta[row])
+                index += 1
+
+
+def _shuffled(items: Iterator, buffer_size: int, rng: np.random.Generator) -> Iterator:
+    """Items in a random order, drawn from a buffer of at most buffer_size."""
+    buffer = []
+    for item in items:
+        if len(buffer) < buffer_size:
+            buffer.append(item)
+            continue
+        j = int(rng.integers(buffer_size))
+        yield buffer[j]
+        buffer[j] = item
+    rng.shuffle(buffer)
+    yield from buffer
+
+
+class WindowDataset(IterableDataset):
+    """Streams (window (c, length) float32 tensor, label int64 tensor, record index int64
+    tensor) from the shards of ``root``, reading ``records_per_batch`` records at a time.
+
+    split: a split name, a list of names, or None for every record. The other
+    window options are those of :class:`WindowSpec`. shuffle: row groups in a random
+    order and windows through a buffer of ``buffer_size``, seeded by ``seed`` and the
+    epoch (:meth:`set_epoch`). Under a DataLoader with num_workers > 0 each worker
+    reads its own row groups (or, with fewer row groups than workers, its own records).
+    """
+
+    def __init__(self, root: str | Path, split: str | Sequence[str] | None,
+                 channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
+                 normalization: str = "none", target_fs: float | None = None,
+                 shuffle: bool = False, buffer_size: int = 4096, seed: int = 0,
+                 records_per_batch: int = 16):
+        super().__init__()
+        if buffer_size < 1 or records_per_batch < 1:
+            raise DatasetError(f"buffer_size = {buffer_size!r}, records_per_batch = "
+                               f"{records_per_batch!r}: expected integers >= 1")
+        self.records = _Records(root, split)
+        self.channels = self.records.resolve_channels(
+            None if channels is None else WindowSpec(channels=channels).channels)
+        self.spec = WindowSpec(self.channels, length, overlap, normalization, target_fs)
+        self.shuffle, self.buffer_size, self.seed = shuffle, buffer_size, seed
+        self.records_per_batch = records_per_batch
+        self.epoch = 0
+
+    @property
+    def n_records(self) -> int:
+        return self.records.n_records
+
+    def set_epoch(self, epoch: int) -> None:
+        """Reseed the shuffling for this epoch (call before iterating)."""
+        self.epoch = int(epoch)
+
+    def __iter__(self) -> Iterator[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+        info = get_worker_info()
+        worker, n_workers = (info.id, info.num_workers) if info is not None else (0, 1)
+        units = list(range(len(self.records.units)))
+        if self.shuffle:
+            np.random.default_rng([self.seed, self.epoch]).shuffle(units)
+        if len(units) >= n_workers:
+            units, keep = units[worker::n_workers], (lambda index: True)
+        else:
+            keep = (lambda index: index % n_workers == worker)
+        items = self._items(_iter_windows(self.records, self.spec, self.channels, [], units,
+                                          keep, self.records_per_batch))
+        if self.shuffle:
+            items = _shuffled(items, self.buffer_size,
+                              np.random.default_rng([self.seed, self.epoch, worker]))
+        return items
+
+    @staticmethod
+    def _items(records: Iterator[_RecordWindows]):
+        for rec in records:
+            label, index = torch.tensor(rec.label), torch.tensor(rec.index)
+            for window in rec.windows:
+                yield torch.from_numpy(window), label, index
+
+
+def load_windows(root: str | Path, split: str | Sequence[str] | None,
+                 channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
+                 normalization: str = "none", target_fs: float | None = None,
+                 records_per_batch: int = 16) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
+    """Every window of a split, in record order, held in memory.
+
+    Returns X (n, c, length) float32, y (n,) int64 indices into CLASSES, and meta: a
+    DataFrame with one row per window holding every scalar column of its record
+    (record_id, run_id, snr_db, speeds, fault fields, *_order, ...) plus
+    record_index, window_start (first sample, in the resampled record) and fs (the
+    window's rate in Hz; source_fs is the record's own). Same options as
+    :class:`WindowDataset`; the windows are the ones it yields unshuffled.
+    """
+    records = _Records(root, split)
+    chosen = records.resolve_channels(None if channels is None else
+                                      WindowSpec(channels=channels).channels)
+    spec = WindowSpec(chosen, length, overlap, normalization, target_fs)
+    blocks, labels, rows = [], [], []
+    for rec in _iter_windows(records, spec, chosen, records.scalar_names,
+                             range(len(records.units)), lambda index: True, records_per_batch):
+        k = len(rec.windows)
+        blocks.append(rec.windows)
+        labels.append(np.full(k, rec.label, dtype=np.int64))
+        base = {**rec.meta, "record_index": rec.index, "source_fs": rec.meta["fs"], "fs": rec.fs}
+        rows.extend({**base, "window_start": int(s)} for s in rec.starts)
+    if not rows:
+        raise DatasetError(f"{root}: no record of the split is at least {length} samples long")
+    return np.concatenate(blocks), np.concatenate(labels), pd.DataFrame(rows)
+
+
+def record_table(root: str | Path, split: str | Sequence[str] | None = None) -> pd.DataFrame:
+    """The scalar columns of the selected records, one row per record index."""
+    records = _Records(root, split)
+    columns = records.scalar_names
+    batches = [batch for unit in range(len(records.units))
+               for batch in records.batches(unit, columns, 1 << 16)]
+    frame = pa.Table.from_batches(batches).to_pandas()
+    frame.insert(0, "record_index", np.arange(len(frame)))
+    return frame

@@ -1,0 +1,67 @@
+"""`datagen simulate`: one record out, frequencies printed, bad input in one line."""
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from datagen.cli import main
+
+CHANNELS = ["acc_bR1_x", "acc_bR1_y", "acc_bL1_x", "acc_bL1_y", "acc_c_x", "acc_c_y"]
+
+
+def test_simulate_writes_one_record_and_a_plot(tmp_path, capsys):
+    out, png = tmp_path / "run.parquet", tmp_path / "run.png"
+    code = main(["simulate", "--out", str(out), "--plot", str(png),
+                 "--set", "simulation.duration_s=0.25", "--set", "fault.width_mm=0.4"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "BPFI" in printed and "147.462" in printed and "4.9154" in printed and str(out) in printed
+    df = pd.read_parquet(out)
+    assert len(df) == 1
+    row = df.iloc[0]
+    assert row["fault_type"] == "inner" and row["fault_width_mm"] == 0.4
+    assert row["fs"] == 25600.0 and row["n_samples"] == 6400
+    assert row["bpfi_hz"] == pytest.approx(147.4615, abs=1e-3)
+    assert row["bpfi_order"] == pytest.approx(4.9154, abs=1e-4)
+    assert row["hp_speed_rpm"] == 1800.0 and row["lp_speed_hz"] == 20.0
+    schema = pq.read_schema(out)
+    for name in CHANNELS:
+        assert schema.field(name).metadata[b"unit"] == b"m/s^2"
+        assert len(row[name]) == 6400 and np.isfinite(row[name]).all()
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--set", "fault.type=crack"], "fault.type = 'crack'"),
+    (["--set", "operating.hp_speed_hz=9999"], "operating.hp_speed_hz = 9999"),
+    (["--set", "nosuch.key=1"], "unknown section [nosuch]"),
+    (["--config", "/nonexistent/x.toml"], "config file not found"),
+    (["--set", "fault.width_mm=15"], "fault.width_mm = 15.0"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
+    out = tmp_path / "never.parquet"
+    assert main(["simulate", "--out", str(out), *args]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0]
+    assert not out.exists()
+
+
+def test_bad_input_from_the_shell_has_no_traceback(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "datagen.cli", "simulate", "--out",
+                           str(tmp_path / "x.parquet"), "--set", "fault.location=middle"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("datagen: error: fault.location = 'middle'")
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_diverging_run_exits_1_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "never.parquet"
+    assert main(["simulate", "--out", str(out), "--set", "simulation.fs_hz=1000",
+                 "--set", "simulation.settle_s=0"]) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()

@@ -1,0 +1,183 @@
+"""The dataset layout: writer, readers (pandas, pyarrow.dataset), verify, info."""
+import argparse
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as ds
+import pytest
+
+from datagen import cli_dataset
+from datagen.dataset import (METADATA_NAMES, DatasetError, channel_names, check_output_dir,
+                             describe, open_dataset, read_records, read_runs, record_schema,
+                             records_table, verify, write_records)
+
+
+def measured_record(run, split, fault="inner", fs=12000.0, n=600, snr=math.inf, kind="none",
+                    seed=0):
+    """A record as a measured-data importer would give it (CWRU-like channels)."""
+    rng = np.random.default_rng(abs(hash((run, snr))) % 2 ** 32)
+    record = {name: 0.0 for name in METADATA_NAMES}
+    record.update(record_id=f"{run}-{kind}{snr}", run_id=run, split=split, fault_type=fault,
+                  fault_location="drive_end", bearing_model="6205-2RS", fs=fs, n_samples=n,
+                  snr_db=snr, noise_kind=kind, noise_seed=seed, hp_speed_hz=29.9,
+                  fault_width_mm=0.1778 if fault != "normal" else 0.0)
+    record.update({ch: rng.standard_normal(n) for ch in ("acc_DE", "acc_FE", "acc_BA")})
+    return record
+
+
+@pytest.fixture(scope="module")
+def measured(tmp_path_factory):
+    records = []
+    for i, (split, fault) in enumerate([("train", "inner"), ("train", "normal"),
+                                        ("val", "outer"), ("test", "rolling_element")]):
+        records.append(measured_record(f"run{i}", split, fault, n=600 + 100 * i))
+        records.append(measured_record(f"run{i}", split, fault, n=600 + 100 * i, snr=0.0,
+                                       kind="white", seed=99 + i))
+    root = tmp_path_factory.mktemp("measured") / "ds"
+    write_records(root, records, {"source": "test importer"}, max_shard_mb=0.03)
+    return root, records
+
+
+def test_write_records_gives_the_layout_with_a_manifest(measured):
+    root, records = measured
+    manifest = json.loads((root / "manifest.json").read_text())
+    assert manifest["schema_version"] == 1 and manifest["config"] == {"source": "test importer"}
+    assert manifest["counts"]["records"] == 8 and manifest["counts"]["runs"] == 4
+    assert manifest["counts"]["shards"] == len(manifest["shards"]) > 1
+    assert sum(s["rows"] for s in manifest["shards"]) == 8
+    assert all((root / s["path"]).is_file() for s in manifest["shards"])
+    assert manifest["channels"] == ["acc_DE", "acc_FE", "acc_BA"]
+    assert channel_names(root) == ["acc_DE", "acc_FE", "acc_BA"]
+    assert len(read_runs(root)) == 4 and read_runs(root)["run_id"].is_unique
+
+
+def test_read_records_gives_metadata_and_signals_back(measured):
+    root, records = measured
+    meta = read_records(root)
+    assert list(meta.columns) == list(METADATA_NAMES)
+    assert sorted(meta["record_id"]) == sorted(r["record_id"] for r in records)
+    train = read_records(root, split="train", columns=["record_id", "acc_DE", "n_samples"])
+    assert set(train["record_id"]) == {r["record_id"] for r in records if r["split"] == "train"}
+    by_id = {r["record_id"]: r for r in records}
+    for _, row in train.iterrows():
+        assert row["acc_DE"].dtype == np.float32 and len(row["acc_DE"]) == row["n_samples"]
+        np.testing.assert_allclose(row["acc_DE"], by_id[row["record_id"]]["acc_DE"], rtol=1e-6)
+    clean = read_records(root, filters={"noise_kind": "none", "fault_type": ["inner", "outer"]})
+    assert set(clean["run_id"]) == {"run0", "run2"} and (clean["snr_db"] == math.inf).all()
+    noisy = read_records(root, filters=pc.field("snr_db") < 1.0)
+    assert len(noisy) == 4
+
+
+def test_plain_pandas_and_pyarrow_dataset_read_the_shards(measured):
+    root, _ = measured
+    data = open_dataset(root)
+    one = pd.read_parquet(data.shard_paths[0])
+    assert "acc_BA" in one.columns and one["acc_BA"].iloc[0].dtype == np.float32
+    table = ds.dataset(str(root / "records"), format="parquet").to_table()
+    assert table.num_rows == 8
+    field = table.schema.field("acc_DE")
+    assert field.metadata == {b"unit": b"m/s^2"}
+    assert pa.types.is_list(field.type) and field.type.value_type == pa.float32()
+    batches = list(data.records(columns=["record_id", "acc_FE"], batch_size=3))
+    assert all(b.num_rows <= 3 for b in batches) and sum(b.num_rows for b in batches) == 8
+
+
+def test_records_table_checks_columns_and_lengths():
+    good = measured_record("r", "train")
+    records_table([good], ["acc_DE", "acc_FE", "acc_BA"])
+    missing = dict(good)
+    del missing["bpfi_hz"]
+    with pytest.raises(DatasetError, match="missing 'bpfi_hz'"):
+        records_table([missing], ["acc_DE", "acc_FE", "acc_BA"])
+    extra = dict(good, load_hp=1)
+    with pytest.raises(DatasetError, match="unknown column 'load_hp'"):
+        records_table([extra], ["acc_DE", "acc_FE", "acc_BA"])
+    short = dict(good, acc_DE=np.zeros(5))
+    with pytest.raises(DatasetError, match="acc_DE has 5 samples"):
+        records_table([short], ["acc_DE", "acc_FE", "acc_BA"])
+    with pytest.raises(DatasetError, match="starts with 'acc_'"):
+        record_schema(["DE"])
+
+
+def test_write_records_refuses_split_leaks_duplicates_and_a_used_directory(tmp_path):
+    leak = [measured_record("r", "train"), measured_record("r", "test", snr=0.0, kind="white")]
+    with pytest.raises(DatasetError, match="in two splits"):
+        write_records(tmp_path / "a", leak, {})
+    twice = [measured_record("r", "train"), measured_record("r", "train")]
+    with pytest.raises(DatasetError, match="appears twice"):
+        write_records(tmp_path / "b", twice, {})
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    used = tmp_path / "used"
+    used.mkdir()
+    (used / "notes.txt").write_text("keep me")
+    with pytest.raises(DatasetError, match="not empty"):
+        write_records(used, [measured_record("r", "train")], {})
+    with pytest.raises(DatasetError, match="not a dataset; refusing"):
+        check_output_dir(used, overwrite=True)
+    assert (used / "notes.txt").read_text() == "keep me"
+
+
+def _run_cli(argv):
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers()
+    cli_dataset.add_commands(sub)
+    args = parser.parse_args(argv)
+    args.func(args)
+
+
+def test_verify_names_a_corrupt_truncated_or_missing_shard(measured, tmp_path, capsys):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(measured[0], root)
+    assert verify(root) == []
+    _run_cli(["verify", str(root)])
+    assert "ok" in capsys.readouterr().out
+    shards = open_dataset(root).shard_paths
+    raw = bytearray(shards[0].read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    shards[0].write_bytes(bytes(raw))
+    shards[1].write_bytes(shards[1].read_bytes()[:100])
+    shards[2].unlink()
+    problems = verify(root)
+    assert len(problems) == 3
+    assert problems[0].startswith("records/part-00000.parquet: sha256 mismatch")
+    assert problems[1].startswith("records/part-00001.parquet: sha256 mismatch")
+    assert problems[2] == "records/part-00002.parquet: missing"
+    assert cli_dataset.main(["verify", str(root)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "part-00000.parquet" in err and "2 more" in err
+
+
+def test_open_dataset_errors_are_one_line(tmp_path):
+    with pytest.raises(DatasetError, match="no manifest.json"):
+        open_dataset(tmp_path)
+    (tmp_path / "manifest.json").write_text("{not json")
+    with pytest.raises(DatasetError, match="cannot read the manifest"):
+        open_dataset(tmp_path)
+    (tmp_path / "manifest.json").write_text('{"schema_version": 99}')
+    with pytest.raises(DatasetError, match="schema_version = 99"):
+        open_dataset(tmp_path)
+
+
+def test_describe_counts_the_records(measured):
+    text = describe(measured[0])
+    assert "4 runs, 8 records" in text
+    assert "  inner: 2" in text and "  rolling_element: 2" in text
+    assert "  drive_end: 8" in text and "  train: 4" in text and "  29.9 Hz: 8" in text
+    assert "acc_DE: list<element: float> [m/s^2]" in text
+
+
+def test_describe_bins_many_speeds(tmp_path):
+    records = []
+    for i in range(14):
+        record = measured_record(f"run{i}", "train", n=64)
+        record["hp_speed_hz"] = 20.0 + 2 * i
+        records.append(record)
+    write_records(tmp_path / "speeds", records, {})
+    text = describe(tmp_path / "speeds")
+    assert "  [20, 30) Hz: 5\n  [30, 40) Hz: 5\n  [40, 50) Hz: 4" in text

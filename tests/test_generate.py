@@ -1,0 +1,268 @@
+"""Generation: the record contract, determinism across workers and Dask, resume
+after SIGKILL, and the CLI's handling of bad input."""
+import argparse
+import math
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.dataset as ds
+import pytest
+
+import datagen
+from datagen import cli_dataset
+from datagen.dataset import (JOURNAL, channel_names, open_dataset, read_records, read_runs,
+                             record_schema, verify)
+from datagen.generate import GenerationError, generate
+from datagen.noise import noisy_channels, signal_power
+
+REPO = Path(__file__).resolve().parent.parent
+
+TINY = """
+seed = 11
+[base]
+simulation.duration_s = 0.1
+simulation.settle_s = 0.02
+simulation.fs_hz = 12800.0
+[sweep.random]
+"fault.phase_deg" = { uniform = [0.0, 360.0] }
+[[sweep.group]]
+name = "normal"
+realizations = 2
+grid = { "fault.type" = "none" }
+[[sweep.group]]
+name = "inner"
+grid = { "fault.type" = "inner", "fault.width_mm" = [0.5, 1.0] }
+[[sweep.group]]
+name = "ball"
+grid = { "fault.type" = "ball", "fault.width_mm" = 1.0, "fault.location" = "support_left" }
+[noise]
+kinds = ["white", "pink"]
+snr_db = [10.0]
+[split]
+train = 0.5
+val = 0.25
+test = 0.25
+[output]
+max_shard_mb = 0.2
+"""
+
+# 16 runs of 1 s, one per shard: slow enough to be killed half-way.
+LONG = """
+seed = 3
+[base]
+simulation.duration_s = 1.0
+simulation.settle_s = 0.02
+[sweep]
+grid = { "operating.hp_speed_hz" = [20.0, 22.0, 24.0, 26.0, 28.0, 30.0, 32.0, 34.0,
+                                    36.0, 38.0, 40.0, 42.0, 44.0, 46.0, 48.0, 50.0] }
+[noise]
+kinds = ["white"]
+snr_db = [0.0]
+[output]
+max_shard_mb = 0.5
+"""
+
+
+def _files(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def tiny_config(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("cfg") / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def local(tiny_config, tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("gen") / "local"
+    generate(tiny_config, root, workers=1, progress=False)
+    return root
+
+
+def test_layout_and_manifest(local):
+    manifest = open_dataset(local).manifest
+    assert manifest["package_version"] == datagen.__version__ and manifest["seed"] == 11
+    assert manifest["config"] == {**tomllib.loads(TINY), "seed": 11}
+    assert manifest["counts"]["runs"] == 5 and manifest["counts"]["records"] == 15
+    assert manifest["counts"]["shards"] == 3 == len(manifest["shards"])
+    assert [s["rows"] for s in manifest["shards"]] == [6, 6, 3]
+    assert sorted(_files(local)) == ["manifest.json", "records/part-00000.parquet",
+                                     "records/part-00001.parquet", "records/part-00002.parquet",
+                                     "runs.parquet"]
+    assert verify(local) == []
+
+
+def test_records_follow_the_contract(local):
+    meta = read_records(local)
+    assert set(meta["fault_type"]) == {"normal", "inner", "rolling_element"}
+    assert set(meta["fault_location"]) == {"support_right", "support_left"}
+    assert meta["record_id"].is_unique
+    assert (meta.groupby("run_id")["split"].nunique() == 1).all()
+    assert meta.groupby("run_id").size().eq(3).all()
+    clean = meta[meta["noise_kind"] == "none"]
+    assert (clean["snr_db"] == math.inf).all() and (clean["noise_seed"] == 0).all()
+    noisy = meta[meta["noise_kind"] != "none"]
+    assert (noisy["snr_db"] == 10.0).all() and noisy["noise_seed"].is_unique
+    normal = meta[meta["fault_type"] == "normal"]
+    assert (normal["fault_width_mm"] == 0).all() and (normal["bpfi_order"] > 4.9).all()
+    assert (meta["n_samples"] == 1280).all() and (meta["fs"] == 12800.0).all()
+    runs = read_runs(local)
+    assert len(runs) == 5 and runs["run_id"].is_unique
+    assert dict(zip(runs["run_id"], runs["split"])) == dict(zip(meta["run_id"], meta["split"]))
+    assert channel_names(local) == ["acc_bR1_x", "acc_bR1_y", "acc_bL1_x", "acc_bL1_y",
+                                    "acc_c_x", "acc_c_y"]
+
+
+def test_noise_is_at_the_stated_snr_and_reproducible(local):
+    channels = channel_names(local)
+    records = read_records(local, columns=["run_id", "noise_kind", "snr_db", "noise_seed",
+                                           *channels])
+    params = read_runs(local).set_index("run_id")
+    run_id = records["run_id"].iloc[0]
+    rows = records[records["run_id"] == run_id].set_index("noise_kind")
+    overrides = {k: v for k, v in params.loc[run_id].items() if "." in k}
+    sim = datagen.simulate(None, overrides)
+    for name in channels:
+        np.testing.assert_array_equal(rows.loc["none", name], sim.channels[name].astype(np.float32))
+    for kind in ("white", "pink"):
+        again = noisy_channels(sim.channels, 10.0, kind, int(rows.loc[kind, "noise_seed"]))
+        for name in channels:
+            stored = rows.loc[kind, name].astype(np.float64)
+            np.testing.assert_array_equal(rows.loc[kind, name], again[name].astype(np.float32))
+            snr = 10 * math.log10(signal_power(rows.loc["none", name])
+                                  / signal_power(stored - rows.loc["none", name]))
+            assert snr == pytest.approx(10.0, abs=0.01)
+
+
+def test_read_back_with_pandas_and_pyarrow_dataset(local):
+    shard = pd.read_parquet(local / "records" / "part-00000.parquet")
+    assert len(shard) == 6 and shard["acc_c_y"].iloc[0].dtype == np.float32
+    table = ds.dataset(str(local / "records"), format="parquet").to_table()
+    assert table.num_rows == 15
+    assert table.schema.equals(record_schema(channel_names(local)), check_metadata=True)
+    assert table.schema.field("acc_bR1_y").metadata == {b"unit": b"m/s^2"}
+
+
+def test_two_workers_give_the_same_bytes(local, tiny_config, tmp_path):
+    generate(tiny_config, tmp_path / "two", workers=2, progress=False)
+    assert _files(tmp_path / "two") == _files(local)
+
+
+def test_a_dask_cluster_gives_the_same_bytes(local, tiny_config, tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster:
+        generate(tiny_config, tmp_path / "dask", scheduler=cluster.scheduler_address,
+                 progress=False)
+    assert _files(tmp_path / "dask") == _files(local)
+
+
+def test_a_killed_generation_resumes_without_duplicates_or_gaps(tmp_path):
+    config = tmp_path / "long.toml"
+    config.write_text(LONG)
+    reference = tmp_path / "reference"
+    generate(config, reference, workers=1, progress=False)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "datagen.cli_dataset", "generate", str(config),
+                             "--out", str(out), "--workers", "1", "--no-progress"], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not list((out / "records").glob("*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.002)
+    proc.kill()
+    proc.wait()
+    assert not (out / "manifest.json").exists(), "the generation finished before it was killed"
+    assert (out / JOURNAL).is_file()
+    (out / "records" / "part-00015.parquet").write_bytes(b"half a shard")
+    (out / "records" / "part-00014.parquet.tmp").write_bytes(b"junk")
+    with pytest.raises(GenerationError, match="another config or seed"):
+        generate(config, out, resume=True, seed=4, progress=False)
+    generate(None, out, resume=True, workers=1, progress=False)
+    assert _files(out) == _files(reference)
+    assert verify(out) == []
+    assert generate(config, out, resume=True, progress=False)["counts"]["records"] == 32
+
+
+def _cli(argv, capsys):
+    code = cli_dataset.main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err.strip()
+
+
+def test_bad_input_gives_one_line_and_writes_nothing(tiny_config, tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY.replace("snr_db = [10.0]", "snr_db = [10.0]\ncolour = 'pink'"))
+    out = tmp_path / "out"
+    code, _, err = _cli(["generate", str(bad), "--out", str(out)], capsys)
+    assert code == 2 and "\n" not in err and "unknown key noise.colour" in err
+    assert not out.exists()
+
+    code, _, err = _cli(["generate", str(tiny_config), "--out", str(out), "--no-progress",
+                         "--scheduler", "tcp://127.0.0.1:1", "--connect-timeout", "0.5"], capsys)
+    assert code == 1 and "\n" not in err and "cannot reach the Dask scheduler" in err
+    assert not out.exists()
+
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    for flags in ([], ["--overwrite"], ["--resume"]):
+        code, _, err = _cli(["generate", str(tiny_config), "--out", str(out), *flags], capsys)
+        assert code == 1 and "\n" not in err and str(out) in err
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+
+
+def test_an_existing_dataset_needs_resume_or_overwrite(local, tiny_config, tmp_path, capsys):
+    import shutil
+
+    root = tmp_path / "again"
+    shutil.copytree(local, root)
+    before = _files(root)
+    code, _, err = _cli(["generate", str(tiny_config), "--out", str(root)], capsys)
+    assert code == 1 and "not empty; pass --resume" in err and _files(root) == before
+    code, out, _ = _cli(["generate", str(tiny_config), "--out", str(root), "--overwrite",
+                         "--seed", "12", "--workers", "1", "--no-progress"], capsys)
+    assert code == 0 and "5 runs, 15 records in 3 shards" in out
+    assert open_dataset(root).manifest["seed"] == 12
+    assert _files(root)["runs.parquet"] != before["runs.parquet"]
+
+
+def test_info_and_verify_through_the_subparsers(local, capsys):
+    parser = argparse.ArgumentParser()
+    cli_dataset.add_commands(parser.add_subparsers())
+    args = parser.parse_args(["info", str(local)])
+    args.func(args)
+    text = capsys.readouterr().out
+    assert "5 runs, 15 records, 3 shards" in text
+    assert "  rolling_element: 3" in text and "  support_left: 3" in text
+    assert "  inner 0.5 x 2.5 mm: 3" in text and "  white +10 dB: 5" in text
+    args = parser.parse_args(["verify", str(local)])
+    args.func(args)
+    assert "ok" in capsys.readouterr().out
+
+
+def test_a_diverging_run_is_named_in_one_line(tmp_path, capsys):
+    config = tmp_path / "diverge.toml"
+    config.write_text("[base]\nsimulation.duration_s = 0.02\nsimulation.settle_s = 0.0\n"
+                      "simulation.fs_hz = 12800.0\nsimulation.max_displacement_m = 1e-6\n")
+    code, _, err = _cli(["generate", str(config), "--out", str(tmp_path / "out"), "--workers", "1",
+                         "--no-progress"], capsys)
+    assert code == 1 and "\n" not in err
+    assert "run 0 (run_id" in err and "simulation diverged" in err
+    assert not (tmp_path / "out" / "manifest.json").exists()
+
+
+def test_a_dead_worker_process_is_one_error():
+    import os
+
+    from datagen.generate import _local_results
+
+    with pytest.raises(GenerationError, match="a worker process died"):
+        list(_local_results(os._exit, [3, 3], workers=2))
