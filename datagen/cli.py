@@ -14,7 +14,7 @@ import sys
 
 from . import cli_dataset, cli_import
 from .config import ConfigError, default_config_path, load_config, parse_assignment
-from .dataset import DatasetError, FAULT_TYPE_NAMES, encode_shard, records_table, write_atomic
+from .dataset import DatasetError, encode_shard, records_table, simulated_record, write_atomic
 from .simulate import SimulationDiverged, simulate
 
 
@@ -34,13 +34,11 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     config = args.config or default_config_path()
     cfg = load_config(config, _overrides(args.set))
     result = simulate(cfg)
-    meta = dict(result.metadata)
+    meta = result.metadata
     _print_frequencies(meta)
     run_id = hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:16]
-    meta["fault_type"] = FAULT_TYPE_NAMES[meta["fault_type"]]
-    record = {"record_id": f"{run_id}-clean", "run_id": run_id, "split": "test", **meta,
-              "snr_db": float("inf"), "noise_kind": "none", "noise_seed": 0,
-              **result.channels}
+    record = simulated_record(meta, result.channels, record_id=f"{run_id}-clean",
+                              run_id=run_id, split="test")
     table = records_table([record], list(result.channels))
     out = Path(args.out)
     write_atomic(out, encode_shard(table))

@@ -119,6 +119,18 @@ def _list_column(arrays: list[np.ndarray]) -> pa.Array:
                                     type=SIGNAL)
 
 
+def simulated_record(metadata: dict, channels: dict[str, np.ndarray], *, record_id: str,
+                     run_id: str, split: str, snr_db: float = math.inf,
+                     noise_kind: str = "none", noise_seed: int = 0) -> dict:
+    """A record dict from a simulation's metadata and channels (float32), with the
+    fault type in the records' spelling (none -> normal, ball -> rolling_element)."""
+    meta = dict(metadata)
+    meta["fault_type"] = FAULT_TYPE_NAMES[meta["fault_type"]]
+    return {"record_id": record_id, "run_id": run_id, "split": split, **meta,
+            "snr_db": snr_db, "noise_kind": noise_kind, "noise_seed": noise_seed,
+            **{name: np.asarray(x, dtype=np.float32) for name, x in channels.items()}}
+
+
 def records_table(records: list[dict], channels: list[str]) -> pa.Table:
     """A records table from record dicts holding every metadata column and channel.
 

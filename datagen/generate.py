@@ -27,10 +27,10 @@ import pyarrow as pa
 
 from . import __version__
 from .config import ConfigError, config_dir
-from .dataset import (FAULT_TYPE_NAMES, JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION,
-                      TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
-                      is_dataset_dir, records_table, sha256_file, shard_entry, table_bytes,
-                      write_atomic, write_manifest)
+from .dataset import (JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION, TMP_SUFFIX,
+                      DatasetError, check_output_dir, clear_output_dir, encode_shard,
+                      is_dataset_dir, records_table, sha256_file, shard_entry,
+                      simulated_record, table_bytes, write_atomic, write_manifest)
 from .model import CHANNELS
 from .noise import noisy_channels
 from .simulate import SimulationDiverged, simulate
@@ -63,16 +63,15 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
     except (ConfigError, SimulationDiverged) as err:
         raise GenerationError(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
                               f"{err}") from None
-    meta = dict(result.metadata)
-    meta["fault_type"] = FAULT_TYPE_NAMES[meta["fault_type"]]
     records = []
     for level, seed in zip(noise, run.noise_seeds):
         channels = (result.channels if level.kind == "none"
                     else noisy_channels(result.channels, level.snr_db, level.kind, seed))
-        records.append({"record_id": f"{run.run_id}-{level.label}", "run_id": run.run_id,
-                        "split": run.split, **meta, "snr_db": level.snr_db,
-                        "noise_kind": level.kind, "noise_seed": seed,
-                        **{name: x.astype("float32") for name, x in channels.items()}})
+        records.append(simulated_record(result.metadata, channels,
+                                        record_id=f"{run.run_id}-{level.label}",
+                                        run_id=run.run_id, split=run.split,
+                                        snr_db=level.snr_db, noise_kind=level.kind,
+                                        noise_seed=seed))
     return records
 
 
