@@ -20,6 +20,7 @@ install: $(VENV)/.installed
 
 demo: install
 	$(BIN)/datagen simulate --out data/paper_case.parquet --plot data/paper_case.png
+	$(BIN)/diagnostics demo --out data/demo
 
 test: install
 	$(BIN)/python -m pytest -q

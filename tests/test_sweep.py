@@ -39,7 +39,7 @@ def tiny(**changes):
 
 def test_the_packaged_configs_expand_and_validate():
     quick = plan_runs(load_sweep(config_dir() / "quick.toml"))
-    assert 8 <= len(quick) <= 16
+    assert 16 <= len(quick) <= 64
     assert all(r.n_samples <= 0.5 * 25600 for r in quick)
     default = load_sweep(config_dir() / "default.toml")
     runs = plan_runs(default)

@@ -1,0 +1,204 @@
+"""Command line: ``diagnostics train | evaluate | predict | report | demo``.
+
+    diagnostics train DATASET --method {envelope,features-rf,features-linear,cnn} --out RUNDIR
+    diagnostics evaluate RUNDIR DATASET [--split test] [--out DIR]
+    diagnostics predict RUNDIR DATASET [--split test] [--out FILE.csv]
+    diagnostics report RUNDIR... --out report.html
+    diagnostics demo [--config SWEEP.toml] [--out data/demo]
+
+A bad argument, a missing or corrupt dataset or run folder ends in one line on
+stderr and a non-zero exit (2 for bad arguments, 1 for the rest).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import shutil
+import sys
+import time
+
+from datagen.config import ConfigError, read_toml
+from datagen.dataset import DatasetError, open_dataset
+
+from .evaluation import record_predictions, run_evaluation
+from .methods import METHODS, METHOD_FILE, MethodError, WindowOptions, load_method, make_method
+from .report import write_report
+from .windows import NORMALIZATIONS, SPLITS
+
+
+def _check_rundir(rundir: Path, overwrite: bool) -> None:
+    if rundir.exists() and any(rundir.iterdir()):
+        if not overwrite:
+            raise MethodError(f"{rundir}: not empty; pass --overwrite to replace it")
+        if not (rundir / METHOD_FILE).is_file():
+            raise MethodError(f"{rundir}: not empty and not a run folder; not overwriting it")
+        shutil.rmtree(rundir)
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    manifest = open_dataset(args.dataset).manifest
+    rundir = Path(args.out)
+    _check_rundir(rundir, args.overwrite)
+    params = read_toml(args.config) if args.config else {}
+    params.setdefault("seed", args.seed)
+    if args.epochs is not None:
+        params.setdefault("train", {})["epochs"] = args.epochs
+    default = make_method(args.method).options
+    options = WindowOptions(
+        channels=args.channels.split(",") if args.channels else None,
+        length=args.length or default.length, overlap=args.overlap,
+        normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
+        target_fs=args.target_fs)
+    method = make_method(args.method, options, params)
+    start = time.perf_counter()
+    summary = method.fit(args.dataset)
+    seconds = time.perf_counter() - start
+    trained_on = {"dataset": str(Path(args.dataset).resolve()),
+                  "dataset_name": manifest.get("config", {}).get("name"),
+                  "train_seconds": round(seconds, 2), **summary}
+    method.save(rundir, trained_on)
+    print(f"{args.method}: trained in {seconds:.1f} s; " + json.dumps(summary))
+    print(f"run folder: {rundir}")
+
+
+def _print_headline(report: dict) -> None:
+    o, r = report["windows"]["overall"], report.get("records", {}).get("overall")
+    line = (f"{report['method']} on {report['dataset_name']} ({report['split']}): "
+            f"window accuracy {o['accuracy']:.4f}, macro-F1 {o['macro_f1']:.4f} "
+            f"over {o['n']} windows")
+    if r:
+        line += f"; record accuracy {r['accuracy']:.4f} over {r['n']} records"
+    print(line)
+    for row in report["windows"].get("by_snr", []):
+        snr = "clean" if row["group"] in (float("inf"), "inf") else f"{row['group']:g} dB"
+        print(f"  SNR {snr:>8}: accuracy {row['accuracy']:.4f} (n = {row['n']})")
+    bpfi = report.get("bpfi")
+    if bpfi and bpfi.get("n_inner_windows"):
+        print(f"  BPFI found in {bpfi['found_rate']:.1%} of {bpfi['n_inner_windows']} inner-race "
+              f"windows; median frequency error {bpfi['median_error_bins']:.2f} bins")
+
+
+def cmd_evaluate(args: argparse.Namespace) -> None:
+    method = load_method(args.rundir)
+    name = Path(args.dataset).resolve().name
+    out = Path(args.out) if args.out else Path(args.rundir) / f"eval-{name}-{args.split}"
+    report = run_evaluation(method, Path(args.rundir), Path(args.dataset), args.split, out)
+    _print_headline(report)
+    print(f"metrics: {out / 'metrics.json'}, {out / 'metrics.csv'}; "
+          f"per window: {out / 'predictions.csv'}")
+
+
+def cmd_predict(args: argparse.Namespace) -> None:
+    method = load_method(args.rundir)
+    frame = record_predictions(method.predict(args.dataset, args.split))
+    out = Path(args.out) if args.out else Path(args.rundir) / "predictions.csv"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(out, index=False)
+    print(f"{len(frame)} record predictions written to {out}")
+
+
+def cmd_report(args: argparse.Namespace) -> None:
+    out = write_report(args.rundirs, args.out)
+    print(f"report: {out}")
+
+
+def cmd_demo(args: argparse.Namespace) -> None:
+    """The whole pipeline on a small sweep: generate, train every method, evaluate
+    each on the test split, write one report."""
+    from datagen.generate import generate
+
+    out = Path(args.out)
+    dataset = out / "dataset"
+    start = time.perf_counter()
+    generate(args.config, dataset, overwrite=True)
+    print(f"dataset: {dataset} ({time.perf_counter() - start:.1f} s)")
+    evaluations = []
+    for name in METHODS:
+        rundir = out / "runs" / name
+        cmd_train(argparse.Namespace(dataset=str(dataset), method=name, out=str(rundir),
+                                     channels=None, length=None, overlap=0, normalization=None,
+                                     target_fs=None, epochs=None, config=None, seed=args.seed,
+                                     overwrite=True))
+        evaluation = rundir / "eval-test"
+        cmd_evaluate(argparse.Namespace(rundir=str(rundir), dataset=str(dataset), split="test",
+                                        out=str(evaluation)))
+        evaluations.append(evaluation)
+    report = write_report(evaluations, out / "report.html")
+    print(f"done in {time.perf_counter() - start:.0f} s; report: {report}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="diagnostics", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    train = sub.add_parser("train", help="fit a method on a dataset's train/val splits")
+    train.add_argument("dataset")
+    train.add_argument("--method", required=True, choices=METHODS)
+    train.add_argument("--out", required=True, help="run folder")
+    train.add_argument("--channels", help="comma-separated channel columns (default: the "
+                                          "dataset's first preferred channel)")
+    train.add_argument("--length", type=int, help="window length in samples (default 2048; "
+                                                  "envelope: the longest power of two every "
+                                                  "record holds, up to 16384)")
+    train.add_argument("--overlap", type=int, default=0, help="window overlap in samples")
+    train.add_argument("--normalization", choices=NORMALIZATIONS,
+                       help="default: window for cnn, none otherwise")
+    train.add_argument("--target-fs", type=float, help="resample records to this rate (Hz)")
+    train.add_argument("--epochs", type=int, help="cnn: at most this many epochs")
+    train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
+                                        "of diagnostics.cnn.TrainConfig)")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--overwrite", action="store_true")
+    train.set_defaults(func=cmd_train)
+
+    evaluate = sub.add_parser("evaluate", help="metrics of a trained method on a split")
+    evaluate.add_argument("rundir")
+    evaluate.add_argument("dataset")
+    evaluate.add_argument("--split", default="test", choices=SPLITS)
+    evaluate.add_argument("--out", help="output folder (default RUNDIR/eval-<dataset>-<split>)")
+    evaluate.set_defaults(func=cmd_evaluate)
+
+    predict = sub.add_parser("predict", help="per-record predictions with scores")
+    predict.add_argument("rundir")
+    predict.add_argument("dataset")
+    predict.add_argument("--split", default="test", choices=SPLITS)
+    predict.add_argument("--out", help="CSV file (default RUNDIR/predictions.csv)")
+    predict.set_defaults(func=cmd_predict)
+
+    report = sub.add_parser("report", help="one HTML report over evaluations")
+    report.add_argument("rundirs", nargs="+", help="run or evaluation folders")
+    report.add_argument("--out", required=True, help="HTML file")
+    report.set_defaults(func=cmd_report)
+
+    demo = sub.add_parser("demo", help="generate a small dataset, train and evaluate every "
+                                       "method, write the report")
+    demo.add_argument("--config", help="sweep TOML (default: the packaged quick sweep)")
+    demo.add_argument("--out", default="data/demo", help="output folder (default data/demo)")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (ConfigError, ValueError) as err:
+        # ValueError covers SignalError, CheckpointError and bad method options.
+        print(f"diagnostics: error: {str(err).splitlines()[0]}", file=sys.stderr)
+        return 2 if isinstance(err, ConfigError) else 1
+    except DatasetError as err:
+        print(f"diagnostics: error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:
+        print(f"diagnostics: error: {err.filename or ''}: {err.strerror}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("diagnostics: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

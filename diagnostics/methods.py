@@ -1,0 +1,356 @@
+"""The four diagnostic methods behind one interface: fit on a dataset's train (and
+val) split, predict window scores on any split, save to and load from a run folder.
+
+- ``envelope``: squared-envelope spectrum in the kurtogram's band; the prominence
+  of the lines at BPFI, BPFO and 2 x BSF of each record's own bearing and speed. It
+  fits only its three thresholds, on the validation split.
+- ``features-rf`` / ``features-linear``: time-domain statistics and envelope
+  amplitudes at the characteristic orders, into a random forest or a logistic
+  regression (:mod:`diagnostics.features`).
+- ``cnn``: a WDCNN on raw windows (:mod:`diagnostics.cnn`), early-stopped on val.
+
+A run folder holds ``method.json`` (the method, its window options, what it was
+trained on, its fitted thresholds) and the method's own files.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from datagen.dataset import DatasetError, channel_names, read_records
+
+from .envelope import detect_bpfi, detect_line, squared_envelope_spectrum
+from .kurtogram import fast_kurtogram
+from .windows import CHANNEL_PREFERENCE, CLASSES, WindowDataset, load_windows
+
+METHODS = ("envelope", "features-rf", "features-linear", "cnn")
+METHOD_FILE = "method.json"
+# The envelope line that marks each fault class, as (record column, multiple).
+FAULT_LINES = {"inner": ("bpfi_hz", 1.0), "outer": ("bpfo_hz", 1.0),
+               "rolling_element": ("bsf_hz", 2.0)}
+THRESHOLD_GRID_DB = np.arange(0.0, 40.5, 0.5)
+
+
+class MethodError(DatasetError):
+    """A run folder or method option that cannot be used, in one line."""
+
+
+@dataclass
+class Predictions:
+    """Per-window results on one split: labels (n,), predicted labels (n,), scores
+    (n, len(CLASSES)) (higher is more of that class), meta (one row per window), and
+    method-specific columns (n rows) such as the envelope's estimated fault frequency."""
+
+    y_true: np.ndarray
+    y_pred: np.ndarray
+    scores: np.ndarray
+    meta: pd.DataFrame
+    extra: pd.DataFrame = field(default_factory=pd.DataFrame)
+
+
+@dataclass
+class WindowOptions:
+    """How a method cuts its windows: channels (None: the dataset's first preferred
+    one), length (None: the method chooses when fitted) and overlap in samples,
+    normalization, and the rate (Hz) windows are resampled to (None: each record's own)."""
+
+    channels: list[str] | None = None
+    length: int | None = 2048
+    overlap: int = 0
+    normalization: str = "none"
+    target_fs: float | None = None
+
+    def for_dataset(self, root: str | Path) -> "WindowOptions":
+        """These options with channels the dataset has: a single trained channel that
+        the dataset lacks maps to its first preferred channel (e.g. acc_bR1_y on
+        simulated data to acc_DE on CWRU), so that methods carry across machines."""
+        available = channel_names(root)
+        if self.channels is None or all(c in available for c in self.channels):
+            return self
+        if len(self.channels) == 1:
+            preferred = [c for c in CHANNEL_PREFERENCE if c in available]
+            if preferred:
+                return WindowOptions([preferred[0]], self.length, self.overlap,
+                                     self.normalization, self.target_fs)
+        missing = [c for c in self.channels if c not in available]
+        raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
+
+    def load(self, root: str | Path, split: str) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
+        return load_windows(root, split, self.channels, self.length, self.overlap,
+                            self.normalization, self.target_fs)
+
+
+def _workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+# --------------------------------------------------------------------------- envelope
+
+
+def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
+    """Line prominences (dB) at BPFI, BPFO and 2 x BSF of one window (1-D) and the
+    estimated fault frequency at BPFI (Hz), with the window's record metadata ``row``."""
+    lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
+    shaft = row["order_reference_hz"]
+    top = max(lines.values()) + shaft
+    low, high = fast_kurtogram(x, fs, min_bandwidth_hz=min(3 * top, fs / 2)).best_band_hz
+    bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high))
+    freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
+    out = {"score_inner": bpfi.score_db, "estimated_fault_hz": bpfi.estimated_fault_hz,
+           "fault_error_hz": bpfi.error_hz, "bin_hz": bpfi.bin_hz}
+    for name in ("outer", "rolling_element"):
+        f0 = lines[name]
+        found = detect_line(freqs, spectrum, f0, bpfi.tolerance_hz * f0 / lines["inner"]) \
+            if f0 < high - low else None
+        out[f"score_{name}"] = found.prominence_db if found else -math.inf
+    return out
+
+
+def _score_chunk(args: tuple[np.ndarray, list[dict]]) -> list[dict]:
+    X, rows = args
+    return [envelope_scores(x[0].astype(np.float64), row["fs"], row) for x, row in zip(X, rows)]
+
+
+def score_windows(X: np.ndarray, meta: pd.DataFrame, workers: int | None = None) -> pd.DataFrame:
+    """envelope_scores of every window X (n, c, length) (first channel), in parallel."""
+    rows = meta.to_dict("records")
+    chunks = [(X[i:i + 64], rows[i:i + 64]) for i in range(0, len(X), 64)]
+    workers = workers or _workers()
+    if workers == 1 or len(chunks) == 1:
+        results = [_score_chunk(c) for c in chunks]
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            results = list(pool.map(_score_chunk, chunks))
+    return pd.DataFrame([r for chunk in results for r in chunk])
+
+
+def classify_lines(scores: pd.DataFrame, thresholds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted labels (n,) and class scores (n, 4) from line prominences: the fault
+    whose line stands highest above its threshold, normal when none does."""
+    margins = np.column_stack([scores[f"score_{name}"].to_numpy() - thresholds[name]
+                               for name in FAULT_LINES])
+    margins = np.nan_to_num(margins, nan=-np.inf, neginf=-1e3)
+    best = margins.max(axis=1)
+    class_scores = np.column_stack([-best, margins])
+    faults = [CLASSES.index(name) for name in FAULT_LINES]
+    pred = np.where(best > 0, np.array(faults)[margins.argmax(axis=1)], CLASSES.index("normal"))
+    return pred.astype(np.int64), class_scores
+
+
+def fit_thresholds(scores: pd.DataFrame, y: np.ndarray, sweeps: int = 3) -> dict[str, float]:
+    """Thresholds (dB) that maximize macro-F1 on (validation) windows, by coordinate
+    search over THRESHOLD_GRID_DB, starting from the noise-only default."""
+    from sklearn.metrics import f1_score
+
+    from .envelope import DEFAULT_THRESHOLD_DB
+
+    thresholds = {name: DEFAULT_THRESHOLD_DB for name in FAULT_LINES}
+    labels = list(range(len(CLASSES)))
+
+    def quality(candidate):
+        pred, _ = classify_lines(scores, candidate)
+        return f1_score(y, pred, labels=labels, average="macro", zero_division=0)
+
+    best = quality(thresholds)
+    for _ in range(sweeps):
+        for name in FAULT_LINES:
+            for value in THRESHOLD_GRID_DB:
+                candidate = {**thresholds, name: float(value)}
+                q = quality(candidate)
+                if q > best + 1e-12:
+                    best, thresholds = q, candidate
+    return thresholds
+
+
+# --------------------------------------------------------------------------- methods
+
+
+class Method:
+    """Common interface. ``options`` are the window options; ``params`` what the
+    method fitted or was configured with (JSON-ready)."""
+
+    name: str = ""
+
+    def __init__(self, options: WindowOptions, params: dict | None = None):
+        self.options = options
+        self.params = params or {}
+
+    def fit(self, root: str | Path) -> dict:
+        raise NotImplementedError
+
+    def predict(self, root: str | Path, split: str) -> Predictions:
+        raise NotImplementedError
+
+    def save_files(self, rundir: Path) -> None:
+        """Write the method's own files (the fitted model) into rundir."""
+
+    def load_files(self, rundir: Path) -> None:
+        """Read them back."""
+
+    def save(self, rundir: str | Path, trained_on: dict) -> Path:
+        rundir = Path(rundir)
+        rundir.mkdir(parents=True, exist_ok=True)
+        self.save_files(rundir)
+        info = {"method": self.name, "options": self.options.__dict__, "params": self.params,
+                "classes": list(CLASSES), "trained_on": trained_on}
+        tmp = rundir / (METHOD_FILE + ".tmp")
+        tmp.write_text(json.dumps(info, indent=2, default=_json_default) + "\n")
+        tmp.replace(rundir / METHOD_FILE)
+        return rundir
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+class EnvelopeMethod(Method):
+    name = "envelope"
+
+    def fit(self, root):
+        if self.options.length is None:
+            # Fine frequency resolution: the longest power of two that every record
+            # holds, up to 16384 samples (0.64 s at 25.6 kHz).
+            shortest = int(read_records(root, columns=["n_samples"])["n_samples"].min())
+            self.options.length = min(16384, 1 << (shortest.bit_length() - 1))
+        X, y, meta = self.options.for_dataset(root).load(root, "val")
+        thresholds = fit_thresholds(score_windows(X, meta), y)
+        self.params["thresholds_db"] = thresholds
+        return {"fitted_on": "val", "val_windows": int(len(y)), "thresholds_db": thresholds}
+
+    def predict(self, root, split):
+        X, y, meta = self.options.for_dataset(root).load(root, split)
+        scores = score_windows(X, meta)
+        pred, class_scores = classify_lines(scores, self.params["thresholds_db"])
+        return Predictions(y, pred, class_scores, meta, scores)
+
+
+class FeatureMethod(Method):
+    """features-rf and features-linear."""
+
+    def __init__(self, name: str, options: WindowOptions, params: dict | None = None):
+        super().__init__(options, params)
+        self.name = name
+        self.pipeline = None
+
+    def _frame(self, root, split):
+        from .features import window_frame
+        X, y, meta = self.options.for_dataset(root).load(root, split)
+        return window_frame(X, meta), y, meta
+
+    def fit(self, root):
+        from .features import make_pipeline
+        frame, y, _ = self._frame(root, "train")
+        self.pipeline = make_pipeline(self.name.split("-")[1], seed=self.params.get("seed", 0))
+        self.pipeline.fit(frame, y)
+        val_frame, val_y, _ = self._frame(root, "val")
+        accuracy = float(np.mean(self.pipeline.predict(val_frame) == val_y))
+        return {"train_windows": int(len(y)), "val_windows": int(len(val_y)),
+                "val_accuracy": accuracy}
+
+    def predict(self, root, split):
+        frame, y, meta = self._frame(root, split)
+        proba = self.pipeline.predict_proba(frame)
+        scores = np.zeros((len(y), len(CLASSES)))
+        scores[:, self.pipeline.classes_] = proba
+        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta)
+
+    def save_files(self, rundir):
+        import joblib
+        joblib.dump(self.pipeline, rundir / "pipeline.joblib")
+
+    def load_files(self, rundir):
+        import joblib
+        path = rundir / "pipeline.joblib"
+        if not path.is_file():
+            raise MethodError(f"{path}: missing (an incomplete run folder)")
+        self.pipeline = joblib.load(path)
+
+
+class CNNMethod(Method):
+    name = "cnn"
+
+    def __init__(self, options: WindowOptions, params: dict | None = None):
+        super().__init__(options, params)
+        self.model = None
+
+    def _stream(self, root, split, shuffle):
+        from torch.utils.data import DataLoader
+        o = self.options
+        data = WindowDataset(root, split, o.channels, o.length, o.overlap, o.normalization,
+                             o.target_fs, shuffle=shuffle, seed=self.params.get("seed", 0))
+        return DataLoader(data, batch_size=self.params.get("batch_size", 64))
+
+    def fit(self, root):
+        from .cnn import TrainConfig, train_cnn
+        # The network is tied to its inputs: fix the channels and the rate it learns at.
+        if self.options.channels is None:
+            self.options.channels = [c for c in CHANNEL_PREFERENCE if c in channel_names(root)][:1]
+        if self.options.target_fs is None:
+            rates = read_records(root, split="train", columns=["fs"])["fs"].unique()
+            if len(rates) != 1:
+                raise MethodError(f"{root}: training records at several rates "
+                                  f"({', '.join(f'{r:g}' for r in rates)} Hz); set target_fs")
+            self.options.target_fs = float(rates[0])
+        train_cfg = dict(self.params.get("train", {}))
+        train_cfg.setdefault("seed", self.params.get("seed", 0))
+        train_cfg.setdefault("model", {})["in_channels"] = len(self.options.channels)
+        self.model, history = train_cnn(self._stream(root, "train", True),
+                                        self._stream(root, "val", False),
+                                        TrainConfig.from_dict(train_cfg))
+        self.params["history"] = history
+        return {"best_epoch": history["best_epoch"], "epochs": len(history["epochs"]),
+                "val_accuracy": history["epochs"][history["best_epoch"]]["val_accuracy"]}
+
+    def predict(self, root, split):
+        from .cnn import predict_proba
+        options = self.options.for_dataset(root)
+        X, y, meta = options.load(root, split)
+        scores = predict_proba(self.model, X)
+        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta)
+
+    def save_files(self, rundir):
+        from .cnn import save_checkpoint
+        save_checkpoint(rundir, self.model, {"window": self.options.__dict__})
+
+    def load_files(self, rundir):
+        from .cnn import load_checkpoint
+        self.model, _ = load_checkpoint(rundir)
+
+
+def make_method(name: str, options: WindowOptions | None = None, params: dict | None = None) -> Method:
+    """A fresh method by name (one of METHODS) with its default window options."""
+    if name not in METHODS:
+        raise MethodError(f"method {name!r}: expected one of " + ", ".join(METHODS))
+    if options is None:
+        # The envelope's length is set from the dataset when it is fitted.
+        options = WindowOptions(length=None if name == "envelope" else 2048)
+    if name == "envelope":
+        return EnvelopeMethod(options, params)
+    if name == "cnn":
+        return CNNMethod(options, params)
+    return FeatureMethod(name, options, params)
+
+
+def load_method(rundir: str | Path) -> Method:
+    """The trained method of a run folder."""
+    rundir = Path(rundir)
+    path = rundir / METHOD_FILE
+    if not path.is_file():
+        raise MethodError(f"{rundir}: no {METHOD_FILE}; not a trained run folder")
+    try:
+        info = json.loads(path.read_text())
+        method = make_method(info["method"], WindowOptions(**info["options"]), info["params"])
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise MethodError(f"{path}: unreadable ({err})") from None
+    method.load_files(rundir)
+    return method

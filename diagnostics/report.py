@@ -1,0 +1,209 @@
+"""One self-contained HTML report over evaluations: accuracy against SNR for every
+method on one plot, confusion matrices, accuracy against severity, and example
+records (waveform and envelope spectrum with BPFI marked). Images are embedded."""
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from datagen.dataset import read_records
+from datagen.spectra import envelope_spectrum
+
+from .evaluation import EVALUATION_FILE
+from .methods import MethodError
+from .windows import CLASSES
+
+
+def find_evaluations(paths: list[str | Path]) -> list[dict]:
+    """The metrics.json of each evaluation folder given, or found below a run folder."""
+    found = []
+    for path in map(Path, paths):
+        files = [path / EVALUATION_FILE] if (path / EVALUATION_FILE).is_file() \
+            else sorted(path.rglob(EVALUATION_FILE))
+        if not files:
+            raise MethodError(f"{path}: no {EVALUATION_FILE} (run diagnostics evaluate first)")
+        for file in files:
+            report = json.loads(file.read_text())
+            report["_path"] = str(file)
+            found.append(report)
+    return found
+
+
+def _snr_value(group) -> float:
+    return math.inf if group in ("inf", None) else float(group)
+
+
+def _png(fig) -> str:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return "<img src='data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode() + "'>"
+
+
+def _label(report: dict) -> str:
+    return f"{report['method']} on {report['dataset_name']} ({report['split']})"
+
+
+def accuracy_by_snr(reports: list[dict]):
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    finite = []
+    for report in reports:
+        rows = report["windows"].get("by_snr", [])
+        snr = np.array([_snr_value(r["group"]) for r in rows])
+        finite += list(snr[np.isfinite(snr)])
+        acc = np.array([r["accuracy"] for r in rows], dtype=float)
+        order = np.argsort(snr)
+        ax.plot(snr[order], acc[order], "o-", label=_label(report))
+    if finite:   # the clean signal plotted to the right of the highest SNR
+        clean_at = max(finite) + 5
+        ax.set_xticks(sorted(set(finite)) + [clean_at])
+        ax.set_xticklabels([f"{v:g}" for v in sorted(set(finite))] + ["clean"])
+        for line in ax.get_lines():
+            x = line.get_xdata()
+            line.set_xdata(np.where(np.isfinite(x), x, clean_at))
+    ax.set(xlabel="SNR (dB)", ylabel="window accuracy", ylim=(0, 1.02),
+           title="accuracy against SNR")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _png(fig)
+
+
+def accuracy_by_severity(reports: list[dict]):
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for report in reports:
+        rows = [r for r in report["windows"].get("by_severity", []) if float(r["group"]) > 0]
+        if rows:
+            ax.plot([float(r["group"]) for r in rows], [r["accuracy"] for r in rows], "o-",
+                    label=_label(report))
+    ax.set(xscale="log", xlabel="defect width (mm)", ylabel="window accuracy (faulted)",
+           ylim=(0, 1.02), title="accuracy against severity")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _png(fig)
+
+
+def confusion(report: dict):
+    import matplotlib.pyplot as plt
+    matrix = np.array(report["windows"]["overall"]["confusion_matrix"], dtype=float)
+    shares = matrix / np.maximum(matrix.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(4, 3.4))
+    ax.imshow(shares, vmin=0, vmax=1, cmap="Blues")
+    for i in range(len(CLASSES)):
+        for j in range(len(CLASSES)):
+            ax.text(j, i, f"{int(matrix[i, j])}", ha="center", va="center",
+                    color="white" if shares[i, j] > 0.5 else "black", fontsize=8)
+    short = [c.replace("rolling_element", "ball") for c in CLASSES]
+    ax.set(xticks=range(len(CLASSES)), yticks=range(len(CLASSES)), xticklabels=short,
+           yticklabels=short, xlabel="predicted", ylabel="true", title=_label(report))
+    ax.title.set_fontsize(8)
+    return _png(fig)
+
+
+def example_records(report: dict, channel: str | None = None, n: int = 2) -> str:
+    """Waveform and envelope spectrum (BPFI harmonics marked) of inner-race records
+    of the evaluated split: the cleanest and the noisiest."""
+    import matplotlib.pyplot as plt
+    meta = read_records(report["dataset"], split=report["split"])
+    inner = meta[meta["fault_type"] == "inner"].sort_values("snr_db", ascending=False)
+    if inner.empty:
+        return "<p>No inner-race record in this split.</p>"
+    picks = inner.iloc[[0, -1]] if len(inner) > 1 and n > 1 else inner.iloc[:1]
+    options = report.get("options", {})
+    figures = []
+    for _, row in picks.iterrows():
+        name = channel or (options.get("channels") or [None])[0]
+        columns = [c for c in read_records(report["dataset"], columns=None).columns]
+        del columns
+        data = read_records(report["dataset"], filters={"record_id": row["record_id"]},
+                            columns=["record_id", name] if name else None)
+        if name is None or name not in data:
+            continue
+        x = np.asarray(data.iloc[0][name], dtype=float)
+        fs = float(row["fs"])
+        fig, (ax_t, ax_e) = plt.subplots(1, 2, figsize=(11, 3))
+        shown = min(len(x), int(0.2 * fs))
+        ax_t.plot(np.arange(shown) / fs * 1e3, x[:shown], lw=0.5)
+        ax_t.set(xlabel="time (ms)", ylabel=f"{name} (m/s²)",
+                 title=f"{row['record_id']}: width {row['fault_width_mm']:g} mm, "
+                       f"SNR {row['snr_db']:g} dB")
+        freqs, env = envelope_spectrum(x, fs, (min(1000.0, fs / 4), 0.45 * fs))
+        keep = (freqs > 0) & (freqs < 4.5 * row["bpfi_hz"])
+        ax_e.plot(freqs[keep], env[keep], lw=0.7, color="k")
+        for k in range(1, 5):
+            ax_e.axvline(k * row["bpfi_hz"], color="tab:red", ls="--", lw=0.8,
+                         label="BPFI harmonics" if k == 1 else None)
+        ax_e.set(xlabel="frequency (Hz)", ylabel="squared envelope",
+                 title=f"envelope spectrum, BPFI = {row['bpfi_hz']:.2f} Hz")
+        ax_e.legend(fontsize=8)
+        figures.append(_png(fig))
+    return "\n".join(figures)
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    return html.escape(str(value))
+
+
+def summary_table(reports: list[dict]) -> str:
+    head = ("<tr><th>method</th><th>dataset</th><th>split</th><th>windows</th>"
+            "<th>accuracy</th><th>macro-F1</th><th>AUC inner vs rest</th>"
+            "<th>record accuracy</th><th>source</th></tr>")
+    rows = []
+    for r in reports:
+        o = r["windows"]["overall"]
+        rec = r.get("records", {}).get("overall", {})
+        rows.append("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in (
+            r["method"], r["dataset_name"], r["split"], o["n"], o["accuracy"], o["macro_f1"],
+            o["auc_inner_vs_rest"], rec.get("accuracy"), r["_path"])) + "</tr>")
+    return "<table>" + head + "".join(rows) + "</table>"
+
+
+def bpfi_table(reports: list[dict]) -> str:
+    rows = [r for r in reports if r.get("bpfi", {}).get("n_inner_windows")]
+    if not rows:
+        return ""
+    body = "".join(
+        "<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in (
+            r["dataset_name"], r["split"], b["n_inner_windows"], b["found_rate"],
+            b["median_error_hz"], b["median_error_bins"], b["within_one_bin_rate"])) + "</tr>"
+        for r in rows for b in [r["bpfi"]])
+    return ("<h2>Envelope method: BPFI on inner-race windows</h2><table><tr><th>dataset</th>"
+            "<th>split</th><th>windows</th><th>found</th><th>median error (Hz)</th>"
+            "<th>median error (bins)</th><th>within one bin</th></tr>" + body + "</table>")
+
+
+def write_report(paths: list[str | Path], out: str | Path) -> Path:
+    """Gather the evaluations under ``paths`` into one HTML file at ``out``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    reports = find_evaluations(paths)
+    confusions = "".join(confusion(r) for r in reports)
+    body = f"""<h1>Bearing-fault diagnosis: evaluation report</h1>
+<p>Every figure names the method, the dataset and the split it was measured on; the
+source column gives the metrics file (written by <code>diagnostics evaluate</code>).</p>
+{summary_table(reports)}
+{bpfi_table(reports)}
+<h2>Accuracy against SNR</h2>{accuracy_by_snr(reports)}
+<h2>Accuracy against severity</h2>{accuracy_by_severity(reports)}
+<h2>Confusion matrices (windows)</h2><div>{confusions}</div>
+<h2>Example records</h2>{example_records(reports[0])}"""
+    page = ("<!doctype html><html><head><meta charset='utf-8'><title>diagnostics report</title>"
+            "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}"
+            "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;"
+            "padding:3px 6px}img{margin:4px}</style></head><body>" + body + "</body></html>")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(page)
+    return out
