@@ -73,6 +73,12 @@ def _print_headline(report: dict) -> None:
     for row in report["windows"].get("by_snr", []):
         snr = "clean" if row["group"] in (float("inf"), "inf") else f"{row['group']:g} dB"
         print(f"  SNR {snr:>8}: accuracy {row['accuracy']:.4f} (n = {row['n']})")
+    alarms = report["alarms"]
+    for level in ("windows", "records"):
+        a = alarms[level]
+        parts = [f"{k.replace('_', ' ')} {v:.3f}" for k, v in a.items() if v is not None]
+        if parts:
+            print(f"  {level}: " + ", ".join(parts))
     bpfi = report.get("bpfi")
     if bpfi and bpfi.get("n_inner_windows"):
         print(f"  BPFI found in {bpfi['found_rate']:.1%} of {bpfi['n_inner_windows']} inner-race "

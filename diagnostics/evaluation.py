@@ -25,7 +25,7 @@ def bpfi_findings(pred: Predictions, threshold_db: float) -> dict:
     if not inner.any():
         return {"n_inner_windows": 0}
     scores, meta = pred.extra[inner], pred.meta[inner]
-    found = scores["score_inner"].to_numpy() >= threshold_db
+    found = scores["line_db_inner"].to_numpy() >= threshold_db
     error_hz = np.abs(scores["estimated_fault_hz"].to_numpy() - meta["bpfi_hz"].to_numpy())
     error_bins = error_hz / scores["bin_hz"].to_numpy()
     by_width = (pd.DataFrame({"width": meta["fault_width_mm"].to_numpy(), "found": found})
@@ -39,6 +39,21 @@ def bpfi_findings(pred: Predictions, threshold_db: float) -> dict:
         "by_severity": [{"fault_width_mm": float(r.width), "found_rate": float(r["mean"]),
                          "n": int(r["size"])} for _, r in by_width.iterrows()],
     }
+
+
+def alarm_rates(y_true: np.ndarray, y_pred: np.ndarray) -> dict:
+    """Inner-race recall and the false alarms raised on normal data: the share of
+    normal samples predicted faulty (any fault) and predicted inner-race (None where
+    there is no such sample)."""
+    inner, normal = CLASSES.index("inner"), CLASSES.index("normal")
+    is_inner, is_normal = y_true == inner, y_true == normal
+
+    def share(mask, hit):
+        return float(np.mean(hit[mask])) if mask.any() else None
+
+    return {"inner_recall": share(is_inner, y_pred == inner),
+            "normal_false_alarm_rate": share(is_normal, y_pred != normal),
+            "normal_as_inner_rate": share(is_normal, y_pred == inner)}
 
 
 def predictions_frame(pred: Predictions) -> pd.DataFrame:
@@ -80,6 +95,9 @@ def run_evaluation(method: Method, rundir: Path, dataset: Path, split: str, out:
                    "dataset": str(Path(dataset).resolve()),
                    "dataset_name": manifest.get("config", {}).get("name", Path(dataset).name),
                    "split": split, "options": method.options.__dict__})
+    records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
+    report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
+                        "records": alarm_rates(records[0], records[1])}
     if method.name == "envelope":
         report["bpfi"] = bpfi_findings(pred, method.params["thresholds_db"]["inner"])
     out.mkdir(parents=True, exist_ok=True)

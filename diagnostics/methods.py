@@ -96,21 +96,22 @@ def _workers() -> int:
 
 
 def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
-    """Line prominences (dB) at BPFI, BPFO and 2 x BSF of one window (1-D) and the
-    estimated fault frequency at BPFI (Hz), with the window's record metadata ``row``."""
+    """Line prominences (dB) at BPFI, BPFO and 2 x BSF of one window (1-D),
+    ``line_db_<class>``, and the estimated fault frequency at BPFI (Hz), with the
+    window's record metadata ``row``."""
     lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
     shaft = row["order_reference_hz"]
     top = max(lines.values()) + shaft
     low, high = fast_kurtogram(x, fs, min_bandwidth_hz=min(3 * top, fs / 2)).best_band_hz
     bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high))
     freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
-    out = {"score_inner": bpfi.score_db, "estimated_fault_hz": bpfi.estimated_fault_hz,
+    out = {"line_db_inner": bpfi.score_db, "estimated_fault_hz": bpfi.estimated_fault_hz,
            "fault_error_hz": bpfi.error_hz, "bin_hz": bpfi.bin_hz}
     for name in ("outer", "rolling_element"):
         f0 = lines[name]
         found = detect_line(freqs, spectrum, f0, bpfi.tolerance_hz * f0 / lines["inner"]) \
             if f0 < high - low else None
-        out[f"score_{name}"] = found.prominence_db if found else -math.inf
+        out[f"line_db_{name}"] = found.prominence_db if found else -math.inf
     return out
 
 
@@ -135,7 +136,7 @@ def score_windows(X: np.ndarray, meta: pd.DataFrame, workers: int | None = None)
 def classify_lines(scores: pd.DataFrame, thresholds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """Predicted labels (n,) and class scores (n, 4) from line prominences: the fault
     whose line stands highest above its threshold, normal when none does."""
-    margins = np.column_stack([scores[f"score_{name}"].to_numpy() - thresholds[name]
+    margins = np.column_stack([scores[f"line_db_{name}"].to_numpy() - thresholds[name]
                                for name in FAULT_LINES])
     margins = np.nan_to_num(margins, nan=-np.inf, neginf=-1e3)
     best = margins.max(axis=1)

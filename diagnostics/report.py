@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.dataset import read_records
+from datagen.dataset import channel_names, read_records
 from datagen.spectra import envelope_spectrum
 
 from .evaluation import EVALUATION_FILE
 from .methods import MethodError
-from .windows import CLASSES
+from .windows import CHANNEL_PREFERENCE, CLASSES
 
 
 def find_evaluations(paths: list[str | Path]) -> list[dict]:
@@ -117,24 +117,22 @@ def example_records(report: dict, channel: str | None = None, n: int = 2) -> str
     if inner.empty:
         return "<p>No inner-race record in this split.</p>"
     picks = inner.iloc[[0, -1]] if len(inner) > 1 and n > 1 else inner.iloc[:1]
-    options = report.get("options", {})
+    available = channel_names(report["dataset"])
+    trained = report.get("options", {}).get("channels") or []
+    name = channel or next((c for c in (*trained, *CHANNEL_PREFERENCE) if c in available),
+                           available[0])
     figures = []
     for _, row in picks.iterrows():
-        name = channel or (options.get("channels") or [None])[0]
-        columns = [c for c in read_records(report["dataset"], columns=None).columns]
-        del columns
         data = read_records(report["dataset"], filters={"record_id": row["record_id"]},
-                            columns=["record_id", name] if name else None)
-        if name is None or name not in data:
-            continue
+                            columns=[name])
         x = np.asarray(data.iloc[0][name], dtype=float)
         fs = float(row["fs"])
         fig, (ax_t, ax_e) = plt.subplots(1, 2, figsize=(11, 3))
         shown = min(len(x), int(0.2 * fs))
         ax_t.plot(np.arange(shown) / fs * 1e3, x[:shown], lw=0.5)
+        snr = "clean" if row["snr_db"] == float("inf") else f"SNR {row['snr_db']:g} dB"
         ax_t.set(xlabel="time (ms)", ylabel=f"{name} (m/s²)",
-                 title=f"{row['record_id']}: width {row['fault_width_mm']:g} mm, "
-                       f"SNR {row['snr_db']:g} dB")
+                 title=f"{row['record_id']}: width {row['fault_width_mm']:g} mm, {snr}")
         freqs, env = envelope_spectrum(x, fs, (min(1000.0, fs / 4), 0.45 * fs))
         keep = (freqs > 0) & (freqs < 4.5 * row["bpfi_hz"])
         ax_e.plot(freqs[keep], env[keep], lw=0.7, color="k")

@@ -3,7 +3,6 @@
 The threshold was set on noise alone (see diagnostics.envelope.detect_bpfi), never
 on these files; they only check the method on real signals.
 """
-import os
 from pathlib import Path
 
 import numpy as np
@@ -13,21 +12,12 @@ from scipy import io, signal
 from diagnostics.envelope import detect_bpfi
 
 BPFI_ORDER = 5.4152  # SKF 6205 drive-end bearing (README of the data)
-_CANDIDATES = [os.environ.get("CWRU_DIR"), "/work/shared/realdata/cwru",
-               Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "cwru"]
 
 
-def _data_dir() -> Path:
-    for candidate in _CANDIDATES:
-        if candidate and (Path(candidate) / "MANIFEST.tsv").is_file():
-            return Path(candidate)
-    pytest.skip("CWRU data not found: set CWRU_DIR or provide /work/shared/realdata/cwru")
-
-
-def load_drive_end(number: int) -> tuple[np.ndarray, float, float]:
+def load_drive_end(folder: Path, number: int) -> tuple[np.ndarray, float, float]:
     """(DE acceleration in g, fs in Hz, shaft speed in Hz) of file ``number``; the
     48 kHz normal baseline is decimated by 4 to 12 kHz."""
-    paths = sorted(_data_dir().glob(f"{number}_*.mat"))
+    paths = sorted(folder.glob(f"{number}_*.mat"))
     assert len(paths) == 1, f"file {number}: expected one .mat, found {paths}"
     mat = io.loadmat(paths[0])
     de = [key for key in mat if key.endswith("_DE_time")]
@@ -41,8 +31,8 @@ def load_drive_end(number: int) -> tuple[np.ndarray, float, float]:
 
 
 @pytest.mark.parametrize("number", [105, 169, 209])
-def test_inner_race_faults_are_detected(number):
-    x, fs, shaft_hz = load_drive_end(number)
+def test_inner_race_faults_are_detected(cwru_dir, number):
+    x, fs, shaft_hz = load_drive_end(cwru_dir, number)
     bpfi_hz = BPFI_ORDER * shaft_hz
     result = detect_bpfi(x, fs, bpfi_hz, shaft_hz)
     assert result.detected, f"file {number}: score {result.score_db:.1f} dB"
@@ -57,7 +47,7 @@ def test_inner_race_faults_are_detected(number):
     assert abs(upper.estimated_hz - lower.estimated_hz - 2 * shaft_hz) <= 0.005 * 2 * shaft_hz
 
 
-def test_normal_baseline_is_not_detected():
-    x, fs, shaft_hz = load_drive_end(97)
+def test_normal_baseline_is_not_detected(cwru_dir):
+    x, fs, shaft_hz = load_drive_end(cwru_dir, 97)
     result = detect_bpfi(x, fs, BPFI_ORDER * shaft_hz, shaft_hz)
     assert not result.detected, f"file 97: score {result.score_db:.1f} dB"

@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import os
 from pathlib import Path
 import shutil
 
@@ -20,31 +19,12 @@ from datagen import cli_import, cwru
 from datagen.bearings import characteristic_frequencies
 from datagen.dataset import DatasetError, open_dataset, read_records, verify
 
-REPO = Path(__file__).resolve().parent.parent
 SHARED = ("105_IR007_0HP_12kDE.mat", "118_B007_0HP_12kDE.mat", "130_OR007at6_0HP_12kDE.mat",
           "169_IR014_0HP_12kDE.mat", "209_IR021_0HP_12kDE.mat", "222_B021_0HP_12kDE.mat",
           "234_OR021at6_0HP_12kDE.mat", "97_Normal_0HP_48kDE.mat")
 LABELS = {97: "normal", 105: "inner", 169: "inner", 209: "inner", 118: "rolling_element",
           222: "rolling_element", 130: "outer", 234: "outer"}
 BPFI_ORDER = 5.4152
-
-
-def _cwru_dir() -> Path | None:
-    candidates = [os.environ.get("CWRU_DIR"), "/work/shared/realdata/cwru",
-                  REPO.parent / "shared" / "realdata" / "cwru"]
-    for candidate in candidates:
-        if candidate and all((Path(candidate) / name).is_file() for name in SHARED):
-            return Path(candidate)
-    return None
-
-
-@pytest.fixture(scope="module")
-def cwru_dir() -> Path:
-    found = _cwru_dir()
-    if found is None:
-        pytest.skip("CWRU files not found ($CWRU_DIR, /work/shared/realdata/cwru, "
-                    "../shared/realdata/cwru)")
-    return found
 
 
 @pytest.fixture(scope="module")

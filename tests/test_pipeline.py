@@ -1,0 +1,111 @@
+"""The diagnostics bench end to end on the quick sweep: train every method, evaluate,
+predict, report; and bad input in one line."""
+import json
+
+import pandas as pd
+import pytest
+
+from datagen.config import config_dir
+from datagen.dataset import read_records
+from datagen.generate import generate
+from diagnostics.cli import main
+from diagnostics.methods import METHODS
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    root = tmp_path_factory.mktemp("quick") / "dataset"
+    generate(config_dir() / "quick.toml", root, workers=1, progress=False)
+    return root
+
+
+@pytest.fixture(scope="module")
+def trained(quick, tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs")
+    for name in METHODS:
+        extra = ["--epochs", "4"] if name == "cnn" else []
+        assert main(["train", str(quick), "--method", name, "--out", str(runs / name), *extra]) == 0
+        assert main(["evaluate", str(runs / name), str(quick), "--out",
+                     str(runs / name / "eval")]) == 0
+    return runs
+
+
+def test_every_method_reports_metrics_on_the_test_split(trained, quick):
+    test_records = set(read_records(quick, split="test")["record_id"])
+    for name in METHODS:
+        report = json.loads((trained / name / "eval" / "metrics.json").read_text())
+        assert report["method"] == name and report["split"] == "test"
+        overall = report["windows"]["overall"]
+        assert 0.0 <= overall["accuracy"] <= 1.0 and overall["n"] > 0
+        assert {"by_snr", "by_speed", "by_severity", "by_location"} <= set(report["windows"])
+        assert report["records"]["overall"]["n"] == len(test_records)
+        predictions = pd.read_csv(trained / name / "eval" / "predictions.csv")
+        assert set(predictions["record_id"]) == test_records
+        assert set(predictions["split"]) == {"test"}
+        table = pd.read_csv(trained / name / "eval" / "metrics.csv")
+        assert {"level", "factor", "group", "accuracy"} <= set(table.columns)
+    # Learned methods beat chance by far on this easy sweep.
+    for name in ("features-rf", "cnn"):
+        report = json.loads((trained / name / "eval" / "metrics.json").read_text())
+        assert report["records"]["overall"]["accuracy"] > 0.6
+
+
+def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained):
+    info = json.loads((trained / "envelope" / "method.json").read_text())
+    assert info["trained_on"]["fitted_on"] == "val"
+    assert set(info["params"]["thresholds_db"]) == {"inner", "outer", "rolling_element"}
+    bpfi = json.loads((trained / "envelope" / "eval" / "metrics.json").read_text())["bpfi"]
+    assert bpfi["n_inner_windows"] > 0
+    assert bpfi["found_rate"] >= 0.8
+    assert bpfi["median_error_bins"] <= 1.0
+
+
+def test_predict_writes_one_row_per_record(trained, quick, tmp_path):
+    out = tmp_path / "pred.csv"
+    assert main(["predict", str(trained / "features-rf"), str(quick), "--split", "val",
+                 "--out", str(out)]) == 0
+    frame = pd.read_csv(out)
+    assert len(frame) == len(read_records(quick, split="val"))
+    assert {"true", "predicted", "score_inner"} <= set(frame.columns)
+
+
+def test_report_is_one_self_contained_html(trained, tmp_path):
+    out = tmp_path / "report.html"
+    assert main(["report", *(str(trained / m) for m in METHODS), "--out", str(out)]) == 0
+    page = out.read_text()
+    assert page.count("data:image/png;base64,") >= 4 + len(METHODS)
+    assert all(name in page for name in METHODS)
+    assert "src='http" not in page and "src=\"http" not in page
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], "no manifest.json"),
+    (["evaluate", "/nonexistent/run", "DATASET"], "not a trained run folder"),
+    (["report", "/nonexistent/run", "--out", "OUT/r.html"], "no metrics.json"),
+])
+def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
+    argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):
+    (tmp_path / "keep.txt").write_text("mine")
+    assert main(["train", str(quick), "--method", "features-linear", "--out", str(tmp_path)]) == 1
+    assert "not empty" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").read_text() == "mine"
+
+
+def test_methods_trained_on_simulation_run_unchanged_on_measured_data(trained, cwru_dir, tmp_path):
+    """Another fs (12 and 48 kHz), other channels (acc_DE for acc_bR1_y): evaluate as is."""
+    from datagen.cwru import import_cwru
+    real = import_cwru(sorted(cwru_dir.glob("*.mat")), tmp_path / "cwru")
+    for name in METHODS:
+        out = tmp_path / f"eval-{name}"
+        assert main(["evaluate", str(trained / name), str(real), "--out", str(out)]) == 0
+        report = json.loads((out / "metrics.json").read_text())
+        assert report["records"]["overall"]["n"] == 8
+        assert set(report["alarms"]["records"]) == {"inner_recall", "normal_false_alarm_rate",
+                                                    "normal_as_inner_rate"}
+        assert report["options"]["channels"] in (None, ["acc_bR1_y"])
