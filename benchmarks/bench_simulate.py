@@ -81,7 +81,7 @@ def main() -> None:
     scipy_rate = args.scipy_window / scipy_wall
     dop853 = solve_ivp_accelerations(short, method="DOP853", rtol=1e-10, atol=1e-13)[0][:, CHANNEL]
 
-    print(f"paper case (inner race, 0.3 mm x 2.5 mm, f_r = 30 Hz), fs = 25.6 kHz, one core")
+    print("paper case (inner race, 0.3 mm x 2.5 mm, f_r = 30 Hz), fs = 25.6 kHz, one core")
     print(f"{'integrator':44s} {'sim s / wall s':>14s} {'ratio':>7s} {'rel. L2 error':>14s}")
     print(f"{'RK4, steps split at defect edges, 1/sample':44s} {rate:14.1f} {1.0:7.2f} {err:14.2e}")
     print(f"{'RK4, fixed 4.9 us step over the jumps':44s} {plain_rate:14.2f} "

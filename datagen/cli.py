@@ -71,24 +71,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
+        failures: tuple[type[BaseException], ...]) -> int:
+    """Parse ``argv``, run the chosen command, and turn an expected failure into one
+    line on stderr: exit 2 for a ConfigError, 1 for ``failures`` and OSError."""
     args = parser.parse_args(argv)
     try:
         args.func(args)
     except ConfigError as err:
-        print(f"datagen: error: {err}", file=sys.stderr)
+        print(f"{prog}: error: {err}", file=sys.stderr)
         return 2
-    except (SimulationDiverged, DatasetError) as err:
-        print(f"datagen: error: {err}", file=sys.stderr)
+    except failures as err:
+        print(f"{prog}: error: {str(err).splitlines()[0] if str(err) else type(err).__name__}",
+              file=sys.stderr)
         return 1
     except OSError as err:
-        print(f"datagen: error: {err.filename or ''}: {err.strerror}", file=sys.stderr)
+        print(f"{prog}: error: {err.filename or ''}: {err.strerror}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("datagen: interrupted", file=sys.stderr)
+        print(f"{prog}: interrupted", file=sys.stderr)
         return 130
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run("datagen", build_parser(), argv, (SimulationDiverged, DatasetError))
 
 
 if __name__ == "__main__":

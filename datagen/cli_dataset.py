@@ -1,15 +1,12 @@
 """The dataset commands: ``generate``, ``info`` and ``verify``.
 
-``add_commands(subparsers)`` adds them to the main CLI (each sets ``func``);
-``python -m datagen.cli_dataset`` runs them standalone with the same error
-handling: ConfigError -> exit 2, DatasetError -> exit 1, one line on stderr.
+``add_commands(subparsers)`` adds them to the main CLI (:mod:`datagen.cli`), each
+setting ``func``; the main CLI turns their errors into one line on stderr.
 """
 from __future__ import annotations
 
 import argparse
-import sys
 
-from .config import ConfigError
 from .dataset import DatasetError, describe, verify
 from .generate import generate
 
@@ -90,24 +87,3 @@ def add_commands(subparsers) -> None:
     ver = subparsers.add_parser("verify", help="check a dataset's checksums, row counts and schema")
     ver.add_argument("dir", metavar="DIR")
     ver.set_defaults(func=_verify)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Standalone entry point: parse, run, turn known errors into one line."""
-    parser = argparse.ArgumentParser(prog="datagen")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_commands(sub)
-    args = parser.parse_args(argv)
-    try:
-        args.func(args)
-    except ConfigError as err:
-        print(f"datagen: error: {err}", file=sys.stderr)
-        return 2
-    except DatasetError as err:
-        print(f"datagen: error: {err}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

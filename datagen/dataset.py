@@ -219,15 +219,16 @@ def is_dataset_dir(root: Path) -> bool:
     return (root / MANIFEST).is_file() or (root / JOURNAL).is_file()
 
 
-def check_output_dir(root: Path, overwrite: bool) -> None:
-    """Raise unless ``root`` is absent, empty, or (with overwrite) a dataset."""
+def check_output_dir(root: Path, overwrite: bool, hint: str = "--overwrite to replace the dataset"
+                     ) -> None:
+    """Raise unless ``root`` is absent, empty, or (with overwrite) a dataset; ``hint``
+    says what the caller's user can pass instead."""
     if root.exists() and not root.is_dir():
         raise DatasetError(f"{root}: exists and is not a directory")
     if not root.exists() or not any(root.iterdir()):
         return
     if not overwrite:
-        raise DatasetError(f"{root}: not empty; pass --resume to complete a generation "
-                           "or --overwrite to replace the dataset")
+        raise DatasetError(f"{root}: not empty; pass {hint}")
     if not is_dataset_dir(root):
         raise DatasetError(f"{root}: not empty and not a dataset; refusing to overwrite it")
 

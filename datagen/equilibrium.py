@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dynamics import N_ANGLES, accelerations
+from .dynamics import accelerations
 from .model import GROUND, N_DOF, Model
 
 

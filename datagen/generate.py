@@ -254,7 +254,8 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     if resume and root.is_dir() and any(root.iterdir()):
         sweep, entries = _resume_state(root, sweep, config)
     else:
-        check_output_dir(root, overwrite)
+        check_output_dir(root, overwrite, hint="--resume to complete a generation or "
+                                               "--overwrite to replace the dataset")
     runs = plan_runs(sweep)
     jobs = shard_jobs(sweep, runs)
     if entries is None:

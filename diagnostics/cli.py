@@ -18,7 +18,8 @@ import shutil
 import sys
 import time
 
-from datagen.config import ConfigError, read_toml
+from datagen.cli import run
+from datagen.config import read_toml
 from datagen.dataset import DatasetError, open_dataset
 
 from .evaluation import record_predictions, run_evaluation
@@ -187,23 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        args.func(args)
-    except (ConfigError, ValueError) as err:
-        # ValueError covers SignalError, CheckpointError and bad method options.
-        print(f"diagnostics: error: {str(err).splitlines()[0]}", file=sys.stderr)
-        return 2 if isinstance(err, ConfigError) else 1
-    except DatasetError as err:
-        print(f"diagnostics: error: {err}", file=sys.stderr)
-        return 1
-    except OSError as err:
-        print(f"diagnostics: error: {err.filename or ''}: {err.strerror}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("diagnostics: interrupted", file=sys.stderr)
-        return 130
-    return 0
+    # ValueError covers bad method options, SignalError and CheckpointError.
+    return run("diagnostics", build_parser(), argv, (DatasetError, ValueError))
 
 
 if __name__ == "__main__":

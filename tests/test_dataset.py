@@ -10,7 +10,7 @@ import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pytest
 
-from datagen import cli_dataset
+from datagen import cli, cli_dataset
 from datagen.dataset import (METADATA_NAMES, DatasetError, channel_names, check_output_dir,
                              describe, open_dataset, read_records, read_runs, record_schema,
                              records_table, verify, write_records)
@@ -148,7 +148,7 @@ def test_verify_names_a_corrupt_truncated_or_missing_shard(measured, tmp_path, c
     assert problems[0].startswith("records/part-00000.parquet: sha256 mismatch")
     assert problems[1].startswith("records/part-00001.parquet: sha256 mismatch")
     assert problems[2] == "records/part-00002.parquet: missing"
-    assert cli_dataset.main(["verify", str(root)]) == 1
+    assert cli.main(["verify", str(root)]) == 1
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "part-00000.parquet" in err and "2 more" in err
 

@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import brentq
 
 from datagen.config import load_config
-from datagen.defects import release_depth, window_events, active_at
+from datagen.defects import active_at, release_depth
 from datagen.dynamics import accelerations
 from datagen.model import BODY, N_DOF, build_model
 from datagen.reference import solve_ivp_accelerations

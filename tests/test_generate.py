@@ -14,7 +14,7 @@ import pyarrow.dataset as ds
 import pytest
 
 import datagen
-from datagen import cli_dataset
+from datagen import cli, cli_dataset
 from datagen.dataset import (JOURNAL, channel_names, open_dataset, read_records, read_runs,
                              record_schema, verify)
 from datagen.generate import GenerationError, generate
@@ -172,7 +172,7 @@ def test_a_killed_generation_resumes_without_duplicates_or_gaps(tmp_path):
     reference = tmp_path / "reference"
     generate(config, reference, workers=1, progress=False)
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "datagen.cli_dataset", "generate", str(config),
+    proc = subprocess.Popen([sys.executable, "-m", "datagen.cli", "generate", str(config),
                              "--out", str(out), "--workers", "1", "--no-progress"], cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
@@ -193,7 +193,7 @@ def test_a_killed_generation_resumes_without_duplicates_or_gaps(tmp_path):
 
 
 def _cli(argv, capsys):
-    code = cli_dataset.main(argv)
+    code = cli.main(argv)
     captured = capsys.readouterr()
     return code, captured.out, captured.err.strip()
 
