@@ -86,7 +86,10 @@ def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
               file=sys.stderr)
         return 1
     except OSError as err:
-        print(f"{prog}: error: {err.filename or ''}: {err.strerror}", file=sys.stderr)
+        where = err.filename or (str(err).splitlines()[0] if str(err) else "")
+        why = err.strerror or ("no such file" if isinstance(err, FileNotFoundError)
+                               else type(err).__name__)
+        print(f"{prog}: error: {where}: {why}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)

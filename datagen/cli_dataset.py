@@ -18,18 +18,6 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _os_errors(command):
-    """Report a file-system error as a DatasetError (one line) instead of a traceback."""
-    def run(args: argparse.Namespace) -> None:
-        try:
-            command(args)
-        except OSError as err:
-            where = f"{err.filename}: " if err.filename else ""
-            raise DatasetError(f"{where}{err.strerror or err}") from None
-    return run
-
-
-@_os_errors
 def _generate(args: argparse.Namespace) -> None:
     manifest = generate(args.config, args.out, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume, overwrite=args.overwrite, seed=args.seed,
@@ -40,12 +28,10 @@ def _generate(args: argparse.Namespace) -> None:
           f"{counts['shards']} shards ({size:.1f} MB)")
 
 
-@_os_errors
 def _info(args: argparse.Namespace) -> None:
     print(describe(args.dir))
 
 
-@_os_errors
 def _verify(args: argparse.Namespace) -> None:
     problems = verify(args.dir)
     for line in problems:
