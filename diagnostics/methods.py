@@ -68,18 +68,20 @@ class WindowOptions:
     normalization: str = "none"
     target_fs: float | None = None
 
-    def for_dataset(self, root: str | Path) -> "WindowOptions":
-        """These options with channels the dataset has: a single trained channel that
-        the dataset lacks maps to its first preferred channel (e.g. acc_bR1_y on
-        simulated data to acc_DE on CWRU), so that methods carry across machines."""
+    def for_dataset(self, root: str | Path, partial: bool = False) -> "WindowOptions":
+        """These options with channels the dataset has, so that methods carry across
+        machines: a single trained channel that the dataset lacks maps to its first
+        preferred channel (acc_bR1_y on simulated data to acc_DE on CWRU). With
+        ``partial`` (a method that takes any number of channels), the trained
+        channels the dataset has are kept, or its first preferred one if none."""
         available = channel_names(root)
         if self.channels is None or all(c in available for c in self.channels):
             return self
-        if len(self.channels) == 1:
-            preferred = [c for c in CHANNEL_PREFERENCE if c in available]
-            if preferred:
-                return WindowOptions([preferred[0]], self.length, self.overlap,
-                                     self.normalization, self.target_fs)
+        kept = [c for c in self.channels if c in available] if partial else []
+        preferred = [c for c in CHANNEL_PREFERENCE if c in available][:1]
+        if kept or ((partial or len(self.channels) == 1) and preferred):
+            return WindowOptions(kept or preferred, self.length, self.overlap,
+                                 self.normalization, self.target_fs)
         missing = [c for c in self.channels if c not in available]
         raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
 
@@ -115,13 +117,22 @@ def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
     return out
 
 
+def window_scores(window: np.ndarray, row: dict) -> dict[str, float]:
+    """envelope_scores of a window (c, length) over its channels: each line's
+    strongest prominence, and the fault frequency seen where BPFI stands highest."""
+    per_channel = [envelope_scores(x.astype(np.float64), row["fs"], row) for x in window]
+    best = max(per_channel, key=lambda s: s["line_db_inner"])
+    return {**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
+                       for name in FAULT_LINES}}
+
+
 def _score_chunk(args: tuple[np.ndarray, list[dict]]) -> list[dict]:
     X, rows = args
-    return [envelope_scores(x[0].astype(np.float64), row["fs"], row) for x, row in zip(X, rows)]
+    return [window_scores(x, row) for x, row in zip(X, rows)]
 
 
 def score_windows(X: np.ndarray, meta: pd.DataFrame, workers: int | None = None) -> pd.DataFrame:
-    """envelope_scores of every window X (n, c, length) (first channel), in parallel."""
+    """window_scores of every window X (n, c, length), in parallel."""
     rows = meta.to_dict("records")
     chunks = [(X[i:i + 64], rows[i:i + 64]) for i in range(0, len(X), 64)]
     workers = workers or _workers()
@@ -215,21 +226,28 @@ def _json_default(value: Any) -> Any:
 
 
 class EnvelopeMethod(Method):
+    """Looks at every channel it is given (default: both seats' vertical channels),
+    so that a defect is heard on the seat nearest to it."""
+
     name = "envelope"
+    SEATS = ("acc_bR1_y", "acc_bL1_y")
 
     def fit(self, root):
+        if self.options.channels is None:
+            seats = [c for c in self.SEATS if c in channel_names(root)]
+            self.options.channels = seats or None
         if self.options.length is None:
             # Fine frequency resolution: the longest power of two that every record
             # holds, up to 16384 samples (0.64 s at 25.6 kHz).
             shortest = int(read_records(root, columns=["n_samples"])["n_samples"].min())
             self.options.length = min(16384, 1 << (shortest.bit_length() - 1))
-        X, y, meta = self.options.for_dataset(root).load(root, "val")
+        X, y, meta = self.options.for_dataset(root, partial=True).load(root, "val")
         thresholds = fit_thresholds(score_windows(X, meta), y)
         self.params["thresholds_db"] = thresholds
         return {"fitted_on": "val", "val_windows": int(len(y)), "thresholds_db": thresholds}
 
     def predict(self, root, split):
-        X, y, meta = self.options.for_dataset(root).load(root, split)
+        X, y, meta = self.options.for_dataset(root, partial=True).load(root, split)
         scores = score_windows(X, meta)
         pred, class_scores = classify_lines(scores, self.params["thresholds_db"])
         return Predictions(y, pred, class_scores, meta, scores)
