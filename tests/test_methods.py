@@ -1,0 +1,63 @@
+"""The envelope method's pieces and the channel mapping that lets methods carry
+across machines."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from datagen import simulate
+from diagnostics.methods import (CLASSES, MethodError, WindowOptions, classify_lines,
+                                 envelope_scores, fit_thresholds, window_scores)
+
+
+def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():
+    result = simulate(overrides={"fault.location": "support_left", "fault.width_mm": 0.2,
+                                 "fault.depth_mm": 0.01})
+    meta = result.metadata
+    row = {**meta, "fs": meta["fs"]}
+    n = 16384
+    left = result.channels["acc_bL1_y"][:n]
+    right = result.channels["acc_bR1_y"][:n]
+    alone = {name: envelope_scores(x, meta["fs"], row) for name, x in
+             (("left", left), ("right", right))}
+    assert alone["left"]["line_db_inner"] > alone["right"]["line_db_inner"]
+    both = window_scores(np.stack([right, left]), row)
+    assert both["line_db_inner"] == alone["left"]["line_db_inner"]
+    assert both["estimated_fault_hz"] == alone["left"]["estimated_fault_hz"]
+    assert abs(both["estimated_fault_hz"] - meta["bpfi_hz"]) <= both["bin_hz"]
+    for name in ("outer", "rolling_element"):
+        assert both[f"line_db_{name}"] == max(s[f"line_db_{name}"] for s in alone.values())
+
+
+def test_the_line_standing_highest_above_its_threshold_decides():
+    scores = pd.DataFrame({"line_db_inner": [20.0, 5.0, 5.0, 5.0, 16.0],
+                           "line_db_outer": [5.0, 20.0, 5.0, 5.0, 19.0],
+                           "line_db_rolling_element": [5.0, 5.0, 20.0, 5.0, -np.inf]})
+    thresholds = {"inner": 10.0, "outer": 15.0, "rolling_element": 10.0}
+    pred, class_scores = classify_lines(scores, thresholds)
+    assert [CLASSES[p] for p in pred] == ["inner", "outer", "rolling_element", "normal", "inner"]
+    assert class_scores.shape == (5, len(CLASSES)) and np.isfinite(class_scores).all()
+
+
+def test_thresholds_are_fitted_to_the_data_given():
+    rng = np.random.default_rng(0)
+    n = 200
+    y = rng.integers(0, 2, n)          # normal or inner
+    scores = pd.DataFrame({"line_db_inner": np.where(y == 1, 25.0, 8.0) + rng.normal(0, 1, n),
+                           "line_db_outer": rng.normal(5, 1, n),
+                           "line_db_rolling_element": rng.normal(5, 1, n)})
+    thresholds = fit_thresholds(scores, y)
+    assert 10.0 <= thresholds["inner"] <= 23.0
+    pred, _ = classify_lines(scores, thresholds)
+    assert np.mean(pred == y) == 1.0
+
+
+def test_channels_map_to_what_a_dataset_has(monkeypatch):
+    monkeypatch.setattr("diagnostics.methods.channel_names", lambda root: ["acc_DE", "acc_FE"])
+    one = WindowOptions(channels=["acc_bR1_y"])
+    assert one.for_dataset("cwru").channels == ["acc_DE"]
+    two = WindowOptions(channels=["acc_bR1_y", "acc_bL1_y"])
+    assert two.for_dataset("cwru", partial=True).channels == ["acc_DE"]
+    with pytest.raises(MethodError, match="no channel 'acc_bR1_y'"):
+        two.for_dataset("cwru")
+    kept = WindowOptions(channels=["acc_FE", "acc_bL1_y"])
+    assert kept.for_dataset("cwru", partial=True).channels == ["acc_FE"]
