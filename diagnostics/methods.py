@@ -98,16 +98,20 @@ def _workers() -> int:
 
 
 def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
-    """Line prominences (dB) at BPFI, BPFO and 2 x BSF of one window (1-D),
-    ``line_db_<class>``, and the estimated fault frequency at BPFI (Hz), with the
-    window's record metadata ``row``."""
+    """Line prominences (dB) of one window (1-D), ``line_db_<class>``: at BPFI (the
+    mean of the line's and its two ±shaft sidebands'), BPFO and 2 x BSF; and the
+    estimated fault frequency at BPFI (Hz). ``row``: the window's record metadata."""
     lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
     shaft = row["order_reference_hz"]
     top = max(lines.values()) + shaft
     low, high = fast_kurtogram(x, fs, min_bandwidth_hz=min(3 * top, fs / 2)).best_band_hz
     bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high))
     freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
-    out = {"line_db_inner": bpfi.score_db, "estimated_fault_hz": bpfi.estimated_fault_hz,
+    # An inner-race line comes with shaft-speed sidebands (the defect turns through
+    # the load zone): score the three together, a missing line counting 0 dB.
+    inner_db = np.mean([max(line.prominence_db, 0.0)
+                        for line in (bpfi.fundamental, *bpfi.sidebands)])
+    out = {"line_db_inner": float(inner_db), "estimated_fault_hz": bpfi.estimated_fault_hz,
            "fault_error_hz": bpfi.error_hz, "bin_hz": bpfi.bin_hz}
     for name in ("outer", "rolling_element"):
         f0 = lines[name]
