@@ -94,7 +94,8 @@ def run_evaluation(method: Method, rundir: Path, dataset: Path, split: str, out:
     report.update({"method": method.name, "rundir": str(Path(rundir).resolve()),
                    "dataset": str(Path(dataset).resolve()),
                    "dataset_name": manifest.get("config", {}).get("name", Path(dataset).name),
-                   "split": split, "options": method.options.__dict__})
+                   "split": split, "options": method.options.__dict__,
+                   "channels": pred.channels})
     records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
     report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
                         "records": alarm_rates(records[0], records[1])}

@@ -46,13 +46,15 @@ class MethodError(DatasetError):
 @dataclass
 class Predictions:
     """Per-window results on one split: labels (n,), predicted labels (n,), scores
-    (n, len(CLASSES)) (higher is more of that class), meta (one row per window), and
-    method-specific columns (n rows) such as the envelope's estimated fault frequency."""
+    (n, len(CLASSES)) (higher is more of that class), meta (one row per window), the
+    channels read, and method-specific columns (n rows) such as the envelope's
+    estimated fault frequency."""
 
     y_true: np.ndarray
     y_pred: np.ndarray
     scores: np.ndarray
     meta: pd.DataFrame
+    channels: list[str]
     extra: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
@@ -69,21 +71,25 @@ class WindowOptions:
     target_fs: float | None = None
 
     def for_dataset(self, root: str | Path, partial: bool = False) -> "WindowOptions":
-        """These options with channels the dataset has, so that methods carry across
-        machines: a single trained channel that the dataset lacks maps to its first
-        preferred channel (acc_bR1_y on simulated data to acc_DE on CWRU). With
-        ``partial`` (a method that takes any number of channels), the trained
-        channels the dataset has are kept, or its first preferred one if none."""
+        """These options with the channels of this dataset to use, so that methods
+        carry across machines: None takes the dataset's first preferred channel; a
+        single trained channel that the dataset lacks maps to that one too (acc_bR1_y
+        on simulated data to acc_DE on CWRU). With ``partial`` (a method that takes any
+        number of channels), the trained channels the dataset has are kept, or its
+        first preferred one if none."""
         available = channel_names(root)
-        if self.channels is None or all(c in available for c in self.channels):
-            return self
-        kept = [c for c in self.channels if c in available] if partial else []
-        preferred = [c for c in CHANNEL_PREFERENCE if c in available][:1]
-        if kept or ((partial or len(self.channels) == 1) and preferred):
-            return WindowOptions(kept or preferred, self.length, self.overlap,
-                                 self.normalization, self.target_fs)
-        missing = [c for c in self.channels if c not in available]
-        raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
+        preferred = [c for c in CHANNEL_PREFERENCE if c in available][:1] or available[:1]
+        wanted = self.channels or preferred
+        if all(c in available for c in wanted):
+            channels = wanted
+        elif partial or len(wanted) == 1:
+            channels = [c for c in wanted if c in available] if partial else []
+            channels = channels or preferred
+        else:
+            missing = [c for c in wanted if c not in available]
+            raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
+        return WindowOptions(list(channels), self.length, self.overlap, self.normalization,
+                             self.target_fs)
 
     def load(self, root: str | Path, split: str) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
         return load_windows(root, split, self.channels, self.length, self.overlap,
@@ -251,10 +257,11 @@ class EnvelopeMethod(Method):
         return {"fitted_on": "val", "val_windows": int(len(y)), "thresholds_db": thresholds}
 
     def predict(self, root, split):
-        X, y, meta = self.options.for_dataset(root, partial=True).load(root, split)
+        options = self.options.for_dataset(root, partial=True)
+        X, y, meta = options.load(root, split)
         scores = score_windows(X, meta)
         pred, class_scores = classify_lines(scores, self.params["thresholds_db"])
-        return Predictions(y, pred, class_scores, meta, scores)
+        return Predictions(y, pred, class_scores, meta, options.channels, scores)
 
 
 class FeatureMethod(Method):
@@ -267,25 +274,26 @@ class FeatureMethod(Method):
 
     def _frame(self, root, split):
         from .features import window_frame
-        X, y, meta = self.options.for_dataset(root).load(root, split)
-        return window_frame(X, meta), y, meta
+        options = self.options.for_dataset(root)
+        X, y, meta = options.load(root, split)
+        return window_frame(X, meta), y, meta, options.channels
 
     def fit(self, root):
         from .features import make_pipeline
-        frame, y, _ = self._frame(root, "train")
+        frame, y, _, _ = self._frame(root, "train")
         self.pipeline = make_pipeline(self.name.split("-")[1], seed=self.params.get("seed", 0))
         self.pipeline.fit(frame, y)
-        val_frame, val_y, _ = self._frame(root, "val")
+        val_frame, val_y, _, _ = self._frame(root, "val")
         accuracy = float(np.mean(self.pipeline.predict(val_frame) == val_y))
         return {"train_windows": int(len(y)), "val_windows": int(len(val_y)),
                 "val_accuracy": accuracy}
 
     def predict(self, root, split):
-        frame, y, meta = self._frame(root, split)
+        frame, y, meta, channels = self._frame(root, split)
         proba = self.pipeline.predict_proba(frame)
         scores = np.zeros((len(y), len(CLASSES)))
         scores[:, self.pipeline.classes_] = proba
-        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta)
+        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta, channels)
 
     def save_files(self, rundir):
         import joblib
@@ -339,7 +347,8 @@ class CNNMethod(Method):
         options = self.options.for_dataset(root)
         X, y, meta = options.load(root, split)
         scores = predict_proba(self.model, X)
-        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta)
+        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta,
+                           options.channels)
 
     def save_files(self, rundir):
         from .cnn import save_checkpoint

@@ -118,7 +118,7 @@ def example_records(report: dict, channel: str | None = None, n: int = 2) -> str
         return "<p>No inner-race record in this split.</p>"
     picks = inner.iloc[[0, -1]] if len(inner) > 1 and n > 1 else inner.iloc[:1]
     available = channel_names(report["dataset"])
-    trained = report.get("options", {}).get("channels") or []
+    trained = report.get("channels") or []
     name = channel or next((c for c in (*trained, *CHANNEL_PREFERENCE) if c in available),
                            available[0])
     figures = []

@@ -61,3 +61,4 @@ def test_channels_map_to_what_a_dataset_has(monkeypatch):
         two.for_dataset("cwru")
     kept = WindowOptions(channels=["acc_FE", "acc_bL1_y"])
     assert kept.for_dataset("cwru", partial=True).channels == ["acc_FE"]
+    assert WindowOptions().for_dataset("cwru").channels == ["acc_DE"]

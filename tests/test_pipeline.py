@@ -108,4 +108,4 @@ def test_methods_trained_on_simulation_run_unchanged_on_measured_data(trained, c
         assert report["records"]["overall"]["n"] == 8
         assert set(report["alarms"]["records"]) == {"inner_recall", "normal_false_alarm_rate",
                                                     "normal_as_inner_rate"}
-        assert report["options"]["channels"] in (None, ["acc_bR1_y"])
+        assert report["channels"] == ["acc_DE"]
