@@ -78,8 +78,8 @@ def main() -> None:
                 "params"]["thresholds_db"]["inner"]
             windows = pd.read_csv(evaluation / "predictions.csv")
             for record_id, group in windows[windows["true"] == "inner"].groupby("record_id"):
-                found = group["line_db_inner"] >= threshold
                 error_bins = (group["estimated_fault_hz"] - group["bpfi_hz"]).abs() / group["bin_hz"]
+                found = (group["line_db_inner"] >= threshold) & error_bins.notna()
                 bpfi_rows.append({"record": record_id, "BPFI (Hz)": group["bpfi_hz"].iloc[0],
                                   "windows found": f"{found.sum()}/{len(group)}",
                                   "median error (bins)": error_bins[found].median(),

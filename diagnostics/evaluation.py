@@ -18,24 +18,26 @@ EVALUATION_FILE = "metrics.json"
 
 
 def bpfi_findings(pred: Predictions, threshold_db: float) -> dict:
-    """For the inner-race windows: the share whose BPFI line stands above the
-    threshold, overall and by severity, and the error of the estimated fault
-    frequency against the record's BPFI (Hz and bins) where it was found."""
+    """For the inner-race windows: the share in which BPFI was found (the inner-race
+    score at or above the threshold, with a peak at BPFI itself), overall and by
+    severity, and the error of the estimated fault frequency against the record's
+    BPFI (Hz and bins) where it was found."""
     inner = pred.y_true == CLASSES.index("inner")
     if not inner.any():
         return {"n_inner_windows": 0}
     scores, meta = pred.extra[inner], pred.meta[inner]
-    found = scores["line_db_inner"].to_numpy() >= threshold_db
     error_hz = np.abs(scores["estimated_fault_hz"].to_numpy() - meta["bpfi_hz"].to_numpy())
-    error_bins = error_hz / scores["bin_hz"].to_numpy()
+    # Found: the score passes and there is a peak at BPFI itself (not sidebands alone).
+    found = (scores["line_db_inner"].to_numpy() >= threshold_db) & np.isfinite(error_hz)
+    error_bins = (error_hz / scores["bin_hz"].to_numpy())[found]
     by_width = (pd.DataFrame({"width": meta["fault_width_mm"].to_numpy(), "found": found})
                 .groupby("width")["found"].agg(["mean", "size"]).reset_index())
     return {
         "n_inner_windows": int(inner.sum()),
         "found_rate": float(found.mean()),
         "median_error_hz": float(np.median(error_hz[found])) if found.any() else None,
-        "median_error_bins": float(np.median(error_bins[found])) if found.any() else None,
-        "within_one_bin_rate": float(np.mean(error_bins[found] <= 1.0)) if found.any() else None,
+        "median_error_bins": float(np.median(error_bins)) if found.any() else None,
+        "within_one_bin_rate": float(np.mean(error_bins <= 1.0)) if found.any() else None,
         "by_severity": [{"fault_width_mm": float(r.width), "found_rate": float(r["mean"]),
                          "n": int(r["size"])} for _, r in by_width.iterrows()],
     }
