@@ -106,7 +106,9 @@ class TrainConfig:
     cosine schedule over the epochs; patience: epochs without improvement of
     ``monitor`` (val_loss or val_accuracy) before stopping (the best epoch's
     weights are kept); device: ``auto`` (CUDA when present), ``cpu``, ``cuda``...;
-    num_threads: CPU threads (None: every core); augment: None or an Augment."""
+    num_threads: CPU threads (None: every core); augment: None or an Augment;
+    class_weights: weight of each class in the loss (None: equal), e.g. inverse
+    class frequencies so that a rare class is not sacrificed to a common one."""
 
     epochs: int = 30
     lr: float = 3e-3
@@ -118,6 +120,7 @@ class TrainConfig:
     num_threads: int | None = None
     progress: bool = True
     augment: Augment | None = None
+    class_weights: tuple[float, ...] | None = None
     model: CNNConfig = field(default_factory=CNNConfig)
 
     def __post_init__(self) -> None:
@@ -133,6 +136,13 @@ class TrainConfig:
         if self.num_threads is not None and (not isinstance(self.num_threads, int)
                                              or self.num_threads < 1):
             raise ValueError(f"num_threads = {self.num_threads!r}: expected an integer >= 1")
+        if self.class_weights is not None:
+            weights = tuple(float(w) for w in self.class_weights)
+            if len(weights) != self.model.n_classes or not all(math.isfinite(w) and w > 0
+                                                                for w in weights):
+                raise ValueError(f"class_weights = {list(self.class_weights)!r}: expected "
+                                 f"{self.model.n_classes} positive numbers")
+            object.__setattr__(self, "class_weights", weights)
 
     @classmethod
     def from_dict(cls, tree: dict[str, Any]) -> "TrainConfig":
@@ -228,9 +238,11 @@ def _set_epoch(iterable: Iterable, epoch: int) -> None:
 
 def _run_epoch(model: nn.Module, batches: Iterable, device: torch.device,
                optimizer: torch.optim.Optimizer | None = None, augment: Augment | None = None,
-               generator: torch.Generator | None = None) -> tuple[float, float]:
+               generator: torch.Generator | None = None,
+               class_weights: tuple[float, ...] | None = None) -> tuple[float, float]:
     """Mean loss and accuracy over one pass; trains when an optimizer is given."""
-    loss_fn = nn.CrossEntropyLoss(reduction="sum")
+    weight = None if class_weights is None else torch.tensor(class_weights, device=device)
+    loss_fn = nn.CrossEntropyLoss(weight=weight, reduction="sum")
     model.train(optimizer is not None)
     total_loss, correct, count = 0.0, 0, 0
     with torch.set_grad_enabled(optimizer is not None):
@@ -292,8 +304,9 @@ def _train(train_iterable: Iterable, val_iterable: Iterable, cfg: TrainConfig,
         _set_epoch(train_iterable, epoch)
         lr = optimizer.param_groups[0]["lr"]
         train_loss, train_acc = _run_epoch(model, train_iterable, device, optimizer,
-                                           cfg.augment, generator)
-        val_loss, val_acc = _run_epoch(model, val_iterable, device)
+                                           cfg.augment, generator, cfg.class_weights)
+        val_loss, val_acc = _run_epoch(model, val_iterable, device,
+                                       class_weights=cfg.class_weights)
         if not (math.isfinite(train_loss) and math.isfinite(val_loss)):
             raise ValueError(f"training diverged at epoch {epoch} (loss {train_loss:g}, "
                              f"validation loss {val_loss:g}); try a smaller lr")

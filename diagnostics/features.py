@@ -197,7 +197,8 @@ def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed
     """A feature baseline: the chosen feature sets side by side, then a classifier.
 
     kind: ``rf`` (RandomForestClassifier, 300 trees, all cores; trees need no
-    scaling) or ``linear`` (StandardScaler + multinomial LogisticRegression).
+    scaling) or ``linear`` (StandardScaler + multinomial LogisticRegression), both
+    with classes weighted inversely to their frequency in the training data.
     features: ``time`` (:class:`TimeFeatures`) and/or ``envelope``
     (:class:`EnvelopeOrderFeatures`, which needs window_frame input); seed fixes
     the classifier's randomness. envelope_func: passed to EnvelopeOrderFeatures.
@@ -212,8 +213,10 @@ def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed
     steps = [("features", FeatureUnion([(name, makers[name]()) for name in features]))]
     if kind == "rf":
         steps.append(("classifier", RandomForestClassifier(n_estimators=300, n_jobs=-1,
+                                                           class_weight="balanced",
                                                            random_state=seed)))
     else:
         steps += [("scaler", StandardScaler()),
-                  ("classifier", LogisticRegression(max_iter=2000, random_state=seed))]
+                  ("classifier", LogisticRegression(max_iter=2000, class_weight="balanced",
+                                                    random_state=seed))]
     return Pipeline(steps)

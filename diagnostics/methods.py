@@ -195,6 +195,15 @@ def fit_thresholds(scores: pd.DataFrame, y: np.ndarray, sweeps: int = 3) -> dict
 # --------------------------------------------------------------------------- methods
 
 
+def balanced_weights(root: str | Path) -> list[float]:
+    """Per-class weights (CLASSES order) inverse to the train split's record counts,
+    averaging 1 over the records; a class absent from train gets weight 1."""
+    counts = read_records(root, split="train", columns=["fault_type"])["fault_type"].value_counts()
+    total, present = counts.sum(), len(counts)
+    return [float(total / (present * counts[c])) if c in counts else 1.0 for c in CLASSES]
+
+
+
 class Method:
     """Common interface. ``options`` are the window options; ``params`` what the
     method fitted or was configured with (JSON-ready)."""
@@ -334,6 +343,7 @@ class CNNMethod(Method):
             self.options.target_fs = float(rates[0])
         train_cfg = dict(self.params.get("train", {}))
         train_cfg.setdefault("seed", self.params.get("seed", 0))
+        train_cfg.setdefault("class_weights", balanced_weights(root))
         train_cfg.setdefault("model", {})["in_channels"] = len(self.options.channels)
         self.model, history = train_cnn(self._stream(root, "train", True),
                                         self._stream(root, "val", False),

@@ -62,3 +62,21 @@ def test_channels_map_to_what_a_dataset_has(monkeypatch):
     kept = WindowOptions(channels=["acc_FE", "acc_bL1_y"])
     assert kept.for_dataset("cwru", partial=True).channels == ["acc_FE"]
     assert WindowOptions().for_dataset("cwru").channels == ["acc_DE"]
+
+
+def test_balanced_weights_are_inverse_to_the_class_counts(monkeypatch):
+    from diagnostics import methods
+    counts = {"normal": 10, "inner": 70, "outer": 10, "rolling_element": 10}
+    frame = pd.DataFrame({"fault_type": [c for c, n in counts.items() for _ in range(n)]})
+    monkeypatch.setattr(methods, "read_records", lambda root, split, columns: frame)
+    weights = dict(zip(CLASSES, methods.balanced_weights("ds")))
+    assert weights["normal"] == pytest.approx(100 / (4 * 10))
+    assert weights["inner"] == pytest.approx(100 / (4 * 70))
+    assert sum(weights[c] * n for c, n in counts.items()) == pytest.approx(100)
+
+
+def test_class_weights_are_checked():
+    from diagnostics.cnn import TrainConfig
+    assert TrainConfig(class_weights=[1, 2, 3, 4]).class_weights == (1.0, 2.0, 3.0, 4.0)
+    with pytest.raises(ValueError, match="class_weights"):
+        TrainConfig(class_weights=[1.0, -1.0, 1.0, 1.0])
