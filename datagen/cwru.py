@@ -30,10 +30,7 @@ TABLE_VERSION = "cwru-files-1"
 # The motor's nominal speed at each load (hp), used when a file stores no RPM.
 NOMINAL_RPM = {0: 1797.0, 1: 1772.0, 2: 1750.0, 3: 1730.0}
 DRIVE_END_BEARING = "6205-2RS"      # from the packaged catalog
-FAN_END_BEARING = "6203-2RS"
-# Fan-end bearing SKF 6203-2RS JEM (CWRU bearing specifications): 8 balls, ball
-# 0.2656 in (6.7462 mm), pitch 1.122 in (28.4988 mm); D_o = pitch + ball, D_i =
-# pitch - ball. Only its frequencies are used: stiffness and clearance unknown.
+FAN_END_BEARING = "6203-2RS"        # from the packaged catalog
 SENSORS = ("DE", "FE", "BA")        # drive end, fan end, base; channel acc_<sensor>
 LOCATIONS = {"DE": "drive_end", "FE": "fan_end"}
 
