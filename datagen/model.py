@@ -148,10 +148,3 @@ def build_model(cfg: dict) -> Model:
         bearings=bearings,
         ring_speeds_hz=ring_speeds,
     )
-
-
-def fault_bearing_index(location: str) -> int:
-    """Kernel index (0..3) of a bearing location name."""
-    return BEARING_LOCATIONS.index(location)
-
-
