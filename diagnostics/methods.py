@@ -62,13 +62,15 @@ class Predictions:
 class WindowOptions:
     """How a method cuts its windows: channels (None: the dataset's first preferred
     one), length (None: the method chooses when fitted) and overlap in samples,
-    normalization, and the rate (Hz) windows are resampled to (None: each record's own)."""
+    normalization, and the rate (Hz) windows are resampled to (None: each record's own)
+    or the samples per shaft revolution they are order-tracked to (see WindowSpec)."""
 
     channels: list[str] | None = None
     length: int | None = 2048
     overlap: int = 0
     normalization: str = "none"
     target_fs: float | None = None
+    samples_per_rev: float | None = None
 
     def for_dataset(self, root: str | Path, partial: bool = False) -> "WindowOptions":
         """These options with the channels of this dataset to use, so that methods
@@ -89,11 +91,11 @@ class WindowOptions:
             missing = [c for c in wanted if c not in available]
             raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
         return WindowOptions(list(channels), self.length, self.overlap, self.normalization,
-                             self.target_fs)
+                             self.target_fs, self.samples_per_rev)
 
     def load(self, root: str | Path, split: str) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
         return load_windows(root, split, self.channels, self.length, self.overlap,
-                            self.normalization, self.target_fs)
+                            self.normalization, self.target_fs, self.samples_per_rev)
 
 
 def _workers() -> int:
@@ -327,7 +329,7 @@ class CNNMethod(Method):
         from torch.utils.data import DataLoader
         o = self.options
         data = WindowDataset(root, split, o.channels, o.length, o.overlap, o.normalization,
-                             o.target_fs, shuffle=shuffle, seed=self.params.get("seed", 0))
+                             o.target_fs, o.samples_per_rev, shuffle=shuffle, seed=self.params.get("seed", 0))
         return DataLoader(data, batch_size=self.params.get("batch_size", 64))
 
     def fit(self, root):
@@ -335,11 +337,12 @@ class CNNMethod(Method):
         # The network is tied to its inputs: fix the channels and the rate it learns at.
         if self.options.channels is None:
             self.options.channels = [c for c in CHANNEL_PREFERENCE if c in channel_names(root)][:1]
-        if self.options.target_fs is None:
+        if self.options.target_fs is None and self.options.samples_per_rev is None:
             rates = read_records(root, split="train", columns=["fs"])["fs"].unique()
             if len(rates) != 1:
                 raise MethodError(f"{root}: training records at several rates "
-                                  f"({', '.join(f'{r:g}' for r in rates)} Hz); set target_fs")
+                                  f"({', '.join(f'{r:g}' for r in rates)} Hz); set target_fs "
+                                  "or samples_per_rev")
             self.options.target_fs = float(rates[0])
         train_cfg = dict(self.params.get("train", {}))
         train_cfg.setdefault("seed", self.params.get("seed", 0))

@@ -36,7 +36,11 @@ NORMALIZATIONS = ("none", "window", "record")
 CHANNEL_PREFERENCE = ("acc_bR1_y", "acc_bR1_x", "acc_bL1_y", "acc_bL1_x", "acc_c_y", "acc_c_x",
                       "acc_DE", "acc_FE", "acc_BA")
 REQUIRED_COLUMNS = ("record_id", "split", "fault_type", "fs")
+# Order tracking follows the shaft a tachometer would watch, known for every record
+# whatever its label: the HP shaft (the motor shaft on CWRU data).
+SPEED_COLUMN = "hp_speed_hz"
 MAX_RESAMPLE_DENOMINATOR = 10_000
+ORDER_DENOMINATOR = 1000
 _TINY = 1e-30
 
 
@@ -49,7 +53,10 @@ class WindowSpec:
     in samples (0 <= overlap < length); normalization: ``none``, ``window`` (z-score
     of each window and channel) or ``record`` (standardize each channel of a whole
     record); target_fs: resample each record to this rate in Hz first (None: keep
-    each record's own fs).
+    each record's own fs); samples_per_rev: resample each record to this many samples
+    per revolution of the shaft in SPEED_COLUMN instead (order tracking at constant
+    speed: a kinematic frequency then falls on the same bin at every speed; the
+    windows' rate is samples_per_rev x speed, within 1e-6).
     """
 
     channels: tuple[str, ...] | None = None
@@ -57,6 +64,7 @@ class WindowSpec:
     overlap: int = 0
     normalization: str = "none"
     target_fs: float | None = None
+    samples_per_rev: float | None = None
 
     def __post_init__(self) -> None:
         if self.channels is not None:
@@ -79,6 +87,12 @@ class WindowSpec:
                                + ", ".join(NORMALIZATIONS))
         if self.target_fs is not None and not (np.isfinite(self.target_fs) and self.target_fs > 0):
             raise DatasetError(f"target_fs = {self.target_fs!r}: expected a positive rate in Hz")
+        if self.samples_per_rev is not None:
+            if not (np.isfinite(self.samples_per_rev) and self.samples_per_rev >= 4):
+                raise DatasetError(f"samples_per_rev = {self.samples_per_rev!r}: expected a "
+                                   "number >= 4 (samples per shaft revolution)")
+            if self.target_fs is not None:
+                raise DatasetError("target_fs and samples_per_rev: give one of them, not both")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields (channels as a list)."""
@@ -111,6 +125,17 @@ def resample(signal: np.ndarray, fs: float, target_fs: float) -> np.ndarray:
     return resample_poly(signal, frac.numerator, frac.denominator, axis=-1)
 
 
+def order_rate(fs: float, speed_hz: float, samples_per_rev: float) -> float:
+    """The rate (Hz) that :func:`record_windows` resamples a record at fs Hz with its
+    shaft at speed_hz to, for samples_per_rev: fs times the nearest fraction with a
+    denominator <= ORDER_DENOMINATOR (so within ~1e-6 of samples_per_rev x speed)."""
+    if not (np.isfinite(speed_hz) and speed_hz > 0):
+        raise DatasetError(f"{SPEED_COLUMN} = {speed_hz!r}: order tracking needs a positive "
+                           "shaft speed")
+    frac = Fraction(samples_per_rev * speed_hz / fs).limit_denominator(ORDER_DENOMINATOR)
+    return fs * frac.numerator / frac.denominator
+
+
 def _standardize(x: np.ndarray) -> np.ndarray:
     """z-score along the last axis; a constant stays at zero."""
     std = x.std(axis=-1, keepdims=True)
@@ -124,19 +149,24 @@ def window_starts(n_samples: int, length: int, overlap: int = 0) -> np.ndarray:
     return np.arange(0, n_samples - length + 1, length - overlap, dtype=np.int64)
 
 
-def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec
-                   ) -> tuple[np.ndarray, np.ndarray, float]:
+def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec,
+                   speed_hz: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Cut one record into windows.
 
-    signal: (c, n) samples at fs Hz. Returns windows (k, c, length) float32, their
-    first samples (k,) in the (resampled) record, and the windows' fs in Hz.
-    A record shorter than one window gives k = 0.
+    signal: (c, n) samples at fs Hz; speed_hz: the shaft speed (Hz), needed with
+    spec.samples_per_rev. Returns windows (k, c, length) float32, their first samples
+    (k,) in the (resampled) record, and the windows' fs in Hz. A record shorter than
+    one window gives k = 0.
     """
     x = np.asarray(signal, dtype=np.float64)
     out_fs = float(fs)
-    if spec.target_fs is not None:
-        x = resample(x, fs, spec.target_fs)
+    if spec.samples_per_rev is not None:
+        out_fs = order_rate(fs, float(np.nan if speed_hz is None else speed_hz),
+                            spec.samples_per_rev)
+    elif spec.target_fs is not None:
         out_fs = float(spec.target_fs)
+    if out_fs != fs:
+        x = resample(x, fs, out_fs)
     if spec.normalization == "record":
         x = _standardize(x)
     starts = window_starts(x.shape[-1], spec.length, spec.overlap)
@@ -274,7 +304,8 @@ def _iter_windows(records: _Records, spec: WindowSpec, channels: tuple[str, ...]
                   scalars: list[str], units: Iterable[int], keep: Callable[[int], bool],
                   batch_size: int) -> Iterator[_RecordWindows]:
     """The windows of every kept record of the given units, in order."""
-    columns = list(dict.fromkeys([*REQUIRED_COLUMNS, *scalars, *channels]))
+    speed = [SPEED_COLUMN] if spec.samples_per_rev is not None else []
+    columns = list(dict.fromkeys([*REQUIRED_COLUMNS, *speed, *scalars, *channels]))
     for unit in units:
         index = records.units[unit][1]
         for batch in records.batches(unit, columns, batch_size):
@@ -282,7 +313,8 @@ def _iter_windows(records: _Records, spec: WindowSpec, channels: tuple[str, ...]
             labels = encode_labels(row["fault_type"] for row in meta)
             for row, signal in enumerate(_signals(batch, channels)):
                 if keep(index):
-                    windows, starts, fs = record_windows(signal, meta[row]["fs"], spec)
+                    windows, starts, fs = record_windows(signal, meta[row]["fs"], spec,
+                                                         meta[row].get(SPEED_COLUMN))
                     yield _RecordWindows(index, int(labels[row]), windows, starts, fs, meta[row])
                 index += 1
 
@@ -315,7 +347,7 @@ class WindowDataset(IterableDataset):
     def __init__(self, root: str | Path, split: str | Sequence[str] | None,
                  channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
                  normalization: str = "none", target_fs: float | None = None,
-                 shuffle: bool = False, buffer_size: int = 4096, seed: int = 0,
+                 samples_per_rev: float | None = None, shuffle: bool = False, buffer_size: int = 4096, seed: int = 0,
                  records_per_batch: int = 16):
         super().__init__()
         if buffer_size < 1 or records_per_batch < 1:
@@ -324,7 +356,8 @@ class WindowDataset(IterableDataset):
         self.records = _Records(root, split)
         self.channels = self.records.resolve_channels(
             None if channels is None else WindowSpec(channels=channels).channels)
-        self.spec = WindowSpec(self.channels, length, overlap, normalization, target_fs)
+        self.spec = WindowSpec(self.channels, length, overlap, normalization, target_fs,
+                               samples_per_rev)
         self.shuffle, self.buffer_size, self.seed = shuffle, buffer_size, seed
         self.records_per_batch = records_per_batch
         self.epoch = 0
@@ -365,7 +398,7 @@ class WindowDataset(IterableDataset):
 def load_windows(root: str | Path, split: str | Sequence[str] | None,
                  channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
                  normalization: str = "none", target_fs: float | None = None,
-                 records_per_batch: int = 16) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
+                 samples_per_rev: float | None = None, records_per_batch: int = 16) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
     """Every window of a split, in record order, held in memory.
 
     Returns X (n, c, length) float32, y (n,) int64 indices into CLASSES, and meta: a
@@ -378,7 +411,7 @@ def load_windows(root: str | Path, split: str | Sequence[str] | None,
     records = _Records(root, split)
     chosen = records.resolve_channels(None if channels is None else
                                       WindowSpec(channels=channels).channels)
-    spec = WindowSpec(chosen, length, overlap, normalization, target_fs)
+    spec = WindowSpec(chosen, length, overlap, normalization, target_fs, samples_per_rev)
     blocks, labels, rows = [], [], []
     for rec in _iter_windows(records, spec, chosen, records.scalar_names,
                              range(len(records.units)), lambda index: True, records_per_batch):

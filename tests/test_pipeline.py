@@ -82,12 +82,26 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], "no manifest.json"),
     (["evaluate", "/nonexistent/run", "DATASET"], "not a trained run folder"),
     (["report", "/nonexistent/run", "--out", "OUT/r.html"], "no metrics.json"),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--target-fs", "12000",
+      "--samples-per-rev", "256"], "not both"),
 ])
 def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
     assert main(argv) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+
+
+def test_an_order_tracked_cnn_keeps_its_samples_per_revolution(quick, tmp_path):
+    """--samples-per-rev is stored with the network and used again at evaluation."""
+    rundir = tmp_path / "cnn"
+    assert main(["train", str(quick), "--method", "cnn", "--out", str(rundir), "--epochs", "1",
+                 "--samples-per-rev", "256"]) == 0
+    options = json.loads((rundir / "method.json").read_text())["options"]
+    assert options["samples_per_rev"] == 256.0 and options["target_fs"] is None
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
+    report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
+    assert report["options"]["samples_per_rev"] == 256.0 and report["windows"]["overall"]["n"] > 0
 
 
 def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):

@@ -18,7 +18,8 @@ from torch.utils.data import DataLoader
 
 from datagen import simulate
 from diagnostics.windows import (CLASSES, DatasetError, WindowDataset, WindowSpec, encode_labels,
-                                 load_windows, record_table, record_windows, resample)
+                                 load_windows, order_rate, record_table, record_windows,
+                                 resample)
 
 FAULT_NAMES = {"none": "normal", "inner": "inner", "outer": "outer", "ball": "rolling_element"}
 STRING_COLUMNS = ("record_id", "run_id", "split", "fault_type", "fault_location", "bearing_model",
@@ -213,6 +214,33 @@ def test_resampling_changes_length_by_the_ratio(tmp_path):
     assert set(meta["fs"]) == {12000.0} and set(meta["source_fs"]) == {fs}
 
 
+def test_order_tracking_puts_an_order_on_one_bin_at_every_speed(tmp_path):
+    """A line at 7.3 orders of the HP shaft, recorded at two speeds, falls on the same
+    bin of the order-tracked windows (256 samples per revolution, 2048-sample windows
+    of 8 revolutions: 1/8 order per bin); the windows' rate is 256 x speed."""
+    fs, rows = 25600.0, []
+    for k, shaft_hz in enumerate((23.7, 51.3)):
+        t = np.arange(int(fs)) / fs
+        line = np.sin(2 * np.pi * 7.3 * shaft_hz * t)
+        rows.append(synthetic_row(f"r{k}/clean", "test", "normal", {"acc_bR1_y": line},
+                                  shaft_hz=shaft_hz))
+    root = write_records(tmp_path, rows)
+    X, _, meta = load_windows(root, "test", length=2048, samples_per_rev=256.0)
+    peaks = set()
+    for speed, group in meta.groupby("hp_speed_hz"):
+        rate = group["fs"].iloc[0]
+        assert rate == order_rate(fs, speed, 256.0)
+        assert abs(rate / (256.0 * speed) - 1) < 1e-5
+        assert len(group) == math.ceil(rate) // 2048     # 1 s records
+        spectrum = np.abs(np.fft.rfft(X[group.index[0], 0] * np.hanning(2048)))
+        peaks.add(int(np.argmax(spectrum)))
+    assert peaks == {round(7.3 * 8)}
+    with pytest.raises(DatasetError, match="positive shaft speed"):
+        order_rate(fs, float("nan"), 256.0)
+    with pytest.raises(DatasetError, match="not both"):
+        WindowSpec(target_fs=12000.0, samples_per_rev=256.0)
+
+
 def test_normalizations():
     rng = np.random.default_rng(0)
     signal = np.stack([3.0 + 2.0 * rng.standard_normal(4000), np.linspace(0, 10, 4000)])
@@ -233,7 +261,8 @@ def test_normalizations():
 
 def test_window_spec_rejects_bad_values():
     for bad in (dict(length=1), dict(length=100, overlap=100), dict(overlap=-1),
-                dict(normalization="zscore"), dict(target_fs=0.0), dict(channels=["bR1_y"]),
+                dict(normalization="zscore"), dict(target_fs=0.0), dict(samples_per_rev=2.0),
+                dict(channels=["bR1_y"]),
                 dict(channels=["acc_c_x", "acc_c_x"])):
         with pytest.raises(DatasetError):
             WindowSpec(**bad)
