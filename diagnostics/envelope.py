@@ -17,7 +17,8 @@ from datagen import spectra
 from .kurtogram import SignalError, as_signal, fast_kurtogram
 
 __all__ = ["BpfiDetection", "LineDetection", "SignalError", "bandpass", "detect_bpfi",
-           "detect_line", "envelope_order_features", "squared_envelope_spectrum"]
+           "detect_line", "envelope_order_features", "fault_comb_peak",
+           "squared_envelope_spectrum"]
 
 DEFAULT_THRESHOLD_DB = 13.0  # BPFI prominence that decides a fault (see detect_bpfi)
 
@@ -90,12 +91,14 @@ def _bin_width(freqs: np.ndarray) -> float:
 
 
 def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
-                threshold_db: float = 6.0, background_hz: float | None = None) -> LineDetection:
+                threshold_db: float = 6.0, background_hz: float | None = None,
+                candidate_hz: float | None = None) -> LineDetection:
     """Look for a line near ``expected_hz`` in an amplitude spectrum.
 
     freqs: (m,) evenly spaced, ascending (Hz); spectrum: (m,) amplitudes >= 0.
-    The candidate is the largest local maximum within ``expected_hz +- tolerance_hz``;
-    its background is the median over ``+- background_hz`` around it (default
+    The candidate is the largest local maximum within ``expected_hz +- tolerance_hz``
+    (or, with ``candidate_hz``, the bin nearest to that frequency); its
+    background is the median over ``+- background_hz`` around it (default
     max(20 bins, 10 tolerances)), bins within a tolerance of the peak left out; it is
     found when its prominence reaches ``threshold_db``.
     """
@@ -119,9 +122,12 @@ def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
     near = np.flatnonzero(np.abs(freqs - expected_hz) <= tolerance_hz)
     near = near[(near > 0) & (near < freqs.size - 1)]
     local_max = near[(spectrum[near] > spectrum[near - 1]) & (spectrum[near] >= spectrum[near + 1])]
-    if local_max.size == 0:
+    if candidate_hz is not None and near.size:
+        peak = int(near[np.argmin(np.abs(freqs[near] - candidate_hz))])
+    elif local_max.size:
+        peak = int(local_max[np.argmax(spectrum[local_max])])
+    else:
         return LineDetection(expected_hz, False, math.nan, math.nan, 0.0, -math.inf)
-    peak = int(local_max[np.argmax(spectrum[local_max])])
     distance = np.abs(bins - peak) * df
     around = spectrum[(distance <= background_hz) & (distance > tolerance_hz)]
     background = float(np.median(around)) if around.size else 0.0
@@ -133,9 +139,46 @@ def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
 
     a, b, c = np.log(np.maximum(spectrum[peak - 1:peak + 2], np.finfo(float).tiny))
     curvature = a - 2 * b + c
-    offset = 0.5 * (a - c) / curvature if curvature < 0 else 0.0
+    offset = float(np.clip(0.5 * (a - c) / curvature, -0.5, 0.5)) if curvature < 0 else 0.0
     return LineDetection(expected_hz, prominence >= threshold_db, float(freqs[peak]),
                          float(freqs[peak] + offset * df), amplitude, prominence)
+
+
+def _peak_db(freqs: np.ndarray, spectrum: np.ndarray, f_hz: float, spread: int) -> float:
+    """Largest amplitude within ``spread`` bins of f_hz over the median of the 41 bins
+    around, in dB, floored at 0."""
+    df = _bin_width(freqs)
+    centre = int(round((f_hz - freqs[0]) / df))
+    if not spread <= centre < freqs.size - spread:
+        return 0.0
+    background = float(np.median(spectrum[max(centre - 20, 0):centre + 21]))
+    peak = float(spectrum[centre - spread:centre + spread + 1].max())
+    return 20 * math.log10(peak / background) if peak > background > 0 else 0.0
+
+
+def fault_comb_peak(freqs, spectrum, expected_hz: float, tolerance_hz: float,
+                    shaft_hz: float, harmonic_reach_hz: float) -> float:
+    """The bin within ``expected_hz +- tolerance_hz`` that heads the strongest
+    inner-race comb: the sum of the heights (dB over the local median) of the bin
+    itself, of the lines within one bin of its sidebands f +- shaft_hz and of its
+    harmonic 2 f (when 2 f <= harmonic_reach_hz). A line of another origin that
+    happens to lie within the tolerance (a healthy line, a harmonic of another
+    bearing) lacks the sidebands and the harmonic, so the fault's own line wins even
+    against a taller one. Returns the bin's frequency (Hz), NaN when the window holds
+    no bin."""
+    freqs = np.asarray(freqs, dtype=float)
+    spectrum = np.asarray(spectrum, dtype=float)
+    near = np.flatnonzero(np.abs(freqs - expected_hz) <= tolerance_hz)
+    near = near[(near > 0) & (near < freqs.size - 1)]
+    if near.size == 0:
+        return math.nan
+
+    def comb(f: float) -> float:
+        members = [f - shaft_hz, f + shaft_hz] + ([2 * f] if 2 * f <= harmonic_reach_hz else [])
+        return _peak_db(freqs, spectrum, f, 0) + sum(_peak_db(freqs, spectrum, g, 1)
+                                                     for g in members)
+
+    return float(freqs[max(near, key=lambda k: comb(freqs[k]))])
 
 
 @dataclass(frozen=True)
@@ -143,7 +186,8 @@ class BpfiDetection:
     """Result of :func:`detect_bpfi`.
 
     detected: score_db >= threshold_db; score_db: prominence of the BPFI line (dB);
-    estimated_fault_hz: refined frequency of the BPFI candidate (NaN if none);
+    estimated_fault_hz: refined frequency of the BPFI candidate, the local maximum
+    near BPFI that heads the strongest comb (:func:`fault_comb_peak`; NaN if none);
     error_hz: estimated_fault_hz - bpfi_hz; bin_hz: spectral resolution fs / n;
     tolerance_hz: half-width of the search windows; band_hz: (low, high) demodulated band; fundamental: the line at BPFI;
     harmonics: lines at 2x, 3x BPFI that fit in the envelope band; sidebands: the
@@ -206,11 +250,13 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
     band_hz = _resolve_band(x, fs, band, min_bandwidth_hz)
     freqs, spectrum = squared_envelope_spectrum(x, fs, band_hz)
 
-    def line(f_hz: float) -> LineDetection:
-        return detect_line(freqs, spectrum, f_hz, tolerance_hz, threshold_db)
+    def line(f_hz: float, candidate_hz: float | None = None) -> LineDetection:
+        return detect_line(freqs, spectrum, f_hz, tolerance_hz, threshold_db,
+                           candidate_hz=candidate_hz)
 
-    fundamental = line(bpfi_hz)
     reach = min(band_hz[1] - band_hz[0], freqs[-1]) - tolerance_hz
+    head = fault_comb_peak(freqs, spectrum, bpfi_hz, tolerance_hz, shaft_hz, reach)
+    fundamental = line(bpfi_hz, None if math.isnan(head) else head)
     harmonics = tuple(line(k * bpfi_hz) for k in (2, 3) if k * bpfi_hz <= reach)
     sidebands = (line(bpfi_hz - shaft_hz), line(bpfi_hz + shaft_hz))
     score = fundamental.prominence_db

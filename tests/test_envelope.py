@@ -65,6 +65,23 @@ def test_detect_bpfi_finds_the_fault_its_sidebands_and_harmonic():
     assert high - low >= 3 * (FAULT_HZ + SHAFT_HZ)
 
 
+def test_a_foreign_line_within_the_tolerance_does_not_take_the_estimate():
+    """A line 2.46 Hz below BPFI (inside the 2 % tolerance) that is stronger than the
+    fault's own line but has no shaft sidebands nor harmonic: the estimate stays on
+    BPFI, where the comb is, and the score is the fault line's."""
+    t = np.arange(int(FS)) / FS
+    foreign_hz = 145.0
+    carrier = np.sqrt(1 + 0.9 * np.cos(2 * np.pi * foreign_hz * t)) * np.cos(2 * np.pi * 5000 * t)
+    x = bearing_signal(fault_rms=0.6) + 1.5 * carrier
+    band = (2000.0, 6000.0)
+    freqs, spectrum = squared_envelope_spectrum(x, FS, band)
+    largest = detect_line(freqs, spectrum, FAULT_HZ, 0.02 * FAULT_HZ)
+    assert abs(largest.peak_hz - foreign_hz) <= BIN_HZ      # the plain largest peak is foreign
+    result = detect_bpfi(x, FS, FAULT_HZ, SHAFT_HZ, band=band)
+    assert abs(result.error_hz) <= BIN_HZ
+    assert result.detected and result.fundamental.amplitude < largest.amplitude
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_no_impulses_no_detection(seed):
     result = detect_bpfi(bearing_signal(seed, impulses=False), FS, FAULT_HZ, SHAFT_HZ)
