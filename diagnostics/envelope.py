@@ -16,8 +16,8 @@ from datagen import spectra
 
 from .kurtogram import SignalError, as_signal, fast_kurtogram
 
-__all__ = ["BpfiDetection", "LineDetection", "SignalError", "bandpass", "detect_bpfi",
-           "detect_line", "envelope_order_features", "fault_comb_peak",
+__all__ = ["BpfiDetection", "LineDetection", "SignalError", "bandpass", "demodulation_band",
+           "detect_bpfi", "detect_line", "envelope_order_features", "fault_comb_peak",
            "squared_envelope_spectrum"]
 
 DEFAULT_THRESHOLD_DB = 13.0  # BPFI prominence that decides a fault (see detect_bpfi)
@@ -40,9 +40,19 @@ def bandpass(x, fs: float, low_hz: float, high_hz: float) -> np.ndarray:
     return spectra.bandpass(x, fs, low_hz, high_hz)
 
 
+def demodulation_band(x: np.ndarray, fs: float, min_bandwidth_hz: float) -> tuple[float, float]:
+    """The fast kurtogram's best band (low_hz, high_hz) for envelope lines up to
+    ``min_bandwidth_hz``: at least that wide, and starting at least that high where
+    fs allows it (fs / 4 >= min_bandwidth_hz), so that the shaft harmonics and their
+    combination tones, which lie in that range, are not demodulated with the band."""
+    width = min(min_bandwidth_hz, fs / 2)
+    low = width if 2 * width <= fs / 2 else 0.0
+    return fast_kurtogram(x, fs, min_bandwidth_hz=width, min_low_hz=low).best_band_hz
+
+
 def _resolve_band(x: np.ndarray, fs: float, band, min_bandwidth_hz: float) -> tuple[float, float]:
     if band is None:
-        return fast_kurtogram(x, fs, min_bandwidth_hz=min(min_bandwidth_hz, fs / 2)).best_band_hz
+        return demodulation_band(x, fs, min_bandwidth_hz)
     try:
         low, high = (float(edge) for edge in band)
     except (TypeError, ValueError):
@@ -55,9 +65,9 @@ def squared_envelope_spectrum(x, fs: float, band: tuple[float, float] | None = N
                               min_bandwidth_hz: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """One-sided amplitude spectrum of the squared envelope of ``x`` (n,) in ``band``.
 
-    band: (low_hz, high_hz); None takes the fast kurtogram's best band among those at
-        least ``min_bandwidth_hz`` wide (an envelope band of width B carries envelope
-        lines up to B only).
+    band: (low_hz, high_hz); None takes :func:`demodulation_band` for
+        ``min_bandwidth_hz`` (an envelope band of width B carries envelope lines up to
+        B only).
     Steps: band-pass (:func:`bandpass`), |analytic signal|**2, mean removed, Hann
     window, real FFT. Scaling: 2 |X| / sum(window), so that a component A cos(2 pi f t)
     of the squared envelope gives a peak of height A at f (unit of x squared).
@@ -223,8 +233,8 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
     shaft_hz: speed of the inner ring relative to the outer one (Hz), the spacing of
         the sidebands of an inner-race fault;
     tolerance_hz: default max(2 bins, 2 % of bpfi_hz) (slip, speed error);
-    band: envelope band (Hz); None: the kurtogram's best band among those at least
-        ``min_bandwidth_hz`` wide, default 3 (bpfi_hz + shaft_hz) so that the
+    band: envelope band (Hz); None: :func:`demodulation_band` for
+        ``min_bandwidth_hz``, default 3 (bpfi_hz + shaft_hz) so that the
         fundamental, its sidebands and 2x BPFI survive the demodulation.
     threshold_db: decision level on the score, the prominence of the BPFI line over
         its local background. The default, 13 dB, is set on noise alone, not on any
@@ -283,8 +293,9 @@ def envelope_order_features(x, fs: float, shaft_hz: float, orders: Sequence[floa
     Each feature is the largest amplitude within order * shaft_hz * (1 +- tolerance)
     (at least +- 1 bin), divided by the median of the spectrum over the envelope's
     support (0, bandwidth of the band]: dimensionless, comparable across speeds and
-    gains. band: as in :func:`squared_envelope_spectrum`; None takes the kurtogram's
-    best band wide enough to carry the highest order (1.5 x its frequency).
+    gains. band: as in :func:`squared_envelope_spectrum`; None takes
+    :func:`demodulation_band` wide enough to carry the highest order (1.5 x its
+    frequency).
     """
     x = as_signal(x, fs, min_samples=16)
     shaft_hz = _positive("shaft_hz", shaft_hz)

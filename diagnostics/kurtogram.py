@@ -160,13 +160,16 @@ def _halves(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
 
 
 def fast_kurtogram(x, fs: float, n_levels: int | None = None,
-                   min_bandwidth_hz: float = 0.0) -> Kurtogram:
+                   min_bandwidth_hz: float = 0.0, min_low_hz: float = 0.0) -> Kurtogram:
     """Fast kurtogram of ``x`` (1-D, any unit) sampled at ``fs`` Hz.
 
     n_levels: depth of the binary tree (the narrowest bands are fs / 2**(n_levels+1)
         wide); default :func:`default_levels`, so that they keep 128 samples.
     min_bandwidth_hz: only bands at least this wide compete for the best one (the
         matrix holds them all); it must leave at least the full band, fs / 2.
+    min_low_hz: only bands whose lower edge is at least this high compete (a band
+        that reaches down into the shaft harmonics demodulates them too); with both
+        limits some band must remain.
 
     The record is truncated to a multiple of 2**n_levels samples (at most
     2**n_levels - 1 dropped). Raises :class:`SignalError`.
@@ -204,8 +207,16 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     bandwidth = fs / 2 / n_bands
     matrix = np.stack([np.repeat(kurt, n_columns // kurt.size) for _, kurt in per_level])
 
-    eligible = bandwidth >= min_bandwidth_hz * (1 - 1e-12)
-    masked = np.where(eligible[:, None], matrix, -np.inf)
+    if not (math.isfinite(min_low_hz) and min_low_hz >= 0):
+        raise SignalError(f"min_low_hz={min_low_hz!r}: expected a number >= 0")
+    low_edge = np.floor(np.arange(n_columns)[None, :] / (n_columns // n_bands[:, None])) \
+        * bandwidth[:, None]
+    eligible = (bandwidth[:, None] >= min_bandwidth_hz * (1 - 1e-12)) \
+        & (low_edge >= min_low_hz * (1 - 1e-12))
+    if not eligible.any():
+        raise SignalError(f"no band of the kurtogram is {min_bandwidth_hz:g} Hz wide and starts "
+                          f"at {min_low_hz:g} Hz or above (fs/2 = {fs / 2:g})")
+    masked = np.where(eligible, matrix, -np.inf)
     row, col = np.unravel_index(np.argmax(masked), masked.shape)
     band = col // (n_columns // n_bands[row])
     return Kurtogram(

@@ -27,8 +27,7 @@ import pandas as pd
 
 from datagen.dataset import DatasetError, channel_names, read_records
 
-from .envelope import detect_bpfi, detect_line, squared_envelope_spectrum
-from .kurtogram import fast_kurtogram
+from .envelope import demodulation_band, detect_bpfi, detect_line, squared_envelope_spectrum
 from .windows import CHANNEL_PREFERENCE, CLASSES, WindowDataset, load_windows
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
@@ -112,7 +111,7 @@ def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
     lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
     shaft = row["order_reference_hz"]
     top = max(lines.values()) + shaft
-    low, high = fast_kurtogram(x, fs, min_bandwidth_hz=min(3 * top, fs / 2)).best_band_hz
+    low, high = demodulation_band(x, fs, 3 * top)
     bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high))
     freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
     # An inner-race line comes with shaft-speed sidebands (the defect turns through

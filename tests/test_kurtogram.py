@@ -79,8 +79,21 @@ def test_min_bandwidth_restricts_the_best_band():
     assert low <= 2000.0 <= high
 
 
+def test_min_low_edge_keeps_the_band_above_it():
+    """Bursts at 600 Hz are the most impulsive thing in the record; with the band's
+    lower edge held at 1500 Hz or above, the weaker bursts at 4500 Hz win instead."""
+    x = noise(6) + bursts(centre_hz=600.0, gain=6.0) + bursts(centre_hz=4500.0, every=2400)
+    low, high = fast_kurtogram(x, FS).best_band_hz
+    assert low <= 600.0 <= high
+    k = fast_kurtogram(x, FS, min_low_hz=1500.0)
+    low, high = k.best_band_hz
+    assert low >= 1500.0 and low <= 4500.0 <= high
+
+
 @pytest.mark.parametrize("kwargs, x", [
     ({"n_levels": 0}, noise(0)),
+    ({"min_low_hz": -1.0}, noise(0)),
+    ({"min_bandwidth_hz": 2000.0, "min_low_hz": 4500.0}, noise(0)),
     ({"n_levels": 12}, noise(0)),
     ({"n_levels": 2.5}, noise(0)),
     ({"min_bandwidth_hz": FS}, noise(0)),
