@@ -6,7 +6,11 @@ cores), trains every method with ``diagnostics train`` on its train/val splits
 (the envelope fits its thresholds on val, the CNN early-stops on val), evaluates
 each with ``diagnostics evaluate`` on the test split, and prints:
 
-- accuracy per method per SNR, window and record level (majority vote);
+- accuracy per method per SNR (windows) on four parts of the split: the test
+  records at the speeds trained on; the same without the faults narrower than
+  0.2 mm (a ball of the support bearings drops 68 nm into a 0.05 mm inner-race
+  defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds;
+  the whole split (also at record level, majority vote);
 - training time per method, and windows per second at inference on this machine's
   cores: end to end (``diagnostics evaluate``: read the split from Parquet, cut,
   score, write the outputs) and compute only (windows already in memory);
@@ -14,12 +18,12 @@ each with ``diagnostics evaluate`` on the test split, and prints:
   (clean included) in which BPFI stands above the fitted inner threshold
   (method.json params.thresholds_db.inner), and the share of those whose estimated
   fault frequency is within one spectral bin of the record's BPFI;
-- accuracy on the held-out highest speeds (hp_speed_hz > 55, test only) and on the
-  other test records;
-- PASS/FAIL against the targets: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB
-  (windows); the CNN ahead of every baseline at every SNR below 0 dB; the envelope
-  finding BPFI within one bin in >= 95 % of those inner-race records; >= 95 % on
-  the held-out speeds.
+- PASS/FAIL against the targets, on the trained speeds with and without the
+  narrow faults: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB (windows); the
+  CNN ahead of every baseline at every SNR below 0 dB; then the envelope finding
+  BPFI within one bin in >= 95 % of those inner-race records; every method >= 95 %
+  on the held-out speeds (hp_speed_hz > 55, test only), at every SNR and at
+  SNR >= 0 dB.
 
 Runs go to ``OUT/runs/<method>`` (default ``data/bench``), the printed summary also
 to ``OUT/summary-<split>.json``. Run it from the repository root:
@@ -102,6 +106,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--cnn-overlap", type=int, help="window overlap in samples")
     p.add_argument("--cnn-normalization", help="none, window or record")
     p.add_argument("--cnn-target-fs", type=float, help="resample to this rate (Hz)")
+    p.add_argument("--cnn-samples-per-rev", type=float,
+                   help="order-track to this many samples per HP revolution")
     p.add_argument("--cnn-config", help="TOML of cnn method parameters ([train] table)")
     p.add_argument("--features-channels", help="comma-separated channels of the feature methods")
     p.add_argument("--envelope-channels", help="channel of the envelope method")
@@ -196,7 +202,9 @@ def train_argv(method: str, dataset: Path, rundir: Path, args: argparse.Namespac
         for flag, value in (("--channels", args.cnn_channels), ("--length", args.cnn_length),
                             ("--overlap", args.cnn_overlap),
                             ("--normalization", args.cnn_normalization),
-                            ("--target-fs", args.cnn_target_fs), ("--config", args.cnn_config),
+                            ("--target-fs", args.cnn_target_fs),
+                            ("--samples-per-rev", args.cnn_samples_per_rev),
+                            ("--config", args.cnn_config),
                             ("--epochs", epochs)):
             if value is not None:
                 argv += [flag, str(value)]
@@ -336,42 +344,71 @@ def pct(x: float) -> str:
     return "   n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:6.2f}"
 
 
+# Parts of the split the figures are broken into: (name, rows kept). The accuracy
+# targets read "trained speeds" (the held-out speeds have their own target); the
+# ">= 0.2 mm" part drops the faults narrower than the envelope target's width.
+SCOPES = (
+    ("trained speeds", lambda f: f["hp_speed_hz"] <= HELD_OUT_SPEED_HZ),
+    (f"trained speeds, faults >= {BPFI_MIN_WIDTH_MM:g} mm",
+     lambda f: (f["hp_speed_hz"] <= HELD_OUT_SPEED_HZ)
+     & ((f["true"] == "normal") | (f["fault_width_mm"] >= BPFI_MIN_WIDTH_MM))),
+    ("held-out speeds", lambda f: f["hp_speed_hz"] > HELD_OUT_SPEED_HZ),
+    ("whole split", lambda f: np.ones(len(f), dtype=bool)),
+)
+
+
+def accuracy_table(levels: dict, methods: list[str], level: str, scope: str, keep,
+                   split: str, summary: dict) -> None:
+    """Print accuracy (%) by SNR of every method on the rows ``keep`` selects; store
+    it in summary["methods"][m][level][scope]."""
+    frames = {m: levels[m][level][np.asarray(keep(levels[m][level]))] for m in methods}
+    print(f"\naccuracy (%) by SNR, {level}, {split} split, {scope}")
+    print(f"{'SNR':>8} " + " ".join(f"{m:>16}" for m in methods))
+    for label, _ in snr_groups(levels[methods[0]][level]["snr_db"]):
+        cells = []
+        for m in methods:
+            frame = frames[m]
+            acc = accuracy(frame[dict(snr_groups(frame["snr_db"]))[label]])[0]
+            cells.append(acc)
+            summary["methods"][m].setdefault(level, {}).setdefault(scope, {})[label] = acc
+        print(f"{label:>8} " + " ".join(f"{pct(a):>16}" for a in cells))
+    for m in methods:
+        summary["methods"][m][level][scope]["all"] = accuracy(frames[m])[0]
+    print(f"{'all':>8} " + " ".join(f"{pct(accuracy(frames[m])[0]):>16}" for m in methods))
+    print(f"{'n':>8} " + " ".join(f"{len(frames[m]):>16}" for m in methods))
+
+
+def accuracy_checks(summary: dict, methods: list[str], scope: str) -> list:
+    """(text, pass) of the CNN's accuracy targets on one scope (windows)."""
+    if "cnn" not in methods:
+        return []
+    cnn = summary["methods"]["cnn"]["windows"][scope]
+    checks = [(f"CNN >= 99 % at SNR >= 0 dB ({scope}): {pct(cnn['>=0 dB'])} %",
+               cnn[">=0 dB"] >= TARGETS["cnn_high_snr"])]
+    if "-6 dB" in cnn:
+        checks.append((f"CNN >= 90 % at -6 dB ({scope}): {pct(cnn['-6 dB'])} %",
+                       cnn["-6 dB"] >= TARGETS["cnn_minus6"]))
+    baselines = [m for m in methods if m != "cnn"]
+    for label in (g for g in cnn if g.endswith(" dB") and not g.startswith(">=")
+                  and float(g.split()[0]) < 0):
+        if not baselines:
+            checks.append((f"CNN ahead of every baseline at {label}: no baseline run", None))
+            continue
+        best = max((summary["methods"][m]["windows"][scope][label], m) for m in baselines)
+        checks.append((f"CNN ahead of every baseline at {label} ({scope}): {pct(cnn[label])} % "
+                       f"vs best baseline {best[1]} {pct(best[0])} %", cnn[label] > best[0]))
+    return checks
+
+
 def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
               split: str) -> dict:
     """Print the tables and the targets; returns the figures as a dict."""
-    summary: dict = {"split": split, "methods": {}}
+    summary: dict = {"split": split, "methods": {m: {} for m in methods}}
     levels = {m: {"windows": reports[m]["predictions"],
                   "records": record_level(reports[m]["predictions"])} for m in methods}
-    for level in ("windows", "records"):
-        print(f"\naccuracy (%) by SNR, {level}, {split} split")
-        print(f"{'SNR':>8} " + " ".join(f"{m:>16}" for m in methods))
-        for label, _ in snr_groups(levels[methods[0]][level]["snr_db"]):
-            cells = []
-            for m in methods:
-                frame = levels[m][level]
-                acc = accuracy(frame[dict(snr_groups(frame["snr_db"]))[label]])[0]
-                cells.append(acc)
-                summary["methods"].setdefault(m, {}).setdefault(level, {})[label] = acc
-            print(f"{label:>8} " + " ".join(f"{pct(a):>16}" for a in cells))
-        print(f"{'all':>8} " + " ".join(f"{pct(accuracy(levels[m][level])[0]):>16}"
-                                         for m in methods))
-        print(f"{'n':>8} " + " ".join(f"{len(levels[m][level]):>16}" for m in methods))
-
-    print(f"\nheld-out speeds (hp_speed_hz > {HELD_OUT_SPEED_HZ:g} Hz) vs the rest, accuracy (%)")
-    print(f"{'method':>16} {'level':>8} {'held-out':>9} {'>=0 dB':>7} {'rest':>7} {'>=0 dB':>7}"
-          f" {'n held':>7} {'n rest':>7}")
-    for m in methods:
-        for level in ("windows", "records"):
-            frame = levels[m][level]
-            held = frame["hp_speed_hz"] > HELD_OUT_SPEED_HZ
-            high = frame["snr_db"] >= 0
-            a_h, n_h = accuracy(frame[held])
-            a_r, n_r = accuracy(frame[~held])
-            row = {"held_out": a_h, "held_out_snr_ge0": accuracy(frame[held & high])[0],
-                   "rest": a_r, "rest_snr_ge0": accuracy(frame[~held & high])[0]}
-            summary["methods"][m][f"speeds_{level}"] = row
-            print(f"{m:>16} {level:>8} {pct(row['held_out']):>9} {pct(row['held_out_snr_ge0']):>7}"
-                  f" {pct(row['rest']):>7} {pct(row['rest_snr_ge0']):>7} {n_h:7d} {n_r:7d}")
+    for scope, keep in SCOPES:
+        accuracy_table(levels, methods, "windows", scope, keep, split, summary)
+    accuracy_table(levels, methods, "records", "whole split", SCOPES[-1][1], split, summary)
 
     print("\ntiming (this machine's cores)")
     print(f"{'method':>16} {'train s':>9} {'eval s':>8} {'win/s e2e':>10} {'win/s compute':>14}")
@@ -388,28 +425,12 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
         extra = {k: v for k, v in trained[m].items() if k in ("epochs", "best_epoch",
                                                                "val_accuracy", "thresholds_db",
                                                                "train_windows")}
-        print(f"{'':>16} channels {options['channels']}, length {options['length']}, "
-              f"overlap {options['overlap']}, normalization {options['normalization']}; "
+        print(f"{'':>16} " + ", ".join(f"{k} {v}" for k, v in options.items()) + "; "
               + json.dumps(extra))
 
     print("\ntargets")
-    checks = []
-    if "cnn" in methods:
-        cnn = summary["methods"]["cnn"]["windows"]
-        checks.append((f"CNN >= 99 % at SNR >= 0 dB (windows): {pct(cnn['>=0 dB'])} %",
-                       cnn[">=0 dB"] >= TARGETS["cnn_high_snr"]))
-        if "-6 dB" in cnn:
-            checks.append((f"CNN >= 90 % at -6 dB (windows): {pct(cnn['-6 dB'])} %",
-                           cnn["-6 dB"] >= TARGETS["cnn_minus6"]))
-        baselines = [m for m in methods if m != "cnn"]
-        for label in (g for g in cnn if g.endswith(" dB") and not g.startswith(">=")
-                      and float(g.split()[0]) < 0):
-            if not baselines:
-                checks.append((f"CNN ahead of every baseline at {label}: no baseline run", None))
-                continue
-            best = max((summary["methods"][m]["windows"][label], m) for m in baselines)
-            checks.append((f"CNN ahead of every baseline at {label} (windows): {pct(cnn[label])} % "
-                           f"vs best baseline {best[1]} {pct(best[0])} %", cnn[label] > best[0]))
+    checks = accuracy_checks(summary, methods, SCOPES[0][0]) \
+        + accuracy_checks(summary, methods, SCOPES[1][0])
     if "envelope" in methods:
         env = reports["envelope"]
         threshold = trained["envelope"]["thresholds_db"]["inner"]
@@ -423,13 +444,16 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
             checks.append((f"envelope finds BPFI within one bin in >= 95 % of inner records "
                            f"(width >= 0.2 mm, SNR >= 0 dB): {pct(bpfi['found_in_bin_rate'])} %",
                            bpfi["found_in_bin_rate"] >= TARGETS["bpfi"]))
+    held_out = SCOPES[2][0]
     for m in methods:
-        held = summary["methods"][m]["speeds_windows"]["held_out"]
-        if math.isnan(held):
-            checks.append((f"{m}: no test records above {HELD_OUT_SPEED_HZ:g} Hz", None))
+        held = summary["methods"][m]["windows"][held_out]
+        if math.isnan(held["all"]):
+            checks.append((f"{m}: no {split} records above {HELD_OUT_SPEED_HZ:g} Hz", None))
             continue
-        checks.append((f"{m} >= 95 % on the held-out speeds (windows, every SNR): {pct(held)} %",
-                       held >= TARGETS["held_out"]))
+        for label in ("all", ">=0 dB"):
+            snr = "every SNR" if label == "all" else "SNR >= 0 dB"
+            checks.append((f"{m} >= 95 % on the held-out speeds ({snr}): {pct(held[label])} %",
+                           held[label] >= TARGETS["held_out"]))
     summary["targets"] = []
     for text, ok in checks:
         print(f"  {'n/a ' if ok is None else verdict(bool(ok))}  {text}")
