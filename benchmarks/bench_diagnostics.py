@@ -11,6 +11,8 @@ each with ``diagnostics evaluate`` on the test split, and prints:
   0.2 mm (a ball of the support bearings drops 68 nm into a 0.05 mm inner-race
   defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds;
   the whole split (also at record level, majority vote);
+- how much of the clean signal an inner-race fault makes, by width and speed (the
+  ground truth behind the accuracy by width);
 - training time per method, and windows per second at inference on this machine's
   cores: end to end (``diagnostics evaluate``: read the split from Parquet, cut,
   score, write the outputs) and compute only (windows already in memory);
@@ -78,6 +80,7 @@ import torch
 
 from datagen.dataset import JOURNAL, MANIFEST, RUNS, verify
 from datagen.generate import generate
+from datagen.simulate import simulate
 from diagnostics import cli
 from diagnostics.cnn import predict_proba
 from diagnostics.features import window_frame
@@ -336,6 +339,33 @@ def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
 # --------------------------------------------------------------------------- report
 
 
+def fault_visibility(speeds_hz=(20.0, 30.0, 40.0, 50.0, 60.0),
+                     widths_mm=(0.05, 0.1, 0.2, 0.4)) -> dict:
+    """The part of the clean signal an inner-race fault adds, in dB against the healthy
+    signal: RMS of (faulty - healthy) over the healthy RMS, acc_bR1_y, the same
+    scenario (support_right, ratio 1.5, 0.5 s, default phases) with and without the
+    fault. Prints and returns {speed: {width: dB}}."""
+    base = {"simulation.duration_s": 0.5, "fault.location": "support_right",
+            "fault.depth_mm": 1.0, "operating.speed_ratio": 1.5}
+    print("\nfault-induced part of the clean signal (dB re the healthy signal), inner race, "
+          "support_right, acc_bR1_y")
+    print(f"{'HP speed':>9} " + " ".join(f"{f'{w:g} mm':>8}" for w in widths_mm))
+    table = {}
+    for speed in speeds_hz:
+        scenario = {**base, "operating.hp_speed_hz": speed}
+        healthy = simulate(overrides={**scenario, "fault.type": "none"}).channels["acc_bR1_y"]
+        healthy = np.asarray(healthy, dtype=float)
+        row = {}
+        for width in widths_mm:
+            faulty = simulate(overrides={**scenario, "fault.type": "inner",
+                                         "fault.width_mm": width}).channels["acc_bR1_y"]
+            added = np.asarray(faulty, dtype=float) - healthy
+            row[f"{width:g}"] = float(20 * np.log10(added.std() / healthy.std()))
+        table[f"{speed:g}"] = row
+        print(f"{speed:7g} Hz " + " ".join(f"{v:8.1f}" for v in row.values()))
+    return table
+
+
 def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
@@ -480,6 +510,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nevaluated on {test_view} ({args.eval_split} split); trained on: "
           + ", ".join(f"{m} {trained[m]['dataset']}" for m in args.methods))
     summary = summarize(args.methods, reports, trained, speeds, args.eval_split)
+    summary["fault_visibility_db"] = fault_visibility()
     summary["test_dataset"] = str(test_view)
     summary["trained_on"] = {m: trained[m]["dataset"] for m in args.methods}
     path = out / f"summary-{args.eval_split}{tag}.json"

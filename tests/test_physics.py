@@ -91,3 +91,17 @@ def test_faults_on_other_bearings_and_speeds_run():
         assert result.metadata["order_reference_hz"] == pytest.approx(
             45.0 if location.startswith("support") else 45.0 / 1.3)
         assert all(np.isfinite(v).all() for v in result.channels.values())
+
+
+def test_a_wider_inner_race_defect_adds_more_to_the_signal():
+    """The part of acc_bR1_y that an inner-race defect adds (faulty minus healthy, same
+    scenario) grows with the defect's width: its ball drop grows as width squared."""
+    base = {"simulation.duration_s": 0.2, "operating.hp_speed_hz": 30.0}
+    healthy = np.asarray(simulate(overrides={**base, "fault.type": "none"})
+                         .channels["acc_bR1_y"], dtype=float)
+    added = []
+    for width_mm in (0.05, 0.2, 0.8):
+        faulty = simulate(overrides={**base, "fault.type": "inner", "fault.width_mm": width_mm})
+        added.append(np.std(np.asarray(faulty.channels["acc_bR1_y"], dtype=float) - healthy))
+    assert added[0] < added[1] < added[2]
+    assert added[0] < 0.1 * np.std(healthy) < added[2]
