@@ -6,11 +6,11 @@ cores), trains every method with ``diagnostics train`` on its train/val splits
 (the envelope fits its thresholds on val, the CNN early-stops on val), evaluates
 each with ``diagnostics evaluate`` on the test split, and prints:
 
-- accuracy per method per SNR (windows) on four parts of the split: the test
+- accuracy per method per SNR (windows) on five parts of the split: the test
   records at the speeds trained on; the same without the faults narrower than
   0.2 mm (a ball of the support bearings drops 68 nm into a 0.05 mm inner-race
-  defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds;
-  the whole split (also at record level, majority vote);
+  defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds, with and
+  without those; the whole split (also at record level, majority vote);
 - how much of the clean signal an inner-race fault makes, by width and speed (the
   ground truth behind the accuracy by width);
 - training time per method, and windows per second at inference on this machine's
@@ -24,8 +24,8 @@ each with ``diagnostics evaluate`` on the test split, and prints:
   narrow faults: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB (windows); the
   CNN ahead of every baseline at every SNR below 0 dB; then the envelope finding
   BPFI within one bin in >= 95 % of those inner-race records; every method >= 95 %
-  on the held-out speeds (hp_speed_hz > 55, test only), at every SNR and at
-  SNR >= 0 dB.
+  on the held-out speeds (hp_speed_hz > 55, test only), with and without the
+  narrow faults, at every SNR and at SNR >= 0 dB.
 
 Runs go to ``OUT/runs/<method>`` (default ``data/bench``), the printed summary also
 to ``OUT/summary-<split>.json``. Run it from the repository root:
@@ -377,12 +377,17 @@ def pct(x: float) -> str:
 # Parts of the split the figures are broken into: (name, rows kept). The accuracy
 # targets read "trained speeds" (the held-out speeds have their own target); the
 # ">= 0.2 mm" part drops the faults narrower than the envelope target's width.
+def _wide(f: pd.DataFrame) -> pd.Series:
+    return (f["true"] == "normal") | (f["fault_width_mm"] >= BPFI_MIN_WIDTH_MM)
+
+
 SCOPES = (
     ("trained speeds", lambda f: f["hp_speed_hz"] <= HELD_OUT_SPEED_HZ),
     (f"trained speeds, faults >= {BPFI_MIN_WIDTH_MM:g} mm",
-     lambda f: (f["hp_speed_hz"] <= HELD_OUT_SPEED_HZ)
-     & ((f["true"] == "normal") | (f["fault_width_mm"] >= BPFI_MIN_WIDTH_MM))),
+     lambda f: (f["hp_speed_hz"] <= HELD_OUT_SPEED_HZ) & _wide(f)),
     ("held-out speeds", lambda f: f["hp_speed_hz"] > HELD_OUT_SPEED_HZ),
+    (f"held-out speeds, faults >= {BPFI_MIN_WIDTH_MM:g} mm",
+     lambda f: (f["hp_speed_hz"] > HELD_OUT_SPEED_HZ) & _wide(f)),
     ("whole split", lambda f: np.ones(len(f), dtype=bool)),
 )
 
@@ -474,16 +479,16 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
             checks.append((f"envelope finds BPFI within one bin in >= 95 % of inner records "
                            f"(width >= 0.2 mm, SNR >= 0 dB): {pct(bpfi['found_in_bin_rate'])} %",
                            bpfi["found_in_bin_rate"] >= TARGETS["bpfi"]))
-    held_out = SCOPES[2][0]
     for m in methods:
-        held = summary["methods"][m]["windows"][held_out]
-        if math.isnan(held["all"]):
-            checks.append((f"{m}: no {split} records above {HELD_OUT_SPEED_HZ:g} Hz", None))
-            continue
-        for label in ("all", ">=0 dB"):
-            snr = "every SNR" if label == "all" else "SNR >= 0 dB"
-            checks.append((f"{m} >= 95 % on the held-out speeds ({snr}): {pct(held[label])} %",
-                           held[label] >= TARGETS["held_out"]))
+        for scope in (SCOPES[2][0], SCOPES[3][0]):
+            held = summary["methods"][m]["windows"][scope]
+            if math.isnan(held["all"]):
+                checks.append((f"{m}: no {split} records in {scope}", None))
+                continue
+            for label in ("all", ">=0 dB"):
+                snr = "every SNR" if label == "all" else "SNR >= 0 dB"
+                checks.append((f"{m} >= 95 % on the {scope} ({snr}): {pct(held[label])} %",
+                               held[label] >= TARGETS["held_out"]))
     summary["targets"] = []
     for text, ok in checks:
         print(f"  {'n/a ' if ok is None else verdict(bool(ok))}  {text}")
