@@ -11,8 +11,10 @@ each with ``diagnostics evaluate`` on the test split, and prints:
   0.2 mm (a ball of the support bearings drops 68 nm into a 0.05 mm inner-race
   defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds, with and
   without those; the whole split (also at record level, majority vote);
-- how much of the clean signal an inner-race fault makes, by width and speed (the
-  ground truth behind the accuracy by width);
+- the healthy signal's RMS by speed and how much of the clean signal an
+  inner-race fault makes, by width and speed (the ground truth behind the accuracy
+  by width, and behind the held-out speed: the healthy response grows 2.5x from 50
+  to 60 Hz, and keeps rising steeply above);
 - training time per method, and windows per second at inference on this machine's
   cores: end to end (``diagnostics evaluate``: read the split from Parquet, cut,
   score, write the outputs) and compute only (windows already in memory);
@@ -341,28 +343,30 @@ def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
 
 def fault_visibility(speeds_hz=(20.0, 30.0, 40.0, 50.0, 60.0),
                      widths_mm=(0.05, 0.1, 0.2, 0.4)) -> dict:
-    """The part of the clean signal an inner-race fault adds, in dB against the healthy
-    signal: RMS of (faulty - healthy) over the healthy RMS, acc_bR1_y, the same
-    scenario (support_right, ratio 1.5, 0.5 s, default phases) with and without the
-    fault. Prints and returns {speed: {width: dB}}."""
+    """The healthy signal's RMS (m/s^2) and the part of the clean signal an inner-race
+    fault adds, in dB against it: RMS of (faulty - healthy) over the healthy RMS,
+    acc_bR1_y, the same scenario (support_right, ratio 1.5, 0.5 s, default phases)
+    with and without the fault. Prints and returns {speed: {"healthy_rms": ...,
+    width: dB}}."""
     base = {"simulation.duration_s": 0.5, "fault.location": "support_right",
             "fault.depth_mm": 1.0, "operating.speed_ratio": 1.5}
-    print("\nfault-induced part of the clean signal (dB re the healthy signal), inner race, "
-          "support_right, acc_bR1_y")
-    print(f"{'HP speed':>9} " + " ".join(f"{f'{w:g} mm':>8}" for w in widths_mm))
+    print("\nthe clean signal, acc_bR1_y: healthy RMS, and the part an inner-race fault at "
+          "support_right adds (dB re the healthy signal)")
+    print(f"{'HP speed':>9} {'RMS m/s^2':>10} " + " ".join(f"{f'{w:g} mm':>8}" for w in widths_mm))
     table = {}
     for speed in speeds_hz:
         scenario = {**base, "operating.hp_speed_hz": speed}
         healthy = simulate(overrides={**scenario, "fault.type": "none"}).channels["acc_bR1_y"]
         healthy = np.asarray(healthy, dtype=float)
-        row = {}
+        row = {"healthy_rms": float(healthy.std())}
         for width in widths_mm:
             faulty = simulate(overrides={**scenario, "fault.type": "inner",
                                          "fault.width_mm": width}).channels["acc_bR1_y"]
             added = np.asarray(faulty, dtype=float) - healthy
             row[f"{width:g}"] = float(20 * np.log10(added.std() / healthy.std()))
         table[f"{speed:g}"] = row
-        print(f"{speed:7g} Hz " + " ".join(f"{v:8.1f}" for v in row.values()))
+        print(f"{speed:7g} Hz {row['healthy_rms']:10.3f} "
+              + " ".join(f"{row[f'{w:g}']:8.1f}" for w in widths_mm))
     return table
 
 
