@@ -113,6 +113,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--cnn-target-fs", type=float, help="resample to this rate (Hz)")
     p.add_argument("--cnn-samples-per-rev", type=float,
                    help="order-track to this many samples per HP revolution")
+    p.add_argument("--cnn-highpass-hz", type=float, help="high-pass records above this (Hz)")
     p.add_argument("--cnn-config", help="TOML of cnn method parameters ([train] table)")
     p.add_argument("--features-channels", help="comma-separated channels of the feature methods")
     p.add_argument("--envelope-channels", help="channel of the envelope method")
@@ -209,6 +210,7 @@ def train_argv(method: str, dataset: Path, rundir: Path, args: argparse.Namespac
                             ("--normalization", args.cnn_normalization),
                             ("--target-fs", args.cnn_target_fs),
                             ("--samples-per-rev", args.cnn_samples_per_rev),
+                            ("--highpass-hz", args.cnn_highpass_hz),
                             ("--config", args.cnn_config),
                             ("--epochs", epochs)):
             if value is not None:

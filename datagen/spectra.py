@@ -19,7 +19,8 @@ def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray
 
 
 def bandpass(x: np.ndarray, fs: float, low_hz: float, high_hz: float, order: int = 4) -> np.ndarray:
-    """Zero-phase Butterworth band-pass of x (n,) to [low_hz, high_hz]; (n,) out.
+    """Zero-phase Butterworth band-pass of x (..., n) to [low_hz, high_hz] along the
+    last axis; same shape out.
 
     ``order`` per pass (sosfiltfilt doubles it); an edge at 0 or fs/2 makes it a
     high- or low-pass, the full band returns a copy.

@@ -50,7 +50,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         channels=args.channels.split(",") if args.channels else None,
         length=args.length or default.length, overlap=args.overlap,
         normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
-        target_fs=args.target_fs, samples_per_rev=args.samples_per_rev)
+        target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
+        highpass_hz=args.highpass_hz)
     method = make_method(args.method, options, params)
     start = time.perf_counter()
     summary = method.fit(args.dataset)
@@ -125,7 +126,8 @@ def cmd_demo(args: argparse.Namespace) -> None:
         rundir = out / "runs" / name
         cmd_train(argparse.Namespace(dataset=str(dataset), method=name, out=str(rundir),
                                      channels=None, length=None, overlap=0, normalization=None,
-                                     target_fs=None, samples_per_rev=None, epochs=None, config=None, seed=args.seed,
+                                     target_fs=None, samples_per_rev=None, highpass_hz=None,
+                                     epochs=None, config=None, seed=args.seed,
                                      overwrite=True))
         evaluation = rundir / "eval-test"
         cmd_evaluate(argparse.Namespace(rundir=str(rundir), dataset=str(dataset), split="test",
@@ -155,6 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--samples-per-rev", type=float,
                        help="order tracking: resample records to this many samples per "
                             "revolution of the HP (tachometer) shaft, instead of --target-fs")
+    train.add_argument("--highpass-hz", type=float,
+                       help="high-pass records above this frequency (Hz) before windowing")
     train.add_argument("--epochs", type=int, help="cnn: at most this many epochs")
     train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
                                         "of diagnostics.cnn.TrainConfig)")

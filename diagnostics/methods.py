@@ -62,7 +62,8 @@ class WindowOptions:
     """How a method cuts its windows: channels (None: the dataset's first preferred
     one), length (None: the method chooses when fitted) and overlap in samples,
     normalization, and the rate (Hz) windows are resampled to (None: each record's own)
-    or the samples per shaft revolution they are order-tracked to (see WindowSpec)."""
+    or the samples per shaft revolution they are order-tracked to, and the high-pass
+    applied to records first (see WindowSpec)."""
 
     channels: list[str] | None = None
     length: int | None = 2048
@@ -70,6 +71,7 @@ class WindowOptions:
     normalization: str = "none"
     target_fs: float | None = None
     samples_per_rev: float | None = None
+    highpass_hz: float | None = None
 
     def for_dataset(self, root: str | Path, partial: bool = False) -> "WindowOptions":
         """These options with the channels of this dataset to use, so that methods
@@ -90,11 +92,12 @@ class WindowOptions:
             missing = [c for c in wanted if c not in available]
             raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
         return WindowOptions(list(channels), self.length, self.overlap, self.normalization,
-                             self.target_fs, self.samples_per_rev)
+                             self.target_fs, self.samples_per_rev, self.highpass_hz)
 
     def load(self, root: str | Path, split: str) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
         return load_windows(root, split, self.channels, self.length, self.overlap,
-                            self.normalization, self.target_fs, self.samples_per_rev)
+                            self.normalization, self.target_fs, self.samples_per_rev,
+                            self.highpass_hz)
 
 
 def _workers() -> int:
@@ -328,7 +331,7 @@ class CNNMethod(Method):
         from torch.utils.data import DataLoader
         o = self.options
         data = WindowDataset(root, split, o.channels, o.length, o.overlap, o.normalization,
-                             o.target_fs, o.samples_per_rev, shuffle=shuffle, seed=self.params.get("seed", 0))
+                             o.target_fs, o.samples_per_rev, o.highpass_hz, shuffle=shuffle, seed=self.params.get("seed", 0))
         return DataLoader(data, batch_size=self.params.get("batch_size", 64))
 
     def fit(self, root):

@@ -29,6 +29,7 @@ import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
 from datagen.dataset import CHANNEL_PREFIX, FAULT_TYPE_NAMES, DatasetError
+from datagen.spectra import bandpass
 
 CLASSES = tuple(FAULT_TYPE_NAMES.values())   # normal, inner, outer, rolling_element
 SPLITS = ("train", "val", "test")
@@ -56,7 +57,10 @@ class WindowSpec:
     each record's own fs); samples_per_rev: resample each record to this many samples
     per revolution of the shaft in SPEED_COLUMN instead (order tracking at constant
     speed: a kinematic frequency then falls on the same bin at every speed; the
-    windows' rate is samples_per_rev x speed, within 1e-6).
+    windows' rate is samples_per_rev x speed, within 1e-6); highpass_hz: high-pass
+    each record above this frequency first (zero-phase Butterworth, order 4 per
+    pass), e.g. to drop the shaft harmonics, whose level follows the speed and
+    carries no defect (None: off).
     """
 
     channels: tuple[str, ...] | None = None
@@ -65,6 +69,7 @@ class WindowSpec:
     normalization: str = "none"
     target_fs: float | None = None
     samples_per_rev: float | None = None
+    highpass_hz: float | None = None
 
     def __post_init__(self) -> None:
         if self.channels is not None:
@@ -93,6 +98,10 @@ class WindowSpec:
                                    "number >= 4 (samples per shaft revolution)")
             if self.target_fs is not None:
                 raise DatasetError("target_fs and samples_per_rev: give one of them, not both")
+        if self.highpass_hz is not None and not (np.isfinite(self.highpass_hz)
+                                                 and self.highpass_hz > 0):
+            raise DatasetError(f"highpass_hz = {self.highpass_hz!r}: expected a positive "
+                               "frequency in Hz")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields (channels as a list)."""
@@ -159,6 +168,11 @@ def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec,
     one window gives k = 0.
     """
     x = np.asarray(signal, dtype=np.float64)
+    if spec.highpass_hz is not None:
+        if spec.highpass_hz >= fs / 2:
+            raise DatasetError(f"highpass_hz = {spec.highpass_hz:g}: at or above fs/2 = "
+                               f"{fs / 2:g} Hz of a record")
+        x = bandpass(x, fs, spec.highpass_hz, fs / 2)
     out_fs = float(fs)
     if spec.samples_per_rev is not None:
         out_fs = order_rate(fs, float(np.nan if speed_hz is None else speed_hz),
@@ -347,7 +361,8 @@ class WindowDataset(IterableDataset):
     def __init__(self, root: str | Path, split: str | Sequence[str] | None,
                  channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
                  normalization: str = "none", target_fs: float | None = None,
-                 samples_per_rev: float | None = None, shuffle: bool = False, buffer_size: int = 4096, seed: int = 0,
+                 samples_per_rev: float | None = None, highpass_hz: float | None = None,
+                 shuffle: bool = False, buffer_size: int = 4096, seed: int = 0,
                  records_per_batch: int = 16):
         super().__init__()
         if buffer_size < 1 or records_per_batch < 1:
@@ -357,7 +372,7 @@ class WindowDataset(IterableDataset):
         self.channels = self.records.resolve_channels(
             None if channels is None else WindowSpec(channels=channels).channels)
         self.spec = WindowSpec(self.channels, length, overlap, normalization, target_fs,
-                               samples_per_rev)
+                               samples_per_rev, highpass_hz)
         self.shuffle, self.buffer_size, self.seed = shuffle, buffer_size, seed
         self.records_per_batch = records_per_batch
         self.epoch = 0
@@ -398,7 +413,8 @@ class WindowDataset(IterableDataset):
 def load_windows(root: str | Path, split: str | Sequence[str] | None,
                  channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
                  normalization: str = "none", target_fs: float | None = None,
-                 samples_per_rev: float | None = None, records_per_batch: int = 16) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
+                 samples_per_rev: float | None = None, highpass_hz: float | None = None,
+                 records_per_batch: int = 16) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
     """Every window of a split, in record order, held in memory.
 
     Returns X (n, c, length) float32, y (n,) int64 indices into CLASSES, and meta: a
@@ -411,7 +427,8 @@ def load_windows(root: str | Path, split: str | Sequence[str] | None,
     records = _Records(root, split)
     chosen = records.resolve_channels(None if channels is None else
                                       WindowSpec(channels=channels).channels)
-    spec = WindowSpec(chosen, length, overlap, normalization, target_fs, samples_per_rev)
+    spec = WindowSpec(chosen, length, overlap, normalization, target_fs, samples_per_rev,
+                      highpass_hz)
     blocks, labels, rows = [], [], []
     for rec in _iter_windows(records, spec, chosen, records.scalar_names,
                              range(len(records.units)), lambda index: True, records_per_batch):

@@ -92,16 +92,19 @@ def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     assert len(err) == 1 and needle in err[0]
 
 
-def test_an_order_tracked_cnn_keeps_its_samples_per_revolution(quick, tmp_path):
-    """--samples-per-rev is stored with the network and used again at evaluation."""
+def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):
+    """--samples-per-rev and --highpass-hz are stored with the network and used again
+    at evaluation."""
     rundir = tmp_path / "cnn"
     assert main(["train", str(quick), "--method", "cnn", "--out", str(rundir), "--epochs", "1",
-                 "--samples-per-rev", "256"]) == 0
+                 "--samples-per-rev", "256", "--highpass-hz", "500"]) == 0
     options = json.loads((rundir / "method.json").read_text())["options"]
     assert options["samples_per_rev"] == 256.0 and options["target_fs"] is None
+    assert options["highpass_hz"] == 500.0
     assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
     report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
-    assert report["options"]["samples_per_rev"] == 256.0 and report["windows"]["overall"]["n"] > 0
+    assert report["options"]["samples_per_rev"] == 256.0 and report["options"]["highpass_hz"] == 500.0
+    assert report["windows"]["overall"]["n"] > 0
 
 
 def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):

@@ -241,6 +241,19 @@ def test_order_tracking_puts_an_order_on_one_bin_at_every_speed(tmp_path):
         WindowSpec(target_fs=12000.0, samples_per_rev=256.0)
 
 
+def test_highpass_drops_the_shaft_lines_and_keeps_the_band_above():
+    fs = 25600.0
+    t = np.arange(int(fs)) / fs
+    signal = np.stack([10 * np.sin(2 * np.pi * 30 * t) + np.sin(2 * np.pi * 3000 * t)])
+    windows, _, _ = record_windows(signal, fs, WindowSpec(length=2048, highpass_hz=500.0))
+    middle = windows[len(windows) // 2, 0]          # away from the record's ends
+    assert middle.std() == pytest.approx(1 / math.sqrt(2), rel=0.02)
+    spectrum = np.abs(np.fft.rfft(middle * np.hanning(2048)))
+    assert np.fft.rfftfreq(2048, 1 / fs)[np.argmax(spectrum)] == pytest.approx(3000, abs=12.5)
+    with pytest.raises(DatasetError, match="fs/2"):
+        record_windows(signal, 1000.0, WindowSpec(length=100, highpass_hz=500.0))
+
+
 def test_normalizations():
     rng = np.random.default_rng(0)
     signal = np.stack([3.0 + 2.0 * rng.standard_normal(4000), np.linspace(0, 10, 4000)])
@@ -262,6 +275,7 @@ def test_normalizations():
 def test_window_spec_rejects_bad_values():
     for bad in (dict(length=1), dict(length=100, overlap=100), dict(overlap=-1),
                 dict(normalization="zscore"), dict(target_fs=0.0), dict(samples_per_rev=2.0),
+                dict(highpass_hz=-5.0),
                 dict(channels=["bR1_y"]),
                 dict(channels=["acc_c_x", "acc_c_x"])):
         with pytest.raises(DatasetError):
