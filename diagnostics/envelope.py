@@ -81,9 +81,10 @@ def squared_envelope_spectrum(x, fs: float, band: tuple[float, float] | None = N
 class LineDetection:
     """A spectral line looked for at ``expected_hz``.
 
-    found: a local maximum within the tolerance stands ``prominence_db`` >= the
-    threshold above the local background; peak_hz: its bin; estimated_hz: refined by
-    parabolic interpolation of the log amplitude; amplitude: its bin's value;
+    found: the candidate bin (a local maximum within the tolerance, or the bin asked
+    for) stands ``prominence_db`` >= the threshold above the local background;
+    peak_hz: its bin; estimated_hz: refined by parabolic interpolation of the log
+    amplitude when the bin is a local maximum, else the bin; amplitude: its value;
     prominence_db: 20 log10(amplitude / median of the neighbourhood without the peak)
     (-inf, and NaN frequencies, when the tolerance window holds no local maximum).
     """
@@ -129,8 +130,7 @@ def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
         background_hz = max(20 * df, 10 * tolerance_hz)
 
     bins = np.arange(freqs.size)
-    near = np.flatnonzero(np.abs(freqs - expected_hz) <= tolerance_hz)
-    near = near[(near > 0) & (near < freqs.size - 1)]
+    near = _window_bins(freqs, expected_hz, tolerance_hz)
     local_max = near[(spectrum[near] > spectrum[near - 1]) & (spectrum[near] >= spectrum[near + 1])]
     if candidate_hz is not None and near.size:
         peak = int(near[np.argmin(np.abs(freqs[near] - candidate_hz))])
@@ -149,9 +149,16 @@ def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
 
     a, b, c = np.log(np.maximum(spectrum[peak - 1:peak + 2], np.finfo(float).tiny))
     curvature = a - 2 * b + c
-    offset = float(np.clip(0.5 * (a - c) / curvature, -0.5, 0.5)) if curvature < 0 else 0.0
+    local = spectrum[peak] > spectrum[peak - 1] and spectrum[peak] >= spectrum[peak + 1]
+    offset = 0.5 * (a - c) / curvature if local and curvature < 0 else 0.0
     return LineDetection(expected_hz, prominence >= threshold_db, float(freqs[peak]),
                          float(freqs[peak] + offset * df), amplitude, prominence)
+
+
+def _window_bins(freqs: np.ndarray, expected_hz: float, tolerance_hz: float) -> np.ndarray:
+    """Indices of the bins within expected_hz +- tolerance_hz, the two ends excluded."""
+    near = np.flatnonzero(np.abs(freqs - expected_hz) <= tolerance_hz)
+    return near[(near > 0) & (near < freqs.size - 1)]
 
 
 def _peak_db(freqs: np.ndarray, spectrum: np.ndarray, f_hz: float, spread: int) -> float:
@@ -174,12 +181,13 @@ def fault_comb_peak(freqs, spectrum, expected_hz: float, tolerance_hz: float,
     harmonic 2 f (when 2 f <= harmonic_reach_hz). A line of another origin that
     happens to lie within the tolerance (a healthy line, a harmonic of another
     bearing) lacks the sidebands and the harmonic, so the fault's own line wins even
-    against a taller one. Returns the bin's frequency (Hz), NaN when the window holds
-    no bin."""
+    against a taller one. Every bin competes, not only the local maxima: a weak line
+    next to a tall one can sit on its flank. A winner on the flank of a local
+    maximum next to it moves to that maximum. Returns the bin's frequency (Hz), NaN
+    when the window holds no bin."""
     freqs = np.asarray(freqs, dtype=float)
     spectrum = np.asarray(spectrum, dtype=float)
-    near = np.flatnonzero(np.abs(freqs - expected_hz) <= tolerance_hz)
-    near = near[(near > 0) & (near < freqs.size - 1)]
+    near = _window_bins(freqs, expected_hz, tolerance_hz)
     if near.size == 0:
         return math.nan
 
@@ -188,7 +196,15 @@ def fault_comb_peak(freqs, spectrum, expected_hz: float, tolerance_hz: float,
         return _peak_db(freqs, spectrum, f, 0) + sum(_peak_db(freqs, spectrum, g, 1)
                                                      for g in members)
 
-    return float(freqs[max(near, key=lambda k: comb(freqs[k]))])
+    def is_peak(k: int) -> bool:
+        return 0 < k < freqs.size - 1 and spectrum[k] > spectrum[k - 1] \
+            and spectrum[k] >= spectrum[k + 1]
+
+    head = int(max(near, key=lambda k: comb(freqs[k])))
+    if not is_peak(head):
+        peaks = [k for k in (head - 1, head + 1) if is_peak(k)]
+        head = max(peaks, key=lambda k: spectrum[k]) if peaks else head
+    return float(freqs[head])
 
 
 @dataclass(frozen=True)
@@ -196,8 +212,8 @@ class BpfiDetection:
     """Result of :func:`detect_bpfi`.
 
     detected: score_db >= threshold_db; score_db: prominence of the BPFI line (dB);
-    estimated_fault_hz: refined frequency of the BPFI candidate, the local maximum
-    near BPFI that heads the strongest comb (:func:`fault_comb_peak`; NaN if none);
+    estimated_fault_hz: refined frequency of the BPFI candidate, the bin near BPFI
+    that heads the strongest comb (:func:`fault_comb_peak`; NaN if none);
     error_hz: estimated_fault_hz - bpfi_hz; bin_hz: spectral resolution fs / n;
     tolerance_hz: half-width of the search windows; band_hz: (low, high) demodulated band; fundamental: the line at BPFI;
     harmonics: lines at 2x, 3x BPFI that fit in the envelope band; sidebands: the
@@ -241,8 +257,8 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
         measured data: with noise, amplitude bins are about Rayleigh distributed (a
         bin 13 dB above the median has a probability ~1e-6), and in 400 records of
         Gaussian white or red noise of 120000 samples at 12 kHz (a 65-bin tolerance
-        window, the widest in use) the score's 99th percentile was 11.6 dB and its
-        maximum 12.7 dB.
+        window, the widest in use) the score's 99th percentile was 10.7 dB and its
+        maximum 11.9 dB (white noise, and red noise with its trend removed).
     """
     x = as_signal(x, fs, min_samples=16)
     bpfi_hz, shaft_hz = _positive("bpfi_hz", bpfi_hz), _positive("shaft_hz", shaft_hz)

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from diagnostics.envelope import (DEFAULT_THRESHOLD_DB, SignalError, bandpass, detect_bpfi,
-                                  detect_line, envelope_order_features,
+from diagnostics.envelope import (DEFAULT_THRESHOLD_DB, SignalError, bandpass, demodulation_band,
+                                  detect_bpfi, detect_line, envelope_order_features,
                                   squared_envelope_spectrum)
 from diagnostics.kurtogram import fast_kurtogram
 
@@ -63,6 +63,16 @@ def test_detect_bpfi_finds_the_fault_its_sidebands_and_harmonic():
     assert abs(result.harmonics[0].estimated_hz - 2 * FAULT_HZ) <= 2 * BIN_HZ
     low, high = result.band_hz
     assert high - low >= 3 * (FAULT_HZ + SHAFT_HZ)
+
+
+def test_the_demodulation_band_starts_above_the_lines_it_carries():
+    x = bearing_signal()
+    width = 3 * (FAULT_HZ + SHAFT_HZ)
+    low, high = demodulation_band(x, FS, width)
+    assert low >= width and high - low >= width
+    assert detect_bpfi(x, FS, FAULT_HZ, SHAFT_HZ).band_hz == (low, high)
+    low, high = demodulation_band(x, FS, 0.3 * FS)     # no room above: from 0 Hz
+    assert low == 0.0 and high - low >= 0.3 * FS
 
 
 def test_a_foreign_line_within_the_tolerance_does_not_take_the_estimate():
