@@ -67,7 +67,8 @@ class Kurtogram:
     n_bands: (n_rows,) bands in each row; bandwidth_hz: (n_rows,) fs / 2 / n_bands;
     column_hz: (n_columns,) centre frequency of each column (Hz);
     best_*: the band of largest kurtosis among those at least ``min_bandwidth_hz``
-        wide (centre and width in Hz, its level and kurtosis).
+        wide that start at ``min_low_hz`` or above (centre and width in Hz, its level
+        and kurtosis).
     """
 
     kurtosis: np.ndarray
@@ -185,6 +186,8 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     if not (math.isfinite(min_bandwidth_hz) and 0 <= min_bandwidth_hz <= fs / 2):
         raise SignalError(f"min_bandwidth_hz={min_bandwidth_hz!r}: expected a value in "
                           f"[0, fs/2 = {fs / 2:g}]")
+    if not (math.isfinite(min_low_hz) and min_low_hz >= 0):
+        raise SignalError(f"min_low_hz={min_low_hz!r}: expected a number >= 0")
 
     x = x[: x.size - x.size % 2**n_levels]
     x = x - x.mean()
@@ -207,15 +210,13 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     bandwidth = fs / 2 / n_bands
     matrix = np.stack([np.repeat(kurt, n_columns // kurt.size) for _, kurt in per_level])
 
-    if not (math.isfinite(min_low_hz) and min_low_hz >= 0):
-        raise SignalError(f"min_low_hz={min_low_hz!r}: expected a number >= 0")
-    low_edge = np.floor(np.arange(n_columns)[None, :] / (n_columns // n_bands[:, None])) \
+    low_edge = (np.arange(n_columns)[None, :] // (n_columns // n_bands[:, None])) \
         * bandwidth[:, None]
     eligible = (bandwidth[:, None] >= min_bandwidth_hz * (1 - 1e-12)) \
         & (low_edge >= min_low_hz * (1 - 1e-12))
     if not eligible.any():
-        raise SignalError(f"no band of the kurtogram is {min_bandwidth_hz:g} Hz wide and starts "
-                          f"at {min_low_hz:g} Hz or above (fs/2 = {fs / 2:g})")
+        raise SignalError(f"no band of the kurtogram is at least {min_bandwidth_hz:g} Hz wide "
+                          f"and starts at {min_low_hz:g} Hz or above (fs/2 = {fs / 2:g})")
     masked = np.where(eligible, matrix, -np.inf)
     row, col = np.unravel_index(np.argmax(masked), masked.shape)
     band = col // (n_columns // n_bands[row])
