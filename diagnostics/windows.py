@@ -42,6 +42,7 @@ REQUIRED_COLUMNS = ("record_id", "split", "fault_type", "fs")
 SPEED_COLUMN = "hp_speed_hz"
 MAX_RESAMPLE_DENOMINATOR = 10_000
 ORDER_DENOMINATOR = 1000
+ORDER_RATE_TOLERANCE = 1e-3
 _TINY = 1e-30
 
 
@@ -57,7 +58,7 @@ class WindowSpec:
     each record's own fs); samples_per_rev: resample each record to this many samples
     per revolution of the shaft in SPEED_COLUMN instead (order tracking at constant
     speed: a kinematic frequency then falls on the same bin at every speed; the
-    windows' rate is samples_per_rev x speed, within 1e-6); highpass_hz: high-pass
+    windows' rate is samples_per_rev x speed, within 0.1 %, see order_rate); highpass_hz: high-pass
     each record above this frequency first (zero-phase Butterworth, order 4 per
     pass), e.g. to drop the shaft harmonics, whose level follows the speed and
     carries no defect (None: off).
@@ -137,12 +138,18 @@ def resample(signal: np.ndarray, fs: float, target_fs: float) -> np.ndarray:
 def order_rate(fs: float, speed_hz: float, samples_per_rev: float) -> float:
     """The rate (Hz) that :func:`record_windows` resamples a record at fs Hz with its
     shaft at speed_hz to, for samples_per_rev: fs times the nearest fraction with a
-    denominator <= ORDER_DENOMINATOR (so within ~1e-6 of samples_per_rev x speed)."""
+    denominator <= ORDER_DENOMINATOR, which must lie within ORDER_RATE_TOLERANCE
+    (relative) of samples_per_rev x speed_hz (typically within 1e-5)."""
     if not (np.isfinite(speed_hz) and speed_hz > 0):
         raise DatasetError(f"{SPEED_COLUMN} = {speed_hz!r}: order tracking needs a positive "
                            "shaft speed")
-    frac = Fraction(samples_per_rev * speed_hz / fs).limit_denominator(ORDER_DENOMINATOR)
-    return fs * frac.numerator / frac.denominator
+    wanted = samples_per_rev * speed_hz
+    frac = Fraction(wanted / fs).limit_denominator(ORDER_DENOMINATOR)
+    rate = fs * frac.numerator / frac.denominator
+    if frac == 0 or abs(rate / wanted - 1) > ORDER_RATE_TOLERANCE:
+        raise DatasetError(f"cannot order-track {fs:g} Hz to {samples_per_rev:g} samples per "
+                           f"revolution at {speed_hz:g} Hz: {wanted:g} Hz is too far below fs")
+    return rate
 
 
 def _standardize(x: np.ndarray) -> np.ndarray:
@@ -319,6 +326,8 @@ def _iter_windows(records: _Records, spec: WindowSpec, channels: tuple[str, ...]
                   batch_size: int) -> Iterator[_RecordWindows]:
     """The windows of every kept record of the given units, in order."""
     speed = [SPEED_COLUMN] if spec.samples_per_rev is not None else []
+    if speed and SPEED_COLUMN not in records.schema.names:
+        raise DatasetError(f"{records.root}: order tracking needs the column {SPEED_COLUMN}")
     columns = list(dict.fromkeys([*REQUIRED_COLUMNS, *speed, *scalars, *channels]))
     for unit in units:
         index = records.units[unit][1]
@@ -327,8 +336,11 @@ def _iter_windows(records: _Records, spec: WindowSpec, channels: tuple[str, ...]
             labels = encode_labels(row["fault_type"] for row in meta)
             for row, signal in enumerate(_signals(batch, channels)):
                 if keep(index):
-                    windows, starts, fs = record_windows(signal, meta[row]["fs"], spec,
-                                                         meta[row].get(SPEED_COLUMN))
+                    try:
+                        windows, starts, fs = record_windows(signal, meta[row]["fs"], spec,
+                                                             meta[row].get(SPEED_COLUMN))
+                    except DatasetError as err:
+                        raise DatasetError(f"record {meta[row]['record_id']!r}: {err}") from None
                     yield _RecordWindows(index, int(labels[row]), windows, starts, fs, meta[row])
                 index += 1
 

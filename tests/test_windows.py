@@ -237,6 +237,8 @@ def test_order_tracking_puts_an_order_on_one_bin_at_every_speed(tmp_path):
     assert peaks == {round(7.3 * 8)}
     with pytest.raises(DatasetError, match="positive shaft speed"):
         order_rate(fs, float("nan"), 256.0)
+    with pytest.raises(DatasetError, match="too far below fs"):
+        order_rate(48000.0, 3.3, 4.0)          # 13.2 Hz: no fraction q <= 1000 near it
     with pytest.raises(DatasetError, match="not both"):
         WindowSpec(target_fs=12000.0, samples_per_rev=256.0)
 
