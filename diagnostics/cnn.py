@@ -62,15 +62,8 @@ class CNNConfig:
 
 @dataclass(frozen=True)
 class Augment:
-    """Random time scale per batch, then random gain and additive white noise per
-    window, applied to training batches.
+    """Random gain and additive white noise, per window, applied to training batches.
 
-    stretch: (low, high) range of a time-scale factor s drawn log-uniformly per
-    batch: the batch is resampled (linear interpolation) to length / s samples read
-    at the same rate, so every frequency, resonances and fault rates alike, is
-    multiplied by s; windows of one speed then stand for those of a speed s times as
-    high (speeds between and beyond those trained at), with the resonances moved as
-    much, which teaches the network not to lean on where they lie. (1, 1): off.
     gain_db: gain drawn uniformly in [-gain_db, +gain_db] dB; snr_db: (low, high)
     range of the SNR of the added noise (dB, against the window's mean square);
     noise_probability: the share of windows that get noise.
@@ -79,15 +72,12 @@ class Augment:
     gain_db: float = 6.0
     snr_db: tuple[float, float] = (0.0, 30.0)
     noise_probability: float = 0.5
-    stretch: tuple[float, float] = (1.0, 1.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "snr_db", tuple(float(v) for v in self.snr_db))
-        object.__setattr__(self, "stretch", tuple(float(v) for v in self.stretch))
-        if len(self.stretch) != 2 or not all(math.isfinite(v) and v > 0 for v in self.stretch) \
-                or self.stretch[0] > self.stretch[1]:
-            raise ValueError(f"augment.stretch = {list(self.stretch)!r}: expected [low, high] "
-                             "with 0 < low <= high")
+        try:
+            object.__setattr__(self, "snr_db", tuple(float(v) for v in self.snr_db))
+        except (TypeError, ValueError):
+            raise ValueError(f"augment.snr_db = {self.snr_db!r}: expected [low, high] dB") from None
         if not (math.isfinite(self.gain_db) and self.gain_db >= 0):
             raise ValueError(f"augment.gain_db = {self.gain_db!r}: expected a number >= 0")
         if len(self.snr_db) != 2 or not all(math.isfinite(v) for v in self.snr_db) \
@@ -98,12 +88,7 @@ class Augment:
                              "expected a number in [0, 1]")
 
     def __call__(self, x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-        """Augmented copy of a batch x (B, c, length); (B, c, length / s) when stretched."""
-        if self.stretch != (1.0, 1.0):
-            low, high = (math.log(v) for v in self.stretch)
-            u = float(torch.rand((), generator=generator, device=x.device))
-            length = max(16, round(x.shape[-1] / math.exp(low + (high - low) * u)))
-            x = nn.functional.interpolate(x, size=length, mode="linear", align_corners=False)
+        """Augmented copy of a batch x (B, c, length)."""
         shape = (x.shape[0], 1, 1)
 
         def uniform(low: float, high: float) -> torch.Tensor:

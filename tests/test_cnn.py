@@ -138,8 +138,8 @@ def test_config_validation():
         TrainConfig(epochs=0)
     with pytest.raises(ValueError, match="augment.snr_db"):
         Augment(snr_db=(20.0, 5.0))
-    with pytest.raises(ValueError, match="augment.stretch"):
-        Augment(stretch=(0.0, 1.2))
+    with pytest.raises(ValueError, match="augment.snr_db"):
+        Augment(snr_db=10.0)
 
 
 def test_augmentation():
@@ -155,23 +155,6 @@ def test_augmentation():
     assert float(snr) == pytest.approx(10.0, abs=0.3)
     a = Augment()(x, torch.Generator().manual_seed(5))
     assert torch.equal(a, Augment()(x, torch.Generator().manual_seed(5)))
-
-
-def test_stretch_multiplies_every_frequency_by_the_factor():
-    """A 40-cycle sine in 1024 samples, stretched by s in [1.2, 1.2]: 1024 / 1.2 = 853
-    samples that hold the same 40 cycles, so its frequency in cycles per sample is
-    1.2 times as high; (1, 1) leaves the batch as it is."""
-    t = torch.arange(1024, dtype=torch.float32)
-    x = torch.sin(2 * np.pi * 40 * t / 1024).expand(3, 2, 1024).contiguous()
-    g = torch.Generator().manual_seed(0)
-    plain = Augment(gain_db=0.0, noise_probability=0.0)
-    assert torch.equal(plain(x, g), x)
-    out = Augment(gain_db=0.0, noise_probability=0.0, stretch=(1.2, 1.2))(x, g)
-    assert out.shape == (3, 2, 853)
-    spectrum = torch.fft.rfft(out[0, 0] * torch.hann_window(853)).abs()
-    assert int(spectrum.argmax()) == 40           # 40 cycles: 40 / 853 cycles per sample
-    lengths = {Augment(stretch=(0.8, 1.25))(x, g).shape[-1] for _ in range(20)}
-    assert len(lengths) > 1 and min(lengths) >= 819 and max(lengths) <= 1280
 
 
 def test_training_from_streamed_shards(tmp_path):
