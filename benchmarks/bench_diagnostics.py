@@ -311,11 +311,13 @@ def accuracy(frame: pd.DataFrame) -> tuple[float, int]:
     return (float(frame["correct"].mean()) if len(frame) else math.nan), len(frame)
 
 
-def snr_groups(snr: pd.Series) -> list[tuple[str, np.ndarray]]:
-    """(label, mask) per SNR level, clean first, then pooled SNR >= 0 dB."""
+def snr_levels(snr: pd.Series) -> list[tuple[str, object]]:
+    """(label, selector) per SNR level in snr, clean first, then pooled SNR >= 0 dB;
+    a selector maps an snr_db Series to a boolean mask."""
     values = sorted(snr.unique(), key=lambda v: -v)
-    groups = [("clean" if v == math.inf else f"{v:g} dB", (snr == v).to_numpy()) for v in values]
-    return groups + [(">=0 dB", (snr >= 0).to_numpy())]
+    levels = [("clean" if v == math.inf else f"{v:g} dB", lambda s, v=v: (s == v).to_numpy())
+              for v in values]
+    return levels + [(">=0 dB", lambda s: (s >= 0).to_numpy())]
 
 
 def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
@@ -405,17 +407,18 @@ def accuracy_table(levels: dict, methods: list[str], level: str, scope: str, kee
     frames = {m: levels[m][level][np.asarray(keep(levels[m][level]))] for m in methods}
     print(f"\naccuracy (%) by SNR, {level}, {split} split, {scope}")
     print(f"{'SNR':>8} " + " ".join(f"{m:>16}" for m in methods))
-    for label, _ in snr_groups(levels[methods[0]][level]["snr_db"]):
+    for label, select in snr_levels(levels[methods[0]][level]["snr_db"]):
         cells = []
         for m in methods:
             frame = frames[m]
-            acc = accuracy(frame[dict(snr_groups(frame["snr_db"]))[label]])[0]
+            acc = accuracy(frame[select(frame["snr_db"])])[0]
             cells.append(acc)
             summary["methods"][m].setdefault(level, {}).setdefault(scope, {})[label] = acc
         print(f"{label:>8} " + " ".join(f"{pct(a):>16}" for a in cells))
     for m in methods:
         summary["methods"][m][level][scope]["all"] = accuracy(frames[m])[0]
-    print(f"{'all':>8} " + " ".join(f"{pct(accuracy(frames[m])[0]):>16}" for m in methods))
+    print(f"{'all':>8} " + " ".join(f"{pct(summary['methods'][m][level][scope]['all']):>16}"
+                                     for m in methods))
     print(f"{'n':>8} " + " ".join(f"{len(frames[m]):>16}" for m in methods))
 
 
@@ -521,7 +524,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nevaluated on {test_view} ({args.eval_split} split); trained on: "
           + ", ".join(f"{m} {trained[m]['dataset']}" for m in args.methods))
     summary = summarize(args.methods, reports, trained, speeds, args.eval_split)
-    summary["fault_visibility_db"] = fault_visibility()
+    summary["clean_signal"] = fault_visibility()
     summary["test_dataset"] = str(test_view)
     summary["trained_on"] = {m: trained[m]["dataset"] for m in args.methods}
     path = out / f"summary-{args.eval_split}{tag}.json"

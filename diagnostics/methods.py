@@ -331,7 +331,8 @@ class CNNMethod(Method):
         from torch.utils.data import DataLoader
         o = self.options
         data = WindowDataset(root, split, o.channels, o.length, o.overlap, o.normalization,
-                             o.target_fs, o.samples_per_rev, o.highpass_hz, shuffle=shuffle, seed=self.params.get("seed", 0))
+                             o.target_fs, o.samples_per_rev, o.highpass_hz, shuffle=shuffle,
+                             seed=self.params.get("seed", 0))
         return DataLoader(data, batch_size=self.params.get("batch_size", 64))
 
     def fit(self, root):

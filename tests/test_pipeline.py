@@ -103,7 +103,8 @@ def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):
     assert options["highpass_hz"] == 500.0
     assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
     report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
-    assert report["options"]["samples_per_rev"] == 256.0 and report["options"]["highpass_hz"] == 500.0
+    assert report["options"]["samples_per_rev"] == 256.0
+    assert report["options"]["highpass_hz"] == 500.0
     assert report["windows"]["overall"]["n"] > 0
 
 
