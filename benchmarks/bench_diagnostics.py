@@ -10,7 +10,9 @@ each with ``diagnostics evaluate`` on the test split, and prints:
   records at the speeds trained on; the same without the faults narrower than
   0.2 mm (a ball of the support bearings drops 68 nm into a 0.05 mm inner-race
   defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds, with and
-  without those; the whole split (also at record level, majority vote);
+  without those; the whole split (also at record level, majority vote); and at
+  SNR >= 0 dB by true class and fault width, on the trained and the held-out speeds
+  (where each method's errors lie);
 - the healthy signal's RMS by speed and how much of the clean signal an
   inner-race fault makes, by width and speed (the ground truth behind the accuracy
   by width, and behind the held-out speed: the healthy response grows 2.5x from 50
@@ -422,6 +424,30 @@ def accuracy_table(levels: dict, methods: list[str], level: str, scope: str, kee
     print(f"{'n':>8} " + " ".join(f"{len(frames[m]):>16}" for m in methods))
 
 
+def class_width_table(levels: dict, methods: list[str], scope: str, keep, split: str,
+                      summary: dict) -> None:
+    """Print window accuracy (%) at SNR >= 0 dB by true class and fault width on the
+    rows ``keep`` selects (where the errors of a scope lie); store it in
+    summary["methods"][m]["by_class_width"][scope]."""
+    frames = {m: levels[m]["windows"][np.asarray(keep(levels[m]["windows"]))] for m in methods}
+    frames = {m: f[f["snr_db"] >= 0] for m, f in frames.items()}
+    print(f"\naccuracy (%) at SNR >= 0 dB by class and fault width, windows, {split} split, "
+          f"{scope}")
+    print(f"{'class':>16} {'width':>8} " + " ".join(f"{m:>16}" for m in methods) + f" {'n':>7}")
+    groups = frames[methods[0]].groupby(["true", "fault_width_mm"]).size().index
+    for true, width in groups:
+        cells = []
+        for m in methods:
+            f = frames[m]
+            acc = accuracy(f[(f["true"] == true) & (f["fault_width_mm"] == width)])[0]
+            cells.append(acc)
+            summary["methods"][m].setdefault("by_class_width", {}).setdefault(scope, {})[
+                f"{true} {width:g} mm"] = acc
+        n = int(((frames[methods[0]]["true"] == true)
+                 & (frames[methods[0]]["fault_width_mm"] == width)).sum())
+        print(f"{true:>16} {width:8g} " + " ".join(f"{pct(a):>16}" for a in cells) + f" {n:7d}")
+
+
 def accuracy_checks(summary: dict, methods: list[str], scope: str) -> list:
     """(text, pass) of the CNN's accuracy targets on one scope (windows)."""
     if "cnn" not in methods:
@@ -453,6 +479,8 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
     for scope, keep in SCOPES:
         accuracy_table(levels, methods, "windows", scope, keep, split, summary)
     accuracy_table(levels, methods, "records", "whole split", SCOPES[-1][1], split, summary)
+    for scope, keep in (SCOPES[0], SCOPES[2]):
+        class_width_table(levels, methods, scope, keep, split, summary)
 
     print("\ntiming (this machine's cores)")
     print(f"{'method':>16} {'train s':>9} {'eval s':>8} {'win/s e2e':>10} {'win/s compute':>14}")
