@@ -21,6 +21,9 @@ from sklearn.preprocessing import StandardScaler
 
 TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak", "skewness", "kurtosis",
                  "crest_factor", "shape_factor", "impulse_factor", "clearance_factor")
+# The statistics in m/s^2: they grow with the healthy response's level, which rises
+# steeply with speed; the others are ratios and carry across speeds and gains.
+ABSOLUTE_TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak")
 FAULT_ORDERS = ("bpfi", "bpfo", "bsf", "ftf")
 ORDER_COLUMNS = ("fs", "order_reference_hz") + tuple(f"{name}_order" for name in FAULT_ORDERS)
 PIPELINES = ("rf", "linear")
@@ -88,10 +91,25 @@ def time_features(X) -> np.ndarray:
     return np.stack([feats[name] for name in TIME_FEATURES], axis=-1)
 
 
+def check_time_features(names: Sequence[str]) -> tuple[str, ...]:
+    """names as a tuple, if they are distinct TIME_FEATURES (at least one)."""
+    names = (names,) if isinstance(names, str) else tuple(names)
+    unknown = [n for n in names if n not in TIME_FEATURES]
+    if not names or unknown or len(set(names)) != len(names):
+        raise ValueError(f"time_features = {list(names)!r}: expected distinct names among "
+                         + ", ".join(TIME_FEATURES))
+    return names
+
+
 class TimeFeatures(TransformerMixin, BaseEstimator):
-    """Time-domain statistics (TIME_FEATURES) of every channel: (n, c * 10) out."""
+    """Time-domain statistics of every channel, those in ``names`` (default all
+    TIME_FEATURES, in that order): (n, c * len(names)) out."""
+
+    def __init__(self, names: Sequence[str] = TIME_FEATURES):
+        self.names = names
 
     def fit(self, X, y=None):
+        self.columns_ = [TIME_FEATURES.index(n) for n in check_time_features(self.names)]
         self.n_channels_ = _windows(X).shape[1]
         return self
 
@@ -99,10 +117,11 @@ class TimeFeatures(TransformerMixin, BaseEstimator):
         feats = time_features(X)
         if feats.shape[1] != self.n_channels_:
             raise ValueError(f"windows with {feats.shape[1]} channels: fitted on {self.n_channels_}")
-        return feats.reshape(len(feats), -1)
+        return feats[:, :, self.columns_].reshape(len(feats), -1)
 
     def get_feature_names_out(self, input_features=None) -> np.ndarray:
-        return np.array([f"ch{c}_{name}" for c in range(self.n_channels_) for name in TIME_FEATURES])
+        return np.array([f"ch{c}_{TIME_FEATURES[i]}" for c in range(self.n_channels_)
+                         for i in self.columns_])
 
 
 def _default_envelope_function() -> Callable:
@@ -193,7 +212,8 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
 
 
 def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed: int = 0,
-                  envelope_func: Callable | None = None) -> Pipeline:
+                  envelope_func: Callable | None = None,
+                  time_features: Sequence[str] = TIME_FEATURES) -> Pipeline:
     """A feature baseline: the chosen feature sets side by side, then a classifier.
 
     kind: ``rf`` (RandomForestClassifier, 300 trees, all cores; trees need no
@@ -201,7 +221,8 @@ def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed
     with classes weighted inversely to their frequency in the training data.
     features: ``time`` (:class:`TimeFeatures`) and/or ``envelope``
     (:class:`EnvelopeOrderFeatures`, which needs window_frame input); seed fixes
-    the classifier's randomness. envelope_func: passed to EnvelopeOrderFeatures.
+    the classifier's randomness. envelope_func: passed to EnvelopeOrderFeatures;
+    time_features: the statistics TimeFeatures computes.
     """
     if kind not in PIPELINES:
         raise ValueError(f"pipeline {kind!r}: expected one of " + ", ".join(PIPELINES))
@@ -209,7 +230,9 @@ def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed
     if not features or any(f not in FEATURE_SETS for f in features) or len(set(features)) != len(features):
         raise ValueError(f"features = {list(features)!r}: expected distinct names among "
                          + ", ".join(FEATURE_SETS))
-    makers = {"time": TimeFeatures, "envelope": lambda: EnvelopeOrderFeatures(func=envelope_func)}
+    time_features = check_time_features(time_features)
+    makers = {"time": lambda: TimeFeatures(time_features),
+              "envelope": lambda: EnvelopeOrderFeatures(func=envelope_func)}
     steps = [("features", FeatureUnion([(name, makers[name]()) for name in features]))]
     if kind == "rf":
         steps.append(("classifier", RandomForestClassifier(n_estimators=300, n_jobs=-1,

@@ -278,10 +278,17 @@ class EnvelopeMethod(Method):
 
 
 class FeatureMethod(Method):
-    """features-rf and features-linear."""
+    """features-rf and features-linear. params: ``seed``, and ``time_features``, the
+    time-domain statistics to use (default all of features.TIME_FEATURES)."""
+
+    PARAMS = ("seed", "time_features")
 
     def __init__(self, name: str, options: WindowOptions, params: dict | None = None):
         super().__init__(options, params)
+        unknown = sorted(set(self.params) - set(self.PARAMS))
+        if unknown:
+            raise MethodError(f"{name}: unknown parameter(s) {', '.join(unknown)}; expected "
+                              + ", ".join(self.PARAMS))
         self.name = name
         self.pipeline = None
 
@@ -292,9 +299,11 @@ class FeatureMethod(Method):
         return window_frame(X, meta), y, meta, options.channels
 
     def fit(self, root):
-        from .features import make_pipeline
+        from .features import TIME_FEATURES, make_pipeline
+        self.pipeline = make_pipeline(self.name.split("-")[1], seed=self.params.get("seed", 0),
+                                      time_features=self.params.get("time_features",
+                                                                    TIME_FEATURES))
         frame, y, _, _ = self._frame(root, "train")
-        self.pipeline = make_pipeline(self.name.split("-")[1], seed=self.params.get("seed", 0))
         self.pipeline.fit(frame, y)
         val_frame, val_y, _, _ = self._frame(root, "val")
         accuracy = float(np.mean(self.pipeline.predict(val_frame) == val_y))

@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 from scipy.special import gamma
 
-from diagnostics.features import (TIME_FEATURES, EnvelopeOrderFeatures, TimeFeatures,
+from diagnostics.features import (ABSOLUTE_TIME_FEATURES, TIME_FEATURES, EnvelopeOrderFeatures,
+                                  TimeFeatures,
                                   make_pipeline, time_features, window_frame)
 from diagnostics.windows import load_windows
 from test_windows import simulated_row, write_records
@@ -80,6 +81,23 @@ def test_time_transformer_layout_and_constant_windows():
         transformer.transform(X[:, :2])
     frame = window_frame(X, pd.DataFrame({"snr_db": np.arange(4.0)}))
     np.testing.assert_array_equal(TimeFeatures().fit_transform(frame), out)
+
+
+def test_scale_free_time_features_do_not_change_with_the_signal_level():
+    X = np.random.default_rng(3).standard_normal((5, 2, 512))
+    ratios = [n for n in TIME_FEATURES if n not in ABSOLUTE_TIME_FEATURES]
+    transformer = TimeFeatures(ratios).fit(X)
+    out = transformer.transform(X)
+    assert out.shape == (5, 2 * len(ratios))
+    np.testing.assert_allclose(transformer.transform(40.0 * X), out, rtol=1e-9)
+    assert list(transformer.get_feature_names_out()[:2]) == ["ch0_skewness", "ch0_kurtosis"]
+    full = TimeFeatures().fit_transform(X).reshape(5, 2, -1)
+    np.testing.assert_array_equal(out.reshape(5, 2, -1),
+                                  full[:, :, [TIME_FEATURES.index(n) for n in ratios]])
+    with pytest.raises(ValueError, match="'entropy'"):
+        TimeFeatures(["rms", "entropy"]).fit(X)
+    with pytest.raises(ValueError, match="time_features"):
+        make_pipeline("rf", time_features=[])
 
 
 def fault_window(rate_order, shaft_hz, n, rng, snr_amp=0.3):

@@ -9,7 +9,7 @@ from datagen.config import config_dir
 from datagen.dataset import read_records
 from datagen.generate import generate
 from diagnostics.cli import main
-from diagnostics.methods import METHODS
+from diagnostics.methods import METHODS, load_method
 
 
 @pytest.fixture(scope="module")
@@ -106,6 +106,33 @@ def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):
     assert report["options"]["samples_per_rev"] == 256.0
     assert report["options"]["highpass_hz"] == 500.0
     assert report["windows"]["overall"]["n"] > 0
+
+
+def test_a_feature_baseline_uses_the_time_features_it_is_given(quick, tmp_path):
+    config = tmp_path / "ratios.toml"
+    config.write_text('time_features = ["kurtosis", "crest_factor"]\n')
+    rundir = tmp_path / "linear"
+    assert main(["train", str(quick), "--method", "features-linear", "--out", str(rundir),
+                 "--config", str(config)]) == 0
+    info = json.loads((rundir / "method.json").read_text())
+    assert info["params"]["time_features"] == ["kurtosis", "crest_factor"]
+    names = load_method(rundir).pipeline.named_steps["features"].get_feature_names_out()
+    assert [n for n in names if n.startswith("time__")] == ["time__ch0_kurtosis",
+                                                            "time__ch0_crest_factor"]
+
+
+@pytest.mark.parametrize("toml, needle", [
+    ('time_features = ["rms", "entropy"]', "'entropy'"),
+    ('time_feature = ["rms"]', "unknown parameter(s) time_feature"),
+])
+def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, needle):
+    config = tmp_path / "bad.toml"
+    config.write_text(toml + "\n")
+    assert main(["train", str(quick), "--method", "features-rf", "--out", str(tmp_path / "rf"),
+                 "--config", str(config)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not (tmp_path / "rf").exists()
 
 
 def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):
