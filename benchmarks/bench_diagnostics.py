@@ -13,10 +13,11 @@ each with ``diagnostics evaluate`` on the test split, and prints:
   without those; the whole split (also at record level, majority vote); and at
   SNR >= 0 dB by true class and fault width, on the trained and the held-out speeds
   (where each method's errors lie);
-- the healthy signal's RMS by speed and how much of the clean signal an
-  inner-race fault makes, by width and speed (the ground truth behind the accuracy
-  by width, and behind the held-out speed: the healthy response grows 2.5x from 50
-  to 60 Hz, and keeps rising steeply above);
+- the healthy signal's RMS by speed and how much of the clean signal a fault makes
+  (inner race by width, outer race and rolling element at 0.2 mm), by speed: the
+  ground truth behind the accuracy by width, and behind the held-out speed (the
+  healthy response grows 2.5x from 50 to 60 Hz, and keeps rising steeply above, so
+  that the 0.2 mm faults sink 7.5-10 dB further under it);
 - training time per method, and windows per second at inference on this machine's
   cores: end to end (``diagnostics evaluate``: read the split from Parquet, cut,
   score, write the outputs) and compute only (windows already in memory);
@@ -45,7 +46,9 @@ of a previous CNN run in OUT, or of a one-epoch probe); ``--cnn-*`` options and
 ``--cnn-config`` (a TOML of method parameters: diagnostics.cnn.TrainConfig keys in a
 [train] table, e.g. num_threads = 1, which on a shared machine trains ~20x faster
 than two threads fighting for the cores) set the CNN's inputs and training;
-``--threads`` sets torch's threads at inference. ``--train-every K`` trains the
+``--features-config`` passes a TOML of parameters to both
+feature methods (``time_features = [...]``: the statistics they use); ``--threads``
+sets torch's threads at inference. ``--train-every K`` trains the
 methods of ``--train-every-methods`` (default the two feature baselines, whose
 kurtogram per 2048-sample window costs ~10-20 ms on one core, serially) on a view
 of every K-th record shard (OUT/view-everyK: links and a restricted manifest;
@@ -118,6 +121,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--cnn-highpass-hz", type=float, help="high-pass records above this (Hz)")
     p.add_argument("--cnn-config", help="TOML of cnn method parameters ([train] table)")
     p.add_argument("--features-channels", help="comma-separated channels of the feature methods")
+    p.add_argument("--features-config",
+                   help="TOML of the feature methods' parameters (e.g. time_features = [...])")
     p.add_argument("--envelope-channels", help="channel of the envelope method")
     p.add_argument("--train-every", type=int, default=1, metavar="K",
                    help="the methods of --train-every-methods train on a view of every K-th "
@@ -219,8 +224,11 @@ def train_argv(method: str, dataset: Path, rundir: Path, args: argparse.Namespac
                 argv += [flag, str(value)]
     elif method == "envelope" and args.envelope_channels:
         argv += ["--channels", args.envelope_channels]
-    elif method.startswith("features") and args.features_channels:
-        argv += ["--channels", args.features_channels]
+    elif method.startswith("features"):
+        for flag, value in (("--channels", args.features_channels),
+                            ("--config", args.features_config)):
+            if value is not None:
+                argv += [flag, value]
     return argv
 
 
@@ -347,32 +355,39 @@ def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
 # --------------------------------------------------------------------------- report
 
 
+VISIBILITY_FAULTS = (("inner", 0.05), ("inner", 0.1), ("inner", 0.2), ("inner", 0.4),
+                     ("outer", 0.2), ("ball", 0.2))
+
+
 def fault_visibility(speeds_hz=(20.0, 30.0, 40.0, 50.0, 60.0),
-                     widths_mm=(0.05, 0.1, 0.2, 0.4)) -> dict:
-    """The healthy signal's RMS (m/s^2) and the part of the clean signal an inner-race
-    fault adds, in dB against it: RMS of (faulty - healthy) over the healthy RMS,
-    acc_bR1_y, the same scenario (support_right, ratio 1.5, 0.5 s, default phases)
-    with and without the fault. Prints and returns {speed: {"healthy_rms": ...,
-    width: dB}}."""
+                     faults=VISIBILITY_FAULTS) -> dict:
+    """The healthy signal's RMS (m/s^2) and the part of the clean signal a fault
+    (type, width_mm) adds, in dB against it: RMS of (faulty - healthy) over the healthy
+    RMS, acc_bR1_y, the same scenario (support_right, ratio 1.5, 0.5 s, default phases;
+    the outer-race defect in the load zone) with and without the fault. Prints and
+    returns {speed: {"healthy_rms": ..., "<type> <width>": dB}}."""
     base = {"simulation.duration_s": 0.5, "fault.location": "support_right",
             "fault.depth_mm": 1.0, "operating.speed_ratio": 1.5}
-    print("\nthe clean signal, acc_bR1_y: healthy RMS, and the part an inner-race fault at "
-          "support_right adds (dB re the healthy signal)")
-    print(f"{'HP speed':>9} {'RMS m/s^2':>10} " + " ".join(f"{f'{w:g} mm':>8}" for w in widths_mm))
+    names = [f"{kind} {width:g}" for kind, width in faults]
+    print("\nthe clean signal, acc_bR1_y: healthy RMS, and the part a fault at support_right "
+          "adds (dB re the healthy signal; widths in mm)")
+    print(f"{'HP speed':>9} {'RMS m/s^2':>10} " + " ".join(f"{n:>10}" for n in names))
     table = {}
     for speed in speeds_hz:
         scenario = {**base, "operating.hp_speed_hz": speed}
         healthy = simulate(overrides={**scenario, "fault.type": "none"}).channels["acc_bR1_y"]
         healthy = np.asarray(healthy, dtype=float)
         row = {"healthy_rms": float(healthy.std())}
-        for width in widths_mm:
-            faulty = simulate(overrides={**scenario, "fault.type": "inner",
-                                         "fault.width_mm": width}).channels["acc_bR1_y"]
+        for name, (kind, width) in zip(names, faults):
+            fault = {"fault.type": kind, "fault.width_mm": width}
+            if kind == "outer":
+                fault["fault.phase_deg"] = -90.0
+            faulty = simulate(overrides={**scenario, **fault}).channels["acc_bR1_y"]
             added = np.asarray(faulty, dtype=float) - healthy
-            row[f"{width:g}"] = float(20 * np.log10(added.std() / healthy.std()))
+            row[name] = float(20 * np.log10(added.std() / healthy.std()))
         table[f"{speed:g}"] = row
         print(f"{speed:7g} Hz {row['healthy_rms']:10.3f} "
-              + " ".join(f"{row[f'{w:g}']:8.1f}" for w in widths_mm))
+              + " ".join(f"{row[n]:10.1f}" for n in names))
     return table
 
 
@@ -433,19 +448,20 @@ def class_width_table(levels: dict, methods: list[str], scope: str, keep, split:
     frames = {m: f[f["snr_db"] >= 0] for m, f in frames.items()}
     print(f"\naccuracy (%) at SNR >= 0 dB by class and fault width, windows, {split} split, "
           f"{scope}")
-    print(f"{'class':>16} {'width':>8} " + " ".join(f"{m:>16}" for m in methods) + f" {'n':>7}")
+    print(f"{'class':>16} {'width':>8} " + " ".join(f"{m:>16}" for m in methods)
+          + "  n (windows, per method)")
     groups = frames[methods[0]].groupby(["true", "fault_width_mm"]).size().index
     for true, width in groups:
-        cells = []
+        cells, counts = [], []
         for m in methods:
             f = frames[m]
-            acc = accuracy(f[(f["true"] == true) & (f["fault_width_mm"] == width)])[0]
+            acc, n = accuracy(f[(f["true"] == true) & (f["fault_width_mm"] == width)])
             cells.append(acc)
+            counts.append(str(n))
             summary["methods"][m].setdefault("by_class_width", {}).setdefault(scope, {})[
                 f"{true} {width:g} mm"] = acc
-        n = int(((frames[methods[0]]["true"] == true)
-                 & (frames[methods[0]]["fault_width_mm"] == width)).sum())
-        print(f"{true:>16} {width:8g} " + " ".join(f"{pct(a):>16}" for a in cells) + f" {n:7d}")
+        print(f"{true:>16} {width:8g} " + " ".join(f"{pct(a):>16}" for a in cells)
+              + "  " + "/".join(counts))
 
 
 def accuracy_checks(summary: dict, methods: list[str], scope: str) -> list:
