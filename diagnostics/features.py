@@ -105,11 +105,17 @@ class TimeFeatures(TransformerMixin, BaseEstimator):
     """Time-domain statistics of every channel, those in ``names`` (default all
     TIME_FEATURES, in that order): (n, c * len(names)) out."""
 
+    # The class default also serves pipelines saved before ``names`` existed: all ten.
+    names: Sequence[str] = TIME_FEATURES
+
     def __init__(self, names: Sequence[str] = TIME_FEATURES):
         self.names = names
 
+    def _columns(self) -> list[int]:
+        return [TIME_FEATURES.index(n) for n in check_time_features(self.names)]
+
     def fit(self, X, y=None):
-        self.columns_ = [TIME_FEATURES.index(n) for n in check_time_features(self.names)]
+        self._columns()
         self.n_channels_ = _windows(X).shape[1]
         return self
 
@@ -117,11 +123,11 @@ class TimeFeatures(TransformerMixin, BaseEstimator):
         feats = time_features(X)
         if feats.shape[1] != self.n_channels_:
             raise ValueError(f"windows with {feats.shape[1]} channels: fitted on {self.n_channels_}")
-        return feats[:, :, self.columns_].reshape(len(feats), -1)
+        return feats[:, :, self._columns()].reshape(len(feats), -1)
 
     def get_feature_names_out(self, input_features=None) -> np.ndarray:
         return np.array([f"ch{c}_{TIME_FEATURES[i]}" for c in range(self.n_channels_)
-                         for i in self.columns_])
+                         for i in self._columns()])
 
 
 def _default_envelope_function() -> Callable:

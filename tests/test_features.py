@@ -94,6 +94,9 @@ def test_scale_free_time_features_do_not_change_with_the_signal_level():
     full = TimeFeatures().fit_transform(X).reshape(5, 2, -1)
     np.testing.assert_array_equal(out.reshape(5, 2, -1),
                                   full[:, :, [TIME_FEATURES.index(n) for n in ratios]])
+    saved_before_names = TimeFeatures().fit(X)
+    del saved_before_names.names              # as a pipeline pickled before the option
+    np.testing.assert_array_equal(saved_before_names.transform(X), full.reshape(5, -1))
     with pytest.raises(ValueError, match="'entropy'"):
         TimeFeatures(["rms", "entropy"]).fit(X)
     with pytest.raises(ValueError, match="time_features"):
