@@ -40,10 +40,11 @@ def _check_rundir(rundir: Path, overwrite: bool) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     manifest = open_dataset(args.dataset).manifest
     rundir = Path(args.out)
-    _check_rundir(rundir, args.overwrite)
     params = read_toml(args.config) if args.config else {}
     params.setdefault("seed", args.seed)
     if args.epochs is not None:
+        if args.method != "cnn":
+            raise MethodError(f"--epochs: only for the cnn, not {args.method}")
         params.setdefault("train", {})["epochs"] = args.epochs
     default = make_method(args.method).options
     options = WindowOptions(
@@ -53,6 +54,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
         highpass_hz=args.highpass_hz)
     method = make_method(args.method, options, params)
+    # Only once the arguments are known good: --overwrite removes the old run here.
+    _check_rundir(rundir, args.overwrite)
     start = time.perf_counter()
     summary = method.fit(args.dataset)
     seconds = time.perf_counter() - start

@@ -289,6 +289,8 @@ class FeatureMethod(Method):
         if unknown:
             raise MethodError(f"{name}: unknown parameter(s) {', '.join(unknown)}; expected "
                               + ", ".join(self.PARAMS))
+        from .features import TIME_FEATURES, check_time_features
+        self.time_features = check_time_features(self.params.get("time_features", TIME_FEATURES))
         self.name = name
         self.pipeline = None
 
@@ -299,10 +301,9 @@ class FeatureMethod(Method):
         return window_frame(X, meta), y, meta, options.channels
 
     def fit(self, root):
-        from .features import TIME_FEATURES, make_pipeline
+        from .features import make_pipeline
         self.pipeline = make_pipeline(self.name.split("-")[1], seed=self.params.get("seed", 0),
-                                      time_features=self.params.get("time_features",
-                                                                    TIME_FEATURES))
+                                      time_features=self.time_features)
         frame, y, _, _ = self._frame(root, "train")
         self.pipeline.fit(frame, y)
         val_frame, val_y, _, _ = self._frame(root, "val")
@@ -334,6 +335,8 @@ class CNNMethod(Method):
 
     def __init__(self, options: WindowOptions, params: dict | None = None):
         super().__init__(options, params)
+        from .cnn import TrainConfig
+        TrainConfig.from_dict(self.params.get("train", {}))   # a bad key fails here, early
         self.model = None
 
     def _stream(self, root, split, shuffle):

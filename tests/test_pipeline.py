@@ -1,6 +1,7 @@
 """The diagnostics bench end to end on the quick sweep: train every method, evaluate,
 predict, report; and bad input in one line."""
 import json
+import shutil
 
 import pandas as pd
 import pytest
@@ -84,6 +85,8 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["report", "/nonexistent/run", "--out", "OUT/r.html"], "no metrics.json"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--target-fs", "12000",
       "--samples-per-rev", "256"], "not both"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"],
+     "only for the cnn"),
 ])
 def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
@@ -124,6 +127,7 @@ def test_a_feature_baseline_uses_the_time_features_it_is_given(quick, tmp_path):
 @pytest.mark.parametrize("toml, needle", [
     ('time_features = ["rms", "entropy"]', "'entropy'"),
     ('time_feature = ["rms"]', "unknown parameter(s) time_feature"),
+    ('time_features = 5', "time_features = [5]"),
 ])
 def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, needle):
     config = tmp_path / "bad.toml"
@@ -133,6 +137,23 @@ def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, need
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
     assert not (tmp_path / "rf").exists()
+
+
+@pytest.mark.parametrize("name, toml, needle", [
+    ("features-rf", 'time_features = ["entropy"]', "'entropy'"),
+    ("cnn", "[train]\nlearning_rate = 0.1", "learning_rate"),
+])
+def test_bad_parameters_leave_the_run_to_be_overwritten_in_place(trained, quick, tmp_path,
+                                                                capsys, name, toml, needle):
+    rundir = tmp_path / name
+    shutil.copytree(trained / name, rundir)
+    before = sorted(p.name for p in rundir.iterdir())
+    config = tmp_path / "bad.toml"
+    config.write_text(toml + "\n")
+    assert main(["train", str(quick), "--method", name, "--out", str(rundir),
+                 "--config", str(config), "--overwrite"]) == 1
+    assert needle in capsys.readouterr().err
+    assert sorted(p.name for p in rundir.iterdir()) == before
 
 
 def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):
