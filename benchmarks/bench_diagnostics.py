@@ -422,11 +422,16 @@ SCOPES = (
 )
 
 
+def _kept(levels: dict, methods: list[str], level: str, keep) -> dict[str, pd.DataFrame]:
+    """Each method's rows of ``level`` (windows or records) that ``keep`` selects."""
+    return {m: levels[m][level][np.asarray(keep(levels[m][level]))] for m in methods}
+
+
 def accuracy_table(levels: dict, methods: list[str], level: str, scope: str, keep,
                    split: str, summary: dict) -> None:
     """Print accuracy (%) by SNR of every method on the rows ``keep`` selects; store
     it in summary["methods"][m][level][scope]."""
-    frames = {m: levels[m][level][np.asarray(keep(levels[m][level]))] for m in methods}
+    frames = _kept(levels, methods, level, keep)
     print(f"\naccuracy (%) by SNR, {level}, {split} split, {scope}")
     print(f"{'SNR':>8} " + " ".join(f"{m:>16}" for m in methods))
     for label, select in snr_levels(levels[methods[0]][level]["snr_db"]):
@@ -449,8 +454,7 @@ def class_width_table(levels: dict, methods: list[str], scope: str, keep, split:
     """Print window accuracy (%) at SNR >= 0 dB by true class and fault width on the
     rows ``keep`` selects (where the errors of a scope lie); store it in
     summary["methods"][m]["by_class_width"][scope]."""
-    frames = {m: levels[m]["windows"][np.asarray(keep(levels[m]["windows"]))] for m in methods}
-    frames = {m: f[f["snr_db"] >= 0] for m, f in frames.items()}
+    frames = {m: f[f["snr_db"] >= 0] for m, f in _kept(levels, methods, "windows", keep).items()}
     print(f"\naccuracy (%) at SNR >= 0 dB by class and fault width, windows, {split} split, "
           f"{scope}")
     print(f"{'class':>16} {'width':>8} " + " ".join(f"{m:>16}" for m in methods)

@@ -93,7 +93,6 @@ def time_features(X) -> np.ndarray:
 
 def check_time_features(names: Sequence[str]) -> tuple[str, ...]:
     """names as a tuple, if they are distinct TIME_FEATURES (at least one)."""
-    names = (names,) if isinstance(names, str) else names
     names = tuple(names) if isinstance(names, (list, tuple)) else (names,)
     unknown = [n for n in names if n not in TIME_FEATURES]
     if not names or unknown or len(set(names)) != len(names):
