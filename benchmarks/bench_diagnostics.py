@@ -62,19 +62,18 @@ The bench as run for the report (2 shared cores, under an hour):
 
     B="nice -n 5 .venv/bin/python benchmarks/bench_diagnostics.py --threads 1"
     $B --methods envelope                                          # full train/val/test
-    $B --methods cnn --epochs 8 --cnn-config data/bench/cnn-1ch.toml \\
+    $B --methods cnn --epochs 8 --cnn-config configs/bench/cnn.toml \\
        --cnn-channels acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y
     $B --methods features-rf --train-every 4 --test-every 4
     $B --methods features-linear --train-every 4 --test-every 4
     $B --train-every 4 --test-every 4 --reuse     # all four on the same test records
     $B --methods envelope,cnn --reuse             # the full test split
     $B --methods features-rf,features-linear --train-every 4 --test-every 4 \\
-       --features-config data/bench/ratios.toml --out data/bench_ratios
+       --features-config configs/bench/ratios.toml --out data/bench_ratios
 
-where data/bench/cnn-1ch.toml holds ``[train]``, ``num_threads = 1``, ``progress = false``,
-and data/bench/ratios.toml ``time_features = ["skewness", "kurtosis", "crest_factor",
-"shape_factor", "impulse_factor", "clearance_factor"]`` (the baselines without the
-statistics that grow with the signal's level).
+configs/bench/cnn.toml trains on one thread without a progress bar;
+configs/bench/ratios.toml keeps only the six ratio statistics (the baselines without
+those that grow with the signal's level).
 """
 from __future__ import annotations
 

@@ -80,3 +80,13 @@ def test_class_weights_are_checked():
     assert TrainConfig(class_weights=[1, 2, 3, 4]).class_weights == (1.0, 2.0, 3.0, 4.0)
     with pytest.raises(ValueError, match="class_weights"):
         TrainConfig(class_weights=[1.0, -1.0, 1.0, 1.0])
+
+
+@pytest.mark.parametrize("name, method", [("cnn.toml", "cnn"), ("ratios.toml", "features-rf"),
+                                          ("ratios.toml", "features-linear")])
+def test_the_bench_parameter_files_are_valid_method_parameters(name, method):
+    from pathlib import Path
+    from datagen.config import read_toml
+    from diagnostics.methods import make_method
+    params = read_toml(Path(__file__).resolve().parents[1] / "configs" / "bench" / name)
+    assert make_method(method, params=params).params == params
