@@ -3,8 +3,8 @@
 Generates the dataset of a sweep config if its folder does not hold a verified one
 (``configs/default.toml`` into ``data/default``: ~1980 runs, ~10 GB, minutes on 2
 cores), trains every method with ``diagnostics train`` on its train/val splits
-(the envelope fits its thresholds on val, the CNN early-stops on val), evaluates
-each with ``diagnostics evaluate`` on the test split, and prints:
+(the envelope fits its thresholds and search window on val, the CNN early-stops
+on val), evaluates each with ``diagnostics evaluate`` on the test split, and prints:
 
 - accuracy per method per SNR (windows) on five parts of the split: the test
   records at the speeds trained on; the same without the faults narrower than
@@ -95,7 +95,7 @@ from datagen.simulate import simulate
 from diagnostics import cli
 from diagnostics.cnn import predict_proba
 from diagnostics.features import window_frame
-from diagnostics.methods import METHOD_FILE, METHODS, classify_lines, load_method, score_windows
+from diagnostics.methods import METHOD_FILE, METHODS, classify_lines, load_method
 from diagnostics.metrics import aggregate_records
 from diagnostics.windows import CLASSES
 
@@ -296,7 +296,7 @@ def compute_speed(method: str, dataset: Path, out: Path, split: str) -> float:
     X, meta = X[pick], meta.iloc[pick].reset_index(drop=True)
     start = time.perf_counter()
     if method == "envelope":
-        classify_lines(score_windows(X, meta), model.params["thresholds_db"])
+        classify_lines(model.scores(X, meta), model.params["thresholds_db"])
     elif method == "cnn":
         predict_proba(model.model, X)
     else:

@@ -3,7 +3,8 @@ val) split, predict window scores on any split, save to and load from a run fold
 
 - ``envelope``: squared-envelope spectrum in the kurtogram's band; the prominence
   of the lines at BPFI, BPFO and 2 x BSF of each record's own bearing and speed. It
-  fits only its three thresholds, on the validation split.
+  fits only its three thresholds and the width of its search window at BPFI, on the
+  validation split.
 - ``features-rf`` / ``features-linear``: time-domain statistics and envelope
   amplitudes at the characteristic orders, into a random forest or a logistic
   regression (:mod:`diagnostics.features`).
@@ -36,6 +37,10 @@ METHOD_FILE = "method.json"
 FAULT_LINES = {"inner": ("bpfi_hz", 1.0), "outer": ("bpfo_hz", 1.0),
                "rolling_element": ("bsf_hz", 2.0)}
 THRESHOLD_GRID_DB = np.arange(0.0, 40.5, 0.5)
+# Half-widths (spectral bins) of the envelope's search window at BPFI that its fit
+# tries on val; None is detect_bpfi's default, 2 % of BPFI and at least 2 bins (room
+# for slip). A narrow window passes over the healthy lines a few bins off BPFI.
+TOLERANCE_GRID_BINS = (None, 0.6, 1.0, 1.5)
 
 
 class MethodError(DatasetError):
@@ -107,15 +112,20 @@ def _workers() -> int:
 # --------------------------------------------------------------------------- envelope
 
 
-def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
+def envelope_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | None = None,
+                    band_hz: tuple[float, float] | None = None) -> dict[str, float]:
     """Line prominences (dB) of one window (1-D), ``line_db_<class>``: at BPFI (the
     mean of the line's and its two ±shaft sidebands'), BPFO and 2 x BSF; and the
-    estimated fault frequency at BPFI (Hz). ``row``: the window's record metadata."""
+    estimated fault frequency at BPFI (Hz). ``row``: the window's record metadata;
+    ``tolerance_bins``: half-width of the search window at BPFI in spectral bins
+    (None: detect_bpfi's default, 2 % of BPFI and at least 2 bins), scaled to the
+    other lines' frequencies; ``band_hz``: the demodulation band (None: the kurtogram's,
+    :func:`line_band`)."""
     lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
     shaft = row["order_reference_hz"]
-    top = max(lines.values()) + shaft
-    low, high = demodulation_band(x, fs, 3 * top)
-    bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high))
+    low, high = line_band(x, fs, row) if band_hz is None else band_hz
+    tolerance_hz = None if tolerance_bins is None else tolerance_bins * fs / len(x)
+    bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high), tolerance_hz=tolerance_hz)
     freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
     # An inner-race line comes with shaft-speed sidebands (the defect turns through
     # the load zone): score the three together, a missing line counting 0 dB.
@@ -131,31 +141,50 @@ def envelope_scores(x: np.ndarray, fs: float, row: dict) -> dict[str, float]:
     return out
 
 
-def window_scores(window: np.ndarray, row: dict) -> dict[str, float]:
-    """envelope_scores of a window (c, length) over its channels: each line's
-    strongest prominence, and the fault frequency seen where BPFI stands highest."""
-    per_channel = [envelope_scores(x.astype(np.float64), row["fs"], row) for x in window]
-    best = max(per_channel, key=lambda s: s["line_db_inner"])
-    return {**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
-                       for name in FAULT_LINES}}
+def line_band(x: np.ndarray, fs: float, row: dict) -> tuple[float, float]:
+    """The kurtogram's demodulation band (Hz) of a window x (n,), wide enough for the
+    highest fault line of ``row``'s bearing and speed plus a shaft-speed sideband."""
+    top = max(row[column] * mult for column, mult in FAULT_LINES.values())
+    return demodulation_band(x, fs, 3 * (top + row["order_reference_hz"]))
 
 
-def _score_chunk(args: tuple[np.ndarray, list[dict]]) -> list[dict]:
-    X, rows = args
-    return [window_scores(x, row) for x, row in zip(X, rows)]
+def window_scores(window: np.ndarray, row: dict,
+                  tolerances_bins: tuple[float | None, ...] = (None,)) -> list[dict[str, float]]:
+    """envelope_scores of a window (c, length) over its channels, one dict per
+    tolerance (the kurtogram runs once per channel): each line's strongest
+    prominence, and the fault frequency seen where BPFI stands highest."""
+    channels = [x.astype(np.float64) for x in window]
+    bands = [line_band(x, row["fs"], row) for x in channels]
+    out = []
+    for tolerance in tolerances_bins:
+        per_channel = [envelope_scores(x, row["fs"], row, tolerance, band)
+                       for x, band in zip(channels, bands)]
+        best = max(per_channel, key=lambda s: s["line_db_inner"])
+        out.append({**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
+                               for name in FAULT_LINES}})
+    return out
 
 
-def score_windows(X: np.ndarray, meta: pd.DataFrame, workers: int | None = None) -> pd.DataFrame:
-    """window_scores of every window X (n, c, length), in parallel."""
+def _score_chunk(args: tuple[np.ndarray, list[dict], tuple]) -> list[list[dict]]:
+    X, rows, tolerances_bins = args
+    return [window_scores(x, row, tolerances_bins) for x, row in zip(X, rows)]
+
+
+def score_windows(X: np.ndarray, meta: pd.DataFrame, workers: int | None = None,
+                  tolerances_bins: tuple[float | None, ...] = (None,)) -> list[pd.DataFrame]:
+    """window_scores of every window X (n, c, length), in parallel: one frame (n rows)
+    per tolerance."""
     rows = meta.to_dict("records")
-    chunks = [(X[i:i + 64], rows[i:i + 64]) for i in range(0, len(X), 64)]
+    chunks = [(X[i:i + 64], rows[i:i + 64], tuple(tolerances_bins))
+              for i in range(0, len(X), 64)]
     workers = workers or _workers()
     if workers == 1 or len(chunks) == 1:
         results = [_score_chunk(c) for c in chunks]
     else:
         with ProcessPoolExecutor(workers) as pool:
             results = list(pool.map(_score_chunk, chunks))
-    return pd.DataFrame([r for chunk in results for r in chunk])
+    per_window = [r for chunk in results for r in chunk]
+    return [pd.DataFrame([r[k] for r in per_window]) for k in range(len(tolerances_bins))]
 
 
 def classify_lines(scores: pd.DataFrame, thresholds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -171,26 +200,26 @@ def classify_lines(scores: pd.DataFrame, thresholds: dict[str, float]) -> tuple[
     return pred.astype(np.int64), class_scores
 
 
+def macro_f1(scores: pd.DataFrame, y: np.ndarray, thresholds: dict[str, float]) -> float:
+    """Macro-F1 over CLASSES of classify_lines on windows with true labels y (n,)."""
+    from sklearn.metrics import f1_score
+    pred, _ = classify_lines(scores, thresholds)
+    return float(f1_score(y, pred, labels=list(range(len(CLASSES))), average="macro",
+                          zero_division=0))
+
+
 def fit_thresholds(scores: pd.DataFrame, y: np.ndarray, sweeps: int = 3) -> dict[str, float]:
     """Thresholds (dB) that maximize macro-F1 on (validation) windows, by coordinate
     search over THRESHOLD_GRID_DB, starting from the noise-only default."""
-    from sklearn.metrics import f1_score
-
     from .envelope import DEFAULT_THRESHOLD_DB
 
     thresholds = {name: DEFAULT_THRESHOLD_DB for name in FAULT_LINES}
-    labels = list(range(len(CLASSES)))
-
-    def quality(candidate):
-        pred, _ = classify_lines(scores, candidate)
-        return f1_score(y, pred, labels=labels, average="macro", zero_division=0)
-
-    best = quality(thresholds)
+    best = macro_f1(scores, y, thresholds)
     for _ in range(sweeps):
         for name in FAULT_LINES:
             for value in THRESHOLD_GRID_DB:
                 candidate = {**thresholds, name: float(value)}
-                q = quality(candidate)
+                q = macro_f1(scores, y, candidate)
                 if q > best + 1e-12:
                     best, thresholds = q, candidate
     return thresholds
@@ -250,10 +279,26 @@ def _json_default(value: Any) -> Any:
 
 class EnvelopeMethod(Method):
     """Looks at every channel it is given (default: both seats' vertical channels),
-    so that a defect is heard on the seat nearest to it."""
+    so that a defect is heard on the seat nearest to it. params: ``seed``;
+    ``tolerance_bins``, the search window's half-width at BPFI (absent: chosen on val
+    from TOLERANCE_GRID_BINS); and, once fitted, ``thresholds_db``."""
 
     name = "envelope"
     SEATS = ("acc_bR1_y", "acc_bL1_y")
+    PARAMS = ("seed", "tolerance_bins", "thresholds_db")
+
+    def __init__(self, options: WindowOptions, params: dict | None = None):
+        super().__init__(options, params)
+        unknown = sorted(set(self.params) - set(self.PARAMS))
+        if unknown:
+            raise MethodError(f"envelope: unknown parameter(s) {', '.join(unknown)}; expected "
+                              + ", ".join(self.PARAMS[:2]))
+        tolerance = self.params.get("tolerance_bins")
+        if tolerance is not None and not (isinstance(tolerance, (int, float))
+                                          and not isinstance(tolerance, bool)
+                                          and math.isfinite(tolerance) and tolerance > 0):
+            raise MethodError(f"envelope: tolerance_bins = {tolerance!r}: expected a positive "
+                              "number of spectral bins")
 
     def fit(self, root):
         if self.options.channels is None:
@@ -265,14 +310,28 @@ class EnvelopeMethod(Method):
             shortest = int(read_records(root, columns=["n_samples"])["n_samples"].min())
             self.options.length = min(16384, 1 << (shortest.bit_length() - 1))
         X, y, meta = self.options.for_dataset(root, partial=True).load(root, "val")
-        thresholds = fit_thresholds(score_windows(X, meta), y)
-        self.params["thresholds_db"] = thresholds
-        return {"fitted_on": "val", "val_windows": int(len(y)), "thresholds_db": thresholds}
+        candidates = ((self.params["tolerance_bins"],) if "tolerance_bins" in self.params
+                      else TOLERANCE_GRID_BINS)
+        fits = []
+        for tolerance, scores in zip(candidates, score_windows(X, meta,
+                                                               tolerances_bins=candidates)):
+            thresholds = fit_thresholds(scores, y)
+            fits.append((macro_f1(scores, y, thresholds), tolerance, thresholds))
+        best = max(fits, key=lambda fit: fit[0])     # the first of equals: the grid's order
+        self.params["tolerance_bins"], self.params["thresholds_db"] = best[1], best[2]
+        return {"fitted_on": "val", "val_windows": int(len(y)), "thresholds_db": best[2],
+                "tolerance_bins": best[1],
+                "val_macro_f1_by_tolerance": {"default" if t is None else f"{t:g}": round(q, 4)
+                                              for q, t, _ in fits}}
+
+    def scores(self, X: np.ndarray, meta: pd.DataFrame) -> pd.DataFrame:
+        """Line prominences of windows X (n, c, length) at the fitted tolerance."""
+        return score_windows(X, meta, tolerances_bins=(self.params.get("tolerance_bins"),))[0]
 
     def predict(self, root, split):
         options = self.options.for_dataset(root, partial=True)
         X, y, meta = options.load(root, split)
-        scores = score_windows(X, meta)
+        scores = self.scores(X, meta)
         pred, class_scores = classify_lines(scores, self.params["thresholds_db"])
         return Predictions(y, pred, class_scores, meta, options.channels, scores)
 

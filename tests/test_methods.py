@@ -20,7 +20,9 @@ def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():
     alone = {name: envelope_scores(x, meta["fs"], row) for name, x in
              (("left", left), ("right", right))}
     assert alone["left"]["line_db_inner"] > alone["right"]["line_db_inner"]
-    both = window_scores(np.stack([right, left]), row)
+    both, narrow = window_scores(np.stack([right, left]), row, (None, 1.0))
+    assert narrow["line_db_inner"] == max(envelope_scores(x, meta["fs"], row, 1.0)["line_db_inner"]
+                                          for x in (left, right))
     assert both["line_db_inner"] == alone["left"]["line_db_inner"]
     assert both["estimated_fault_hz"] == alone["left"]["estimated_fault_hz"]
     assert abs(both["estimated_fault_hz"] - meta["bpfi_hz"]) <= both["bin_hz"]
@@ -36,6 +38,35 @@ def test_the_line_standing_highest_above_its_threshold_decides():
     pred, class_scores = classify_lines(scores, thresholds)
     assert [CLASSES[p] for p in pred] == ["inner", "outer", "rolling_element", "normal", "inner"]
     assert class_scores.shape == (5, len(CLASSES)) and np.isfinite(class_scores).all()
+
+
+def _am_line(f_line_hz: float, fs: float = 25600.0, n: int = 16384) -> np.ndarray:
+    """A 6 kHz carrier amplitude-modulated at f_line_hz, plus a little noise."""
+    t = np.arange(n) / fs
+    noise = 0.01 * np.random.default_rng(1).standard_normal(n)
+    return (1 + 0.5 * np.cos(2 * np.pi * f_line_hz * t)) * np.sin(2 * np.pi * 6000 * t) + noise
+
+
+def test_a_narrow_tolerance_passes_over_a_line_a_few_bins_off_bpfi():
+    row = {"bpfi_hz": 250.0, "bpfo_hz": 160.0, "bsf_hz": 60.0, "order_reference_hz": 40.0}
+    fs, n = 25600.0, 16384
+    bin_hz = fs / n
+    band = (5000.0, 7000.0)
+    off = _am_line(250.0 + 3 * bin_hz)            # inside the default 2 % (5 Hz), not 1 bin
+    wide = envelope_scores(off, fs, row, None, band)["line_db_inner"]
+    narrow = envelope_scores(off, fs, row, 1.0, band)["line_db_inner"]
+    assert wide > 15.0 and narrow < 3.0
+    on = _am_line(250.0)
+    assert envelope_scores(on, fs, row, 1.0, band)["line_db_inner"] > 15.0
+
+
+@pytest.mark.parametrize("params, needle", [({"tolerance": 1.0}, "unknown parameter(s) tolerance"),
+                                            ({"tolerance_bins": 0}, "tolerance_bins = 0"),
+                                            ({"tolerance_bins": "1"}, "tolerance_bins = '1'")])
+def test_bad_envelope_parameters_are_one_clear_error(params, needle):
+    from diagnostics.methods import make_method
+    with pytest.raises(MethodError, match=needle.replace("(", r"\(").replace(")", r"\)")):
+        make_method("envelope", params=params)
 
 
 def test_thresholds_are_fitted_to_the_data_given():

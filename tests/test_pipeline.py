@@ -1,6 +1,7 @@
 """The diagnostics bench end to end on the quick sweep: train every method, evaluate,
 predict, report; and bad input in one line."""
 import json
+from pathlib import Path
 import shutil
 
 import pandas as pd
@@ -55,6 +56,11 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained):
     info = json.loads((trained / "envelope" / "method.json").read_text())
     assert info["trained_on"]["fitted_on"] == "val"
     assert set(info["params"]["thresholds_db"]) == {"inner", "outer", "rolling_element"}
+    # The search window at BPFI is chosen on val too: the tolerance with the best macro-F1.
+    tried = info["trained_on"]["val_macro_f1_by_tolerance"]
+    assert list(tried) == ["default", "0.6", "1", "1.5"]
+    chosen = info["params"]["tolerance_bins"]
+    assert tried["default" if chosen is None else f"{chosen:g}"] == max(tried.values())
     bpfi = json.loads((trained / "envelope" / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["n_inner_windows"] > 0
     assert bpfi["found_rate"] >= 0.8
@@ -111,17 +117,29 @@ def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):
     assert report["windows"]["overall"]["n"] > 0
 
 
-def test_a_feature_baseline_uses_the_time_features_it_is_given(quick, tmp_path):
-    config = tmp_path / "ratios.toml"
-    config.write_text('time_features = ["kurtosis", "crest_factor"]\n')
-    rundir = tmp_path / "linear"
-    assert main(["train", str(quick), "--method", "features-linear", "--out", str(rundir),
+def _train_with_config(quick, tmp_path, method: str, toml: str) -> tuple[Path, dict]:
+    """Train a method with a --config TOML; its run folder and method.json."""
+    config = tmp_path / "params.toml"
+    config.write_text(toml + "\n")
+    rundir = tmp_path / method
+    assert main(["train", str(quick), "--method", method, "--out", str(rundir),
                  "--config", str(config)]) == 0
-    info = json.loads((rundir / "method.json").read_text())
+    return rundir, json.loads((rundir / "method.json").read_text())
+
+
+def test_a_feature_baseline_uses_the_time_features_it_is_given(quick, tmp_path):
+    rundir, info = _train_with_config(quick, tmp_path, "features-linear",
+                                      'time_features = ["kurtosis", "crest_factor"]')
     assert info["params"]["time_features"] == ["kurtosis", "crest_factor"]
     names = load_method(rundir).pipeline.named_steps["features"].get_feature_names_out()
     assert [n for n in names if n.startswith("time__")] == ["time__ch0_kurtosis",
                                                             "time__ch0_crest_factor"]
+
+
+def test_an_envelope_tolerance_given_is_kept_and_scored_alone(quick, tmp_path):
+    _, info = _train_with_config(quick, tmp_path, "envelope", "tolerance_bins = 1.0")
+    assert info["params"]["tolerance_bins"] == 1.0
+    assert list(info["trained_on"]["val_macro_f1_by_tolerance"]) == ["1"]
 
 
 @pytest.mark.parametrize("toml, needle", [
@@ -142,6 +160,7 @@ def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, need
 @pytest.mark.parametrize("name, toml, needle", [
     ("features-rf", 'time_features = ["entropy"]', "'entropy'"),
     ("cnn", "[train]\nlearning_rate = 0.1", "learning_rate"),
+    ("envelope", "tolerance_bins = -1", "tolerance_bins = -1"),
 ])
 def test_bad_parameters_leave_the_run_to_be_overwritten_in_place(trained, quick, tmp_path,
                                                                 capsys, name, toml, needle):
