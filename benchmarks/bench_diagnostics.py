@@ -62,14 +62,22 @@ The bench as run for the report (2 shared cores, under an hour):
 
     B="nice -n 5 .venv/bin/python benchmarks/bench_diagnostics.py --threads 1"
     $B --methods envelope                                          # full train/val/test
-    $B --methods cnn --epochs 8 --cnn-config configs/bench/cnn.toml \\
-       --cnn-channels acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y
+    C="--methods cnn --epochs 8 --cnn-config configs/bench/cnn.toml \\
+       --cnn-channels acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y"
+    $B $C --cnn-length 8192                                        # seed 0
+    $B $C --cnn-length 8192 --seed 1 --out data/bench-seed1        # the seeds' spread
     $B --methods features-rf --train-every 4 --test-every 4
     $B --methods features-linear --train-every 4 --test-every 4
     $B --train-every 4 --test-every 4 --reuse     # all four on the same test records
     $B --methods envelope,cnn --reuse             # the full test split
     $B --methods features-rf,features-linear --train-every 4 --test-every 4 \\
        --features-config configs/bench/ratios.toml --out data/bench_ratios
+
+The CNN's window length was chosen on the validation split, trained on every fourth
+shard (``L`` in 2048, 8192, 16384):
+
+    $B $C --cnn-length L --train-every 4 --train-every-methods cnn --eval-split val \\
+       --out data/bench-lenL
 
 configs/bench/cnn.toml trains on one thread without a progress bar;
 configs/bench/ratios.toml keeps only the six ratio statistics (the baselines without
