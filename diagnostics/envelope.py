@@ -243,7 +243,8 @@ def _positive(name: str, value: float) -> float:
 def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
                 threshold_db: float = DEFAULT_THRESHOLD_DB, tolerance_hz: float | None = None,
                 band: tuple[float, float] | None = None,
-                min_bandwidth_hz: float | None = None) -> BpfiDetection:
+                min_bandwidth_hz: float | None = None,
+                envelope: tuple[np.ndarray, np.ndarray] | None = None) -> BpfiDetection:
     """Is there an inner-race fault line at ``bpfi_hz`` in the envelope of ``x`` (n,)?
 
     shaft_hz: speed of the inner ring relative to the outer one (Hz), the spacing of
@@ -251,7 +252,9 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
     tolerance_hz: default max(2 bins, 2 % of bpfi_hz) (slip, speed error);
     band: envelope band (Hz); None: :func:`demodulation_band` for
         ``min_bandwidth_hz``, default 3 (bpfi_hz + shaft_hz) so that the
-        fundamental, its sidebands and 2x BPFI survive the demodulation.
+        fundamental, its sidebands and 2x BPFI survive the demodulation;
+    envelope: (freqs_hz, amplitudes), the :func:`squared_envelope_spectrum` of x in
+        ``band``, when the caller already has it (None: computed here).
     threshold_db: decision level on the score, the prominence of the BPFI line over
         its local background. The default, 13 dB, is set on noise alone, not on any
         measured data: with noise, amplitude bins are about Rayleigh distributed (a
@@ -274,7 +277,7 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
     if min_bandwidth_hz is None:
         min_bandwidth_hz = 3 * (bpfi_hz + shaft_hz)
     band_hz = _resolve_band(x, fs, band, min_bandwidth_hz)
-    freqs, spectrum = squared_envelope_spectrum(x, fs, band_hz)
+    freqs, spectrum = squared_envelope_spectrum(x, fs, band_hz) if envelope is None else envelope
 
     def line(f_hz: float, candidate_hz: float | None = None) -> LineDetection:
         return detect_line(freqs, spectrum, f_hz, tolerance_hz, threshold_db,

@@ -113,20 +113,24 @@ def _workers() -> int:
 
 
 def envelope_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | None = None,
-                    band_hz: tuple[float, float] | None = None) -> dict[str, float]:
+                    band_hz: tuple[float, float] | None = None,
+                    envelope: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, float]:
     """Line prominences (dB) of one window (1-D), ``line_db_<class>``: at BPFI (the
     mean of the line's and its two ±shaft sidebands'), BPFO and 2 x BSF; and the
     estimated fault frequency at BPFI (Hz). ``row``: the window's record metadata;
     ``tolerance_bins``: half-width of the search window at BPFI in spectral bins
     (None: detect_bpfi's default, 2 % of BPFI and at least 2 bins), scaled to the
     other lines' frequencies; ``band_hz``: the demodulation band (None: the kurtogram's,
-    :func:`line_band`)."""
+    :func:`line_band`); ``envelope``: the squared envelope spectrum of x in that band,
+    (freqs_hz, amplitudes), when the caller has it."""
     lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
     shaft = row["order_reference_hz"]
     low, high = line_band(x, fs, row) if band_hz is None else band_hz
     tolerance_hz = None if tolerance_bins is None else tolerance_bins * fs / len(x)
-    bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high), tolerance_hz=tolerance_hz)
-    freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
+    freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high)) if envelope is None \
+        else envelope
+    bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high), tolerance_hz=tolerance_hz,
+                       envelope=(freqs, spectrum))
     # An inner-race line comes with shaft-speed sidebands (the defect turns through
     # the load zone): score the three together, a missing line counting 0 dB.
     inner_db = np.mean([max(line.prominence_db, 0.0)
@@ -151,14 +155,17 @@ def line_band(x: np.ndarray, fs: float, row: dict) -> tuple[float, float]:
 def window_scores(window: np.ndarray, row: dict,
                   tolerances_bins: tuple[float | None, ...] = (None,)) -> list[dict[str, float]]:
     """envelope_scores of a window (c, length) over its channels, one dict per
-    tolerance (the kurtogram runs once per channel): each line's strongest
-    prominence, and the fault frequency seen where BPFI stands highest."""
+    tolerance (the kurtogram and the envelope spectrum run once per channel): each
+    line's strongest prominence, and the fault frequency seen where BPFI stands
+    highest."""
+    fs = row["fs"]
     channels = [x.astype(np.float64) for x in window]
-    bands = [line_band(x, row["fs"], row) for x in channels]
+    bands = [line_band(x, fs, row) for x in channels]
+    envelopes = [squared_envelope_spectrum(x, fs, band) for x, band in zip(channels, bands)]
     out = []
     for tolerance in tolerances_bins:
-        per_channel = [envelope_scores(x, row["fs"], row, tolerance, band)
-                       for x, band in zip(channels, bands)]
+        per_channel = [envelope_scores(x, fs, row, tolerance, band, envelope)
+                       for x, band, envelope in zip(channels, bands, envelopes)]
         best = max(per_channel, key=lambda s: s["line_db_inner"])
         out.append({**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
                                for name in FAULT_LINES}})
@@ -247,6 +254,14 @@ class Method:
         self.options = options
         self.params = params or {}
 
+    def _reject_unknown(self, name: str, accepted: tuple[str, ...], fitted: tuple[str, ...] = ()):
+        """One clear error for a parameter outside ``accepted`` (what a user may set)
+        and ``fitted`` (what the method's fit writes back)."""
+        unknown = sorted(set(self.params) - set(accepted) - set(fitted))
+        if unknown:
+            raise MethodError(f"{name}: unknown parameter(s) {', '.join(unknown)}; expected "
+                              + ", ".join(accepted))
+
     def fit(self, root: str | Path) -> dict:
         raise NotImplementedError
 
@@ -285,14 +300,11 @@ class EnvelopeMethod(Method):
 
     name = "envelope"
     SEATS = ("acc_bR1_y", "acc_bL1_y")
-    PARAMS = ("seed", "tolerance_bins", "thresholds_db")
+    PARAMS = ("seed", "tolerance_bins")
 
     def __init__(self, options: WindowOptions, params: dict | None = None):
         super().__init__(options, params)
-        unknown = sorted(set(self.params) - set(self.PARAMS))
-        if unknown:
-            raise MethodError(f"envelope: unknown parameter(s) {', '.join(unknown)}; expected "
-                              + ", ".join(self.PARAMS[:2]))
+        self._reject_unknown(self.name, self.PARAMS, fitted=("thresholds_db",))
         tolerance = self.params.get("tolerance_bins")
         if tolerance is not None and not (isinstance(tolerance, (int, float))
                                           and not isinstance(tolerance, bool)
@@ -344,10 +356,7 @@ class FeatureMethod(Method):
 
     def __init__(self, name: str, options: WindowOptions, params: dict | None = None):
         super().__init__(options, params)
-        unknown = sorted(set(self.params) - set(self.PARAMS))
-        if unknown:
-            raise MethodError(f"{name}: unknown parameter(s) {', '.join(unknown)}; expected "
-                              + ", ".join(self.PARAMS))
+        self._reject_unknown(name, self.PARAMS)
         from .features import TIME_FEATURES, check_time_features
         self.time_features = check_time_features(self.params.get("time_features", TIME_FEATURES))
         self.name = name
