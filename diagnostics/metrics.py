@@ -72,10 +72,20 @@ def summary(y_true, y_pred, scores=None, classes: Sequence[str] = CLASSES) -> di
     }
 
 
-def speed_bins(speeds: np.ndarray, bins: int | Sequence[float] = 4) -> pd.Series:
-    """Labels ``[low, high) Hz`` of the bins of speeds: ``bins`` equal-width bins over
-    the range (the top edge included), or explicit ascending edges."""
+MAX_SPEED_LEVELS = 12   # up to this many distinct speeds, each is its own group
+
+
+def speed_bins(speeds: np.ndarray, bins: int | Sequence[float] | None = None) -> pd.Series:
+    """The speed group of each of speeds (Hz): with ``bins`` None, ``N Hz`` for each
+    distinct speed when there are at most MAX_SPEED_LEVELS of them (else 4 bins);
+    an integer: that many equal-width bins ``[low, high) Hz`` over the range (the
+    last ``[low, high] Hz``); or explicit ascending edges (outside them: ``outside``)."""
     speeds = np.asarray(speeds, dtype=float)
+    if bins is None:
+        levels = np.unique(speeds.round(6))
+        if levels.size <= MAX_SPEED_LEVELS:
+            return pd.Series([f"{v:g} Hz" for v in speeds.round(6)], dtype=object)
+        bins = 4
     if isinstance(bins, (int, np.integer)):
         if bins < 1:
             raise ValueError(f"speed bins = {bins!r}: expected >= 1 or a list of edges")
@@ -88,13 +98,14 @@ def speed_bins(speeds: np.ndarray, bins: int | Sequence[float] = 4) -> pd.Series
     index = np.clip(np.searchsorted(edges, speeds, side="right") - 1, 0, len(edges) - 2)
     index[speeds == edges[-1]] = len(edges) - 2
     outside = (speeds < edges[0]) | (speeds > edges[-1])
-    labels = np.array([f"[{a:g}, {b:g}) Hz" for a, b in zip(edges[:-1], edges[1:])], dtype=object)
+    labels = np.array([f"[{a:g}, {b:g}{']' if k == len(edges) - 2 else ')'} Hz"
+                       for k, (a, b) in enumerate(zip(edges[:-1], edges[1:]))], dtype=object)
     out = labels[index]
     out[outside] = "outside"
     return pd.Series(out)
 
 
-def _groups(meta: pd.DataFrame, factor: str, bins: int | Sequence[float]
+def _groups(meta: pd.DataFrame, factor: str, bins: int | Sequence[float] | None
             ) -> tuple[pd.Series, list]:
     """The group of every row and the groups in report order."""
     column = FACTORS.get(factor, factor)
@@ -110,14 +121,17 @@ def _groups(meta: pd.DataFrame, factor: str, bins: int | Sequence[float]
 
 
 def _bin_low(label: str) -> float:
-    """Lower edge of a speed_bins label ('outside' last)."""
-    return math.inf if label == "outside" else float(label[1:label.index(",")])
+    """The speed of a speed_bins label, or its lower edge ('outside' last)."""
+    if label == "outside":
+        return math.inf
+    return float(label[1:label.index(",")]) if label.startswith("[") else float(label.split()[0])
 
 
 def breakdown(y_true, y_pred, scores, meta: pd.DataFrame, by: str,
-              classes: Sequence[str] = CLASSES, bins: int | Sequence[float] = 4) -> pd.DataFrame:
-    """One row per value of a factor: ``snr`` (snr_db), ``speed`` (hp_speed_hz in
-    ``bins``), ``severity`` (fault_width_mm), ``location`` (fault_location) or any
+              classes: Sequence[str] = CLASSES, bins: int | Sequence[float] | None = None
+              ) -> pd.DataFrame:
+    """One row per value of a factor: ``snr`` (snr_db), ``speed`` (hp_speed_hz, grouped
+    by :func:`speed_bins`), ``severity`` (fault_width_mm), ``location`` (fault_location) or any
     meta column. Columns: group, n, accuracy, macro_f1, recall_<class>,
     auc_inner_vs_rest."""
     y_true, y_pred, scores = _check(y_true, y_pred, scores, classes)
@@ -176,7 +190,8 @@ def aggregate_records(y_true, y_pred, scores, meta: pd.DataFrame, method: str = 
 
 
 def evaluate(y_true, y_pred, scores, meta: pd.DataFrame, classes: Sequence[str] = CLASSES,
-             bins: int | Sequence[float] = 4, record_method: str = "vote") -> dict[str, Any]:
+             bins: int | Sequence[float] | None = None, record_method: str = "vote"
+             ) -> dict[str, Any]:
     """The whole report: for ``windows`` and for ``records`` (see aggregate_records),
     ``overall`` (see summary) and ``by_<factor>`` for each FACTORS present in meta
     (lists of breakdown rows). Pass it through :func:`jsonable` before json.dump."""

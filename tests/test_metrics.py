@@ -70,12 +70,15 @@ def test_breakdown_by_snr_and_location():
 
 def test_speed_bins():
     speeds = np.array([20.0, 25.0, 30.0, 40.0])
-    assert speed_bins(speeds, 2).tolist() == ["[20, 30) Hz"] * 2 + ["[30, 40) Hz"] * 2
-    assert speed_bins(speeds, [0, 25, 50]).tolist() == ["[0, 25) Hz"] + ["[25, 50) Hz"] * 3
-    assert speed_bins(np.array([60.0, 10.0]), [0, 50]).tolist() == ["outside", "[0, 50) Hz"]
+    assert speed_bins(speeds, 2).tolist() == ["[20, 30) Hz"] * 2 + ["[30, 40] Hz"] * 2
+    # A few distinct speeds, the default: each its own group (50 Hz is not pooled with 60 Hz).
+    assert speed_bins(np.array([60.0, 50.0, 50.0])).tolist() == ["60 Hz", "50 Hz", "50 Hz"]
+    assert speed_bins(np.linspace(20, 60, 41)).nunique() == 4
+    assert speed_bins(speeds, [0, 25, 50]).tolist() == ["[0, 25) Hz"] + ["[25, 50] Hz"] * 3
+    assert speed_bins(np.array([60.0, 10.0]), [0, 50]).tolist() == ["outside", "[0, 50] Hz"]
     assert speed_bins(np.array([30.0, 30.0]), 3).nunique() == 1
     table = breakdown(Y_TRUE, Y_PRED, SCORES, META, "speed", bins=[0, 5, 25, 50])
-    assert table["group"].tolist() == ["[5, 25) Hz", "[25, 50) Hz"]  # in edge order
+    assert table["group"].tolist() == ["[5, 25) Hz", "[25, 50] Hz"]  # in edge order
     assert table["n"].tolist() == [2, 6]
     with pytest.raises(ValueError, match="ascending"):
         speed_bins(speeds, [10, 5])
@@ -108,7 +111,7 @@ def test_evaluate_report_and_table():
     assert report["windows"]["overall"]["accuracy"] == pytest.approx(5 / 8)
     assert report["records"]["overall"]["accuracy"] == 1.0
     assert [row["group"] for row in report["windows"]["by_speed"]] == ["[20, 30) Hz",
-                                                                       "[30, 40) Hz"]
+                                                                       "[30, 40] Hz"]
     assert {"by_snr", "by_speed", "by_severity", "by_location"} <= set(report["records"])
     text = json.dumps(jsonable(report), allow_nan=False)
     assert '"group": "inf"' in text and "null" in text
