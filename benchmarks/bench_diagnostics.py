@@ -102,6 +102,7 @@ from datagen.generate import generate
 from datagen.simulate import simulate
 from diagnostics import cli
 from diagnostics.cnn import predict_proba
+from diagnostics.evaluation import bpfi_found
 from diagnostics.features import window_frame
 from diagnostics.methods import METHOD_FILE, METHODS, classify_lines, load_method
 from diagnostics.metrics import aggregate_records
@@ -344,14 +345,14 @@ def snr_levels(snr: pd.Series) -> list[tuple[str, object]]:
 
 def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
     """Envelope: over inner-race records of width >= 0.2 mm at SNR >= 0 dB, the share
-    with BPFI found (the majority of the record's windows above the inner threshold)
+    with BPFI found (in the majority of the record's windows: evaluation.bpfi_found)
     and, of those, the share within one bin (|error| <= bin in those windows)."""
     inner = pred[(pred["true"] == "inner") & (pred["fault_width_mm"] >= BPFI_MIN_WIDTH_MM)
                  & (pred["snr_db"] >= 0)].copy()
-    if "line_db_inner" in inner:          # the BPFI line's prominence (dB)
-        inner["found"] = inner["line_db_inner"] >= threshold_db
-    else:                                   # older files: the class score is the margin
-        inner["found"] = inner["score_inner"] >= 0
+    if "line_db_bpfi" not in inner:
+        sys.exit("envelope predictions.csv without line_db_bpfi (an older evaluation): "
+                 "run the bench again without --reuse")
+    inner["found"] = bpfi_found(inner, threshold_db)
     inner["in_bin"] = inner["found"] & (inner["fault_error_hz"].abs() <= inner["bin_hz"])
     per_record = inner.groupby("record_id")[["found", "in_bin"]].mean()
     found = per_record["found"] > 0.5

@@ -34,6 +34,7 @@ def main() -> None:
     from datagen.cli import main as datagen_main
     from datagen.dataset import DatasetError, verify
     from diagnostics.cli import main as diagnostics_main
+    from diagnostics.evaluation import bpfi_found
     from diagnostics.methods import METHODS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -79,7 +80,7 @@ def main() -> None:
             windows = pd.read_csv(evaluation / "predictions.csv")
             for record_id, group in windows[windows["true"] == "inner"].groupby("record_id"):
                 error_bins = (group["estimated_fault_hz"] - group["bpfi_hz"]).abs() / group["bin_hz"]
-                found = (group["line_db_inner"] >= threshold) & error_bins.notna()
+                found = bpfi_found(group, threshold)
                 bpfi_rows.append({"record": record_id, "BPFI (Hz)": group["bpfi_hz"].iloc[0],
                                   "windows found": f"{found.sum()}/{len(group)}",
                                   "median error (bins)": error_bins[found].median(),

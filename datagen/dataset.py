@@ -94,6 +94,12 @@ class DatasetError(Exception):
     """A problem with a dataset (layout, file, contents), described in one line."""
 
 
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message, or its type's name if it has none."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def record_schema(channels: Iterable[str]) -> pa.Schema:
     """The Arrow schema of a records shard with these channel columns."""
     channel_fields = []

@@ -83,8 +83,9 @@ class LineDetection:
 
     found: the candidate bin (a local maximum within the tolerance, or the bin asked
     for) stands ``prominence_db`` >= the threshold above the local background;
-    peak_hz: its bin; estimated_hz: refined by parabolic interpolation of the log
-    amplitude when the bin is a local maximum, else the bin; amplitude: its value;
+    peak_hz: its bin; local_max: whether that bin is a local maximum (a line, not
+    the flank of one); estimated_hz: refined by parabolic interpolation of the log
+    amplitude when it is, else the bin; amplitude: its value;
     prominence_db: 20 log10(amplitude / median of the neighbourhood without the peak)
     (-inf, and NaN frequencies, when the tolerance window holds no local maximum).
     """
@@ -92,6 +93,7 @@ class LineDetection:
     expected_hz: float
     found: bool
     peak_hz: float
+    local_max: bool
     estimated_hz: float
     amplitude: float
     prominence_db: float
@@ -137,7 +139,7 @@ def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
     elif local_max.size:
         peak = int(local_max[np.argmax(spectrum[local_max])])
     else:
-        return LineDetection(expected_hz, False, math.nan, math.nan, 0.0, -math.inf)
+        return LineDetection(expected_hz, False, math.nan, False, math.nan, 0.0, -math.inf)
     distance = np.abs(bins - peak) * df
     around = spectrum[(distance <= background_hz) & (distance > tolerance_hz)]
     background = float(np.median(around)) if around.size else 0.0
@@ -151,7 +153,7 @@ def detect_line(freqs, spectrum, expected_hz: float, tolerance_hz: float,
     curvature = a - 2 * b + c
     local = spectrum[peak] > spectrum[peak - 1] and spectrum[peak] >= spectrum[peak + 1]
     offset = 0.5 * (a - c) / curvature if local and curvature < 0 else 0.0
-    return LineDetection(expected_hz, prominence >= threshold_db, float(freqs[peak]),
+    return LineDetection(expected_hz, prominence >= threshold_db, float(freqs[peak]), bool(local),
                          float(freqs[peak] + offset * df), amplitude, prominence)
 
 
@@ -247,8 +249,9 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
                 envelope: tuple[np.ndarray, np.ndarray] | None = None) -> BpfiDetection:
     """Is there an inner-race fault line at ``bpfi_hz`` in the envelope of ``x`` (n,)?
 
-    shaft_hz: speed of the inner ring relative to the outer one (Hz), the spacing of
-        the sidebands of an inner-race fault;
+    shaft_hz: the rate (Hz) at which the defect turns through the load zone, the
+        spacing of an inner-race fault's sidebands: the inner ring's own speed for a
+        load fixed in space such as gravity (``order_reference_hz`` of a record);
     tolerance_hz: default max(2 bins, 2 % of bpfi_hz) (slip, speed error);
     band: envelope band (Hz); None: :func:`demodulation_band` for
         ``min_bandwidth_hz``, default 3 (bpfi_hz + shaft_hz) so that the

@@ -17,18 +17,24 @@ from .windows import CLASSES
 EVALUATION_FILE = "metrics.json"
 
 
+def bpfi_found(scores: pd.DataFrame, threshold_db: float) -> np.ndarray:
+    """Windows (n,) in which the envelope method finds BPFI: its inner-race score
+    reaches ``threshold_db`` and the line it locates near BPFI is itself a spectral
+    peak standing that far above its background (sidebands alone do not count)."""
+    return ((scores["line_db_inner"] >= threshold_db)
+            & (scores["line_db_bpfi"] >= threshold_db)).to_numpy()
+
+
 def bpfi_findings(pred: Predictions, threshold_db: float) -> dict:
-    """For the inner-race windows: the share in which BPFI was found (the inner-race
-    score at or above the threshold, with a peak at BPFI itself), overall and by
-    severity, and the error of the estimated fault frequency against the record's
-    BPFI (Hz and bins) where it was found."""
+    """For the inner-race windows: the share in which BPFI was found
+    (:func:`bpfi_found`), overall and by severity, and the error of the estimated
+    fault frequency against the record's BPFI (Hz and bins) where it was found."""
     inner = pred.y_true == CLASSES.index("inner")
     if not inner.any():
         return {"n_inner_windows": 0}
     scores, meta = pred.extra[inner], pred.meta[inner]
     error_hz = np.abs(scores["estimated_fault_hz"].to_numpy() - meta["bpfi_hz"].to_numpy())
-    # Found: the score passes and there is a peak at BPFI itself (not sidebands alone).
-    found = (scores["line_db_inner"].to_numpy() >= threshold_db) & np.isfinite(error_hz)
+    found = bpfi_found(scores, threshold_db)
     error_bins = (error_hz / scores["bin_hz"].to_numpy())[found]
     by_width = (pd.DataFrame({"width": meta["fault_width_mm"].to_numpy(), "found": found})
                 .groupby("width")["found"].agg(["mean", "size"]).reset_index())

@@ -26,10 +26,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from datagen.dataset import DatasetError, channel_names, read_records
+from datagen.dataset import DatasetError, channel_names, first_line, read_records
 
-from .envelope import demodulation_band, detect_bpfi, detect_line, squared_envelope_spectrum
-from .windows import CHANNEL_PREFERENCE, CLASSES, WindowDataset, load_windows
+from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_line,
+                       squared_envelope_spectrum)
+from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset,
+                      load_windows)
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 METHOD_FILE = "method.json"
@@ -115,34 +117,62 @@ def _workers() -> int:
 def envelope_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | None = None,
                     band_hz: tuple[float, float] | None = None,
                     envelope: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, float]:
-    """Line prominences (dB) of one window (1-D), ``line_db_<class>``: at BPFI (the
-    mean of the line's and its two ±shaft sidebands'), BPFO and 2 x BSF; and the
-    estimated fault frequency at BPFI (Hz). ``row``: the window's record metadata;
-    ``tolerance_bins``: half-width of the search window at BPFI in spectral bins
-    (None: detect_bpfi's default, 2 % of BPFI and at least 2 bins), scaled to the
-    other lines' frequencies; ``band_hz``: the demodulation band (None: the kurtogram's,
-    :func:`line_band`); ``envelope``: the squared envelope spectrum of x in that band,
-    (freqs_hz, amplitudes), when the caller has it."""
-    lines = {name: row[column] * mult for name, (column, mult) in FAULT_LINES.items()}
-    shaft = row["order_reference_hz"]
-    low, high = line_band(x, fs, row) if band_hz is None else band_hz
-    tolerance_hz = None if tolerance_bins is None else tolerance_bins * fs / len(x)
-    freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high)) if envelope is None \
-        else envelope
-    bpfi = detect_bpfi(x, fs, lines["inner"], shaft, band=(low, high), tolerance_hz=tolerance_hz,
-                       envelope=(freqs, spectrum))
+    """:func:`line_scores` and :func:`fault_location` of one window x (n,).
+    ``row``: the window's record metadata; ``band_hz``: the demodulation band (None:
+    the kurtogram's, :func:`line_band`); ``envelope``: the squared envelope spectrum
+    of x in that band, (freqs_hz, amplitudes), when the caller has it."""
+    band_hz = line_band(x, fs, row) if band_hz is None else band_hz
+    envelope = squared_envelope_spectrum(x, fs, band_hz) if envelope is None else envelope
+    return {**line_scores(x, fs, row, tolerance_bins, band_hz, envelope),
+            **fault_location(x, fs, row, band_hz, envelope)}
+
+
+def _bpfi(x: np.ndarray, fs: float, row: dict, tolerance_hz: float | None,
+          band_hz: tuple[float, float], envelope: tuple[np.ndarray, np.ndarray]) -> BpfiDetection:
+    return detect_bpfi(x, fs, row["bpfi_hz"], row["order_reference_hz"], band=band_hz,
+                       tolerance_hz=tolerance_hz, envelope=envelope)
+
+
+def line_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | None,
+                band_hz: tuple[float, float],
+                envelope: tuple[np.ndarray, np.ndarray]) -> dict[str, float]:
+    """Line prominences (dB) of a window x (n,), ``line_db_<class>``: at BPFI (the
+    mean of the line's and its two ±shaft sidebands'), BPFO and 2 x BSF, each searched
+    within ``tolerance_bins`` (half-width in spectral bins at BPFI, scaled to the
+    other lines' frequencies, at least half a bin so that a window always holds a
+    bin; None: detect_bpfi's default, 2 % of BPFI and at least 2 bins)."""
+    bin_hz = fs / len(x)
+    decided = _bpfi(x, fs, row, None if tolerance_bins is None else tolerance_bins * bin_hz,
+                    band_hz, envelope)
     # An inner-race line comes with shaft-speed sidebands (the defect turns through
     # the load zone): score the three together, a missing line counting 0 dB.
     inner_db = np.mean([max(line.prominence_db, 0.0)
-                        for line in (bpfi.fundamental, *bpfi.sidebands)])
-    out = {"line_db_inner": float(inner_db), "estimated_fault_hz": bpfi.estimated_fault_hz,
-           "fault_error_hz": bpfi.error_hz, "bin_hz": bpfi.bin_hz}
+                        for line in (decided.fundamental, *decided.sidebands)])
+    out = {"line_db_inner": float(inner_db)}
+    freqs, spectrum = envelope
     for name in ("outer", "rolling_element"):
-        f0 = lines[name]
-        found = detect_line(freqs, spectrum, f0, bpfi.tolerance_hz * f0 / lines["inner"]) \
-            if f0 < high - low else None
+        column, mult = FAULT_LINES[name]
+        f0 = row[column] * mult
+        tolerance_hz = max(decided.tolerance_hz * f0 / row["bpfi_hz"], 0.5 * bin_hz)
+        found = detect_line(freqs, spectrum, f0, tolerance_hz) \
+            if f0 < band_hz[1] - band_hz[0] else None
         out[f"line_db_{name}"] = found.prominence_db if found else -math.inf
     return out
+
+
+def fault_location(x: np.ndarray, fs: float, row: dict, band_hz: tuple[float, float],
+                   envelope: tuple[np.ndarray, np.ndarray]) -> dict[str, float]:
+    """Where the fault line near BPFI lies in a window x (n,), searched in
+    detect_bpfi's default window (2 % of BPFI, at least 2 bins: room for slip)
+    whatever the decision's window, so that its error against BPFI is measured, not
+    bounded by the search: ``estimated_fault_hz``, ``fault_error_hz`` (Hz),
+    ``line_db_bpfi``, the prominence of that line (dB; -inf when it is not a local
+    maximum), and ``bin_hz``."""
+    located = _bpfi(x, fs, row, None, band_hz, envelope)
+    line = located.fundamental
+    return {"estimated_fault_hz": located.estimated_fault_hz, "fault_error_hz": located.error_hz,
+            "line_db_bpfi": line.prominence_db if line.local_max else -math.inf,
+            "bin_hz": located.bin_hz}
 
 
 def line_band(x: np.ndarray, fs: float, row: dict) -> tuple[float, float]:
@@ -155,20 +185,23 @@ def line_band(x: np.ndarray, fs: float, row: dict) -> tuple[float, float]:
 def window_scores(window: np.ndarray, row: dict,
                   tolerances_bins: tuple[float | None, ...] = (None,)) -> list[dict[str, float]]:
     """envelope_scores of a window (c, length) over its channels, one dict per
-    tolerance (the kurtogram and the envelope spectrum run once per channel): each
-    line's strongest prominence, and the fault frequency seen where BPFI stands
-    highest."""
+    tolerance (the kurtogram, the envelope spectrum and the fault location run once
+    per channel): each line's strongest prominence, and the fault's location on the
+    channel where BPFI stands highest."""
     fs = row["fs"]
     channels = [x.astype(np.float64) for x in window]
     bands = [line_band(x, fs, row) for x in channels]
     envelopes = [squared_envelope_spectrum(x, fs, band) for x, band in zip(channels, bands)]
+    located = [fault_location(x, fs, row, band, envelope)
+               for x, band, envelope in zip(channels, bands, envelopes)]
     out = []
     for tolerance in tolerances_bins:
-        per_channel = [envelope_scores(x, fs, row, tolerance, band, envelope)
+        per_channel = [line_scores(x, fs, row, tolerance, band, envelope)
                        for x, band, envelope in zip(channels, bands, envelopes)]
-        best = max(per_channel, key=lambda s: s["line_db_inner"])
-        out.append({**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
-                               for name in FAULT_LINES}})
+        best = max(range(len(channels)), key=lambda k: per_channel[k]["line_db_inner"])
+        out.append({**per_channel[best], **located[best],
+                    **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
+                       for name in FAULT_LINES}})
     return out
 
 
@@ -312,14 +345,35 @@ class EnvelopeMethod(Method):
             raise MethodError(f"envelope: tolerance_bins = {tolerance!r}: expected a positive "
                               "number of spectral bins")
 
+    def _shortest_record(self, root) -> int:
+        """Samples of the shortest train or val record at the rate its windows are cut."""
+        o = self.options
+        records = read_records(root, columns=["split", "n_samples", "fs", SPEED_COLUMN])
+        records = records[records["split"].isin(("train", "val"))]
+        if records.empty:
+            raise MethodError(f"{root}: no train or val records to fit on")
+        rate = records["fs"] if o.target_fs is None and o.samples_per_rev is None \
+            else o.target_fs if o.samples_per_rev is None \
+            else o.samples_per_rev * records[SPEED_COLUMN]
+        return int(np.floor(records["n_samples"] * rate / records["fs"]).min())
+
+    def load_files(self, rundir):
+        thresholds = self.params.get("thresholds_db")
+        if not (isinstance(thresholds, dict) and set(thresholds) == set(FAULT_LINES)):
+            raise MethodError(f"{Path(rundir) / METHOD_FILE}: no fitted thresholds_db for "
+                              + ", ".join(FAULT_LINES))
+
     def fit(self, root):
         if self.options.channels is None:
             seats = [c for c in self.SEATS if c in channel_names(root)]
             self.options.channels = seats or None
         if self.options.length is None:
-            # Fine frequency resolution: the longest power of two that every record
-            # holds, up to 16384 samples (0.64 s at 25.6 kHz).
-            shortest = int(read_records(root, columns=["n_samples"])["n_samples"].min())
+            # Fine frequency resolution: the longest power of two that every train and
+            # val record holds once resampled, up to 16384 samples (0.64 s at 25.6 kHz).
+            shortest = self._shortest_record(root)
+            if shortest < 16:
+                raise MethodError(f"{root}: the train and val records hold {shortest} samples "
+                                  "at the windows' rate; the envelope needs at least 16")
             self.options.length = min(16384, 1 << (shortest.bit_length() - 1))
         X, y, meta = self.options.for_dataset(root, partial=True).load(root, "val")
         candidates = ((self.params["tolerance_bins"],) if "tolerance_bins" in self.params

@@ -5,8 +5,9 @@ import pandas as pd
 import pytest
 
 from datagen import simulate
+from diagnostics.evaluation import bpfi_found
 from diagnostics.methods import (CLASSES, MethodError, WindowOptions, classify_lines,
-                                 envelope_scores, fit_thresholds, window_scores)
+                                 envelope_scores, fit_thresholds, make_method, window_scores)
 
 
 def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():
@@ -60,6 +61,35 @@ def test_a_narrow_tolerance_passes_over_a_line_a_few_bins_off_bpfi():
     assert envelope_scores(on, fs, row, 1.0, band)["line_db_inner"] > 15.0
 
 
+def test_the_fault_frequency_is_located_beyond_the_narrow_search_window():
+    """The estimate of where the line near BPFI lies has room for slip whatever the
+    decision's window, so its error is measured, not bounded by that window."""
+    row = {"bpfi_hz": 250.0, "bpfo_hz": 160.0, "bsf_hz": 60.0, "order_reference_hz": 40.0}
+    fs, n = 25600.0, 16384
+    bin_hz = fs / n
+    scores = envelope_scores(_am_line(250.0 + 3 * bin_hz), fs, row, 1.0, (5000.0, 7000.0))
+    assert scores["fault_error_hz"] / bin_hz == pytest.approx(3.0, abs=0.2)
+    assert scores["line_db_bpfi"] > 15.0
+    assert not bpfi_found(pd.DataFrame([scores]), 10.0)[0]      # not at BPFI: not found
+
+
+def test_bpfi_is_found_only_where_its_own_line_stands_out():
+    scores = pd.DataFrame({"line_db_inner": [20.0, 20.0, 5.0],      # sidebands and all
+                           "line_db_bpfi": [18.0, -np.inf, 18.0]})  # the line at BPFI
+    assert bpfi_found(scores, 10.0).tolist() == [True, False, False]
+
+
+def test_a_line_narrower_than_half_a_bin_still_has_a_bin_to_look_at():
+    """0.6 bins at BPFI scale to 0.24 at BPFO = 0.4 BPFI, which may hold no bin; the
+    search keeps at least half a bin on each side, so the bin nearest BPFO is seen."""
+    fs, n = 25600.0, 16384
+    bin_hz = fs / n
+    bpfo = (100 + 0.45) * bin_hz
+    row = {"bpfi_hz": bpfo / 0.4, "bpfo_hz": bpfo, "bsf_hz": 20.0, "order_reference_hz": 40.0}
+    scores = envelope_scores(_am_line(bpfo), fs, row, 0.6, (5000.0, 7000.0))
+    assert scores["line_db_outer"] > 15.0
+
+
 @pytest.mark.parametrize("params, needle", [({"tolerance": 1.0}, "unknown parameter(s) tolerance"),
                                             ({"tolerance_bins": 0}, "tolerance_bins = 0"),
                                             ({"tolerance_bins": "1"}, "tolerance_bins = '1'")])
@@ -93,6 +123,19 @@ def test_channels_map_to_what_a_dataset_has(monkeypatch):
     kept = WindowOptions(channels=["acc_FE", "acc_bL1_y"])
     assert kept.for_dataset("cwru", partial=True).channels == ["acc_FE"]
     assert WindowOptions().for_dataset("cwru").channels == ["acc_DE"]
+
+
+def test_the_envelope_window_fits_the_train_and_val_records_as_resampled(monkeypatch):
+    records = pd.DataFrame({"split": ["train", "val", "test"], "n_samples": [25600, 30000, 5000],
+                            "fs": [25600.0] * 3, "hp_speed_hz": [20.0, 20.0, 20.0]})
+    monkeypatch.setattr("diagnostics.methods.read_records", lambda root, columns: records)
+
+    def length(**options) -> int:
+        return make_method("envelope", WindowOptions(**options))._shortest_record("ds")
+
+    assert length() == 25600                         # the short test record is not looked at
+    assert length(target_fs=12800.0) == 12800
+    assert length(samples_per_rev=64) == 1280        # 64 x 20 Hz for 1 s
 
 
 def test_balanced_weights_are_inverse_to_the_class_counts(monkeypatch):
