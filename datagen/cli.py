@@ -14,7 +14,8 @@ import sys
 
 from . import cli_dataset, cli_import
 from .config import ConfigError, default_config_path, load_config, parse_assignment
-from .dataset import DatasetError, encode_shard, records_table, simulated_record, write_atomic
+from .dataset import (DatasetError, encode_shard, first_line, records_table, simulated_record,
+                      write_atomic)
 from .simulate import SimulationDiverged, simulate
 
 
@@ -82,8 +83,7 @@ def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
         print(f"{prog}: error: {err}", file=sys.stderr)
         return 2
     except failures as err:
-        print(f"{prog}: error: {str(err).splitlines()[0] if str(err) else type(err).__name__}",
-              file=sys.stderr)
+        print(f"{prog}: error: {first_line(err)}", file=sys.stderr)
         return 1
     except OSError as err:
         where = err.filename or (str(err).splitlines()[0] if str(err) else "")

@@ -49,7 +49,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     default = make_method(args.method).options
     options = WindowOptions(
         channels=args.channels.split(",") if args.channels else None,
-        length=args.length or default.length, overlap=args.overlap,
+        length=default.length if args.length is None else args.length, overlap=args.overlap,
         normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
         target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
         highpass_hz=args.highpass_hz)
@@ -86,8 +86,10 @@ def _print_headline(report: dict) -> None:
             print(f"  {level}: " + ", ".join(parts))
     bpfi = report.get("bpfi")
     if bpfi and bpfi.get("n_inner_windows"):
+        error = bpfi["median_error_bins"]
         print(f"  BPFI found in {bpfi['found_rate']:.1%} of {bpfi['n_inner_windows']} inner-race "
-              f"windows; median frequency error {bpfi['median_error_bins']:.2f} bins")
+              "windows; median frequency error "
+              + ("n/a" if error is None else f"{error:.2f} bins"))
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
@@ -149,7 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--method", required=True, choices=METHODS)
     train.add_argument("--out", required=True, help="run folder")
     train.add_argument("--channels", help="comma-separated channel columns (default: the "
-                                          "dataset's first preferred channel)")
+                                          "dataset's first preferred channel; envelope: "
+                                          "both seats' vertical channels)")
     train.add_argument("--length", type=int, help="window length in samples (default 2048; "
                                                   "envelope: the longest power of two every "
                                                   "record holds, up to 16384)")

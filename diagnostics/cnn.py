@@ -24,6 +24,8 @@ from torch import nn
 from torch.utils.data import DataLoader, TensorDataset
 from tqdm.auto import tqdm
 
+from datagen.dataset import first_line
+
 from .windows import CLASSES
 
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
@@ -425,6 +427,6 @@ def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[WDCNN, 
         state = torch.load(paths[1], map_location="cpu", weights_only=True)
         model.load_state_dict(state)
     except Exception as exc:  # torch raises many kinds for a corrupt or mismatched file
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CheckpointError(f"{paths[1]}: cannot load the weights ({first})") from None
+        raise CheckpointError(f"{paths[1]}: cannot load the weights ({first_line(exc)})") \
+            from None
     return model.to(select_device(device)).eval(), info

@@ -232,7 +232,7 @@ def classify_lines(scores: pd.DataFrame, thresholds: dict[str, float]) -> tuple[
     whose line stands highest above its threshold, normal when none does."""
     margins = np.column_stack([scores[f"line_db_{name}"].to_numpy() - thresholds[name]
                                for name in FAULT_LINES])
-    margins = np.nan_to_num(margins, nan=-np.inf, neginf=-1e3)
+    margins = np.nan_to_num(margins, nan=-1e3, neginf=-1e3)
     best = margins.max(axis=1)
     class_scores = np.column_stack([-best, margins])
     faults = [CLASSES.index(name) for name in FAULT_LINES]
@@ -449,15 +449,27 @@ class FeatureMethod(Method):
         path = rundir / "pipeline.joblib"
         if not path.is_file():
             raise MethodError(f"{path}: missing (an incomplete run folder)")
-        self.pipeline = joblib.load(path)
+        try:
+            self.pipeline = joblib.load(path)
+        except Exception as err:   # unpickling fails in many ways: name the file, once
+            raise MethodError(f"{path}: unreadable ({type(err).__name__}: {first_line(err)})") \
+                from None
 
 
 class CNNMethod(Method):
+    """params: ``seed``, ``batch_size`` (training windows per batch, default 64) and
+    ``train``, a table of :class:`diagnostics.cnn.TrainConfig` keys."""
+
     name = "cnn"
+    PARAMS = ("seed", "batch_size", "train")
 
     def __init__(self, options: WindowOptions, params: dict | None = None):
         super().__init__(options, params)
         from .cnn import TrainConfig
+        self._reject_unknown(self.name, self.PARAMS, fitted=("history",))
+        batch = self.params.get("batch_size", 64)
+        if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+            raise MethodError(f"cnn: batch_size = {batch!r}: expected an integer >= 1")
         TrainConfig.from_dict(self.params.get("train", {}))   # a bad key fails here, early
         self.model = None
 

@@ -20,6 +20,9 @@ from .methods import MethodError
 from .windows import CHANNEL_PREFERENCE, CLASSES
 
 
+REPORT_KEYS = ("method", "dataset", "dataset_name", "split", "windows")
+
+
 def find_evaluations(paths: list[str | Path]) -> list[dict]:
     """The metrics.json of each evaluation folder given, or found below a run folder."""
     found = []
@@ -29,7 +32,14 @@ def find_evaluations(paths: list[str | Path]) -> list[dict]:
         if not files:
             raise MethodError(f"{path}: no {EVALUATION_FILE} (run diagnostics evaluate first)")
         for file in files:
-            report = json.loads(file.read_text())
+            try:
+                report = json.loads(file.read_text())
+            except json.JSONDecodeError as err:
+                raise MethodError(f"{file}: unreadable ({err})") from None
+            missing = [k for k in REPORT_KEYS if k not in report]
+            if missing or "overall" not in report.get("windows", {}):
+                raise MethodError(f"{file}: not an evaluation's metrics (missing "
+                                  + ", ".join(missing or ["windows.overall"]) + ")")
             report["_path"] = str(file)
             found.append(report)
     return found

@@ -28,7 +28,7 @@ from scipy.signal import resample_poly
 import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
-from datagen.dataset import CHANNEL_PREFIX, FAULT_TYPE_NAMES, DatasetError
+from datagen.dataset import CHANNEL_PREFIX, FAULT_TYPE_NAMES, DatasetError, first_line
 from datagen.spectra import bandpass
 
 CLASSES = tuple(FAULT_TYPE_NAMES.values())   # normal, inner, outer, rolling_element
@@ -211,11 +211,6 @@ def shard_paths(root: str | Path) -> list[Path]:
     return paths
 
 
-def _one_line(exc: Exception) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
 def _split_names(split: str | Sequence[str] | None) -> tuple[str, ...] | None:
     if split is None:
         return None
@@ -248,7 +243,7 @@ class _Records:
                         self.units.append((fragment, total))
                         total += count
             except (pa.ArrowException, OSError) as exc:
-                raise DatasetError(f"{path}: cannot read the shard: {_one_line(exc)}") from None
+                raise DatasetError(f"{path}: cannot read the shard: {first_line(exc)}") from None
         self.n_records = total
         if total == 0:
             what = "records" if self.splits is None else f"records in split {'/'.join(self.splits)}"
@@ -288,7 +283,7 @@ class _Records:
         try:
             yield from scanner.to_batches()
         except (pa.ArrowException, OSError) as exc:
-            raise DatasetError(f"{fragment.path}: cannot read the shard: {_one_line(exc)}") from None
+            raise DatasetError(f"{fragment.path}: cannot read the shard: {first_line(exc)}") from None
 
 
 def _signals(batch: pa.RecordBatch, channels: Sequence[str]) -> list[np.ndarray]:

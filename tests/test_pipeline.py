@@ -67,6 +67,18 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained):
     assert bpfi["median_error_bins"] <= 1.0
 
 
+def test_an_envelope_that_finds_no_bpfi_still_reports(trained, quick, tmp_path, capsys):
+    rundir = tmp_path / "envelope"
+    shutil.copytree(trained / "envelope", rundir)
+    info = json.loads((rundir / "method.json").read_text())
+    info["params"]["thresholds_db"] = {name: 500.0 for name in info["params"]["thresholds_db"]}
+    (rundir / "method.json").write_text(json.dumps(info))
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
+    assert "BPFI found in 0.0% " in capsys.readouterr().out
+    bpfi = json.loads((tmp_path / "eval" / "metrics.json").read_text())["bpfi"]
+    assert bpfi["found_rate"] == 0.0 and bpfi["median_error_bins"] is None
+
+
 def test_predict_writes_one_row_per_record(trained, quick, tmp_path):
     out = tmp_path / "pred.csv"
     assert main(["predict", str(trained / "features-rf"), str(quick), "--split", "val",
@@ -93,9 +105,37 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
       "--samples-per-rev", "256"], "not both"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"],
      "only for the cnn"),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], "length = 0"),
 ])
 def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def _drop_thresholds(rundir: Path) -> None:
+    info = json.loads((rundir / "method.json").read_text())
+    del info["params"]["thresholds_db"]
+    (rundir / "method.json").write_text(json.dumps(info))
+
+
+@pytest.mark.parametrize("name, damage, command, needle", [
+    ("features-rf", lambda d: (d / "pipeline.joblib").write_bytes(b"not a pickle"),
+     "evaluate", "pipeline.joblib: unreadable"),
+    ("envelope", _drop_thresholds, "evaluate", "no fitted thresholds_db"),
+    ("envelope", lambda d: (d / "eval" / "metrics.json").write_text("{"), "report",
+     "metrics.json: unreadable"),
+    ("envelope", lambda d: (d / "eval" / "metrics.json").write_text('{"method": "envelope"}'),
+     "report", "missing dataset, dataset_name, split, windows"),
+])
+def test_a_damaged_run_folder_is_one_line(trained, quick, tmp_path, capsys, name, damage,
+                                          command, needle):
+    rundir = tmp_path / name
+    shutil.copytree(trained / name, rundir)
+    damage(rundir)
+    argv = ["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "out")] \
+        if command == "evaluate" else ["report", str(rundir), "--out", str(tmp_path / "r.html")]
     assert main(argv) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
@@ -160,6 +200,8 @@ def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, need
 @pytest.mark.parametrize("name, toml, needle", [
     ("features-rf", 'time_features = ["entropy"]', "'entropy'"),
     ("cnn", "[train]\nlearning_rate = 0.1", "learning_rate"),
+    ("cnn", "epochs = 5", "unknown parameter(s) epochs"),
+    ("cnn", "batch_size = 0", "batch_size = 0"),
     ("envelope", "tolerance_bins = -1", "tolerance_bins = -1"),
 ])
 def test_bad_parameters_leave_the_run_to_be_overwritten_in_place(trained, quick, tmp_path,
