@@ -22,9 +22,11 @@ on val), evaluates each with ``diagnostics evaluate`` on the test split, and pri
   cores: end to end (``diagnostics evaluate``: read the split from Parquet, cut,
   score, write the outputs) and compute only (windows already in memory);
 - for the envelope: the share of inner-race records of width >= 0.2 mm at SNR >= 0 dB
-  (clean included) in which BPFI stands above the fitted inner threshold
-  (method.json params.thresholds_db.inner), and the share of those whose estimated
-  fault frequency is within one spectral bin of the record's BPFI;
+  (clean included) in which BPFI is found (evaluation.bpfi_found: the inner-race
+  score and the line located near BPFI, searched within 2 % of it whatever the
+  decision's window, both reach the fitted inner threshold, method.json
+  params.thresholds_db.inner), and the share of those whose estimated fault
+  frequency is within one spectral bin of the record's BPFI;
 - PASS/FAIL against the targets, on the trained speeds with and without the
   narrow faults: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB (windows); the
   CNN ahead of every baseline at every SNR below 0 dB; then the envelope finding
