@@ -21,7 +21,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import pandas as pd
@@ -31,7 +31,7 @@ from datagen.dataset import DatasetError, channel_names, first_line, read_record
 from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_line,
                        squared_envelope_spectrum)
 from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset,
-                      load_windows)
+                      load_windows, window_blocks)
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 METHOD_FILE = "method.json"
@@ -101,10 +101,18 @@ class WindowOptions:
         return WindowOptions(list(channels), self.length, self.overlap, self.normalization,
                              self.target_fs, self.samples_per_rev, self.highpass_hz)
 
+    def _spec(self) -> tuple:
+        return (self.channels, self.length, self.overlap, self.normalization, self.target_fs,
+                self.samples_per_rev, self.highpass_hz)
+
     def load(self, root: str | Path, split: str) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
-        return load_windows(root, split, self.channels, self.length, self.overlap,
-                            self.normalization, self.target_fs, self.samples_per_rev,
-                            self.highpass_hz)
+        """Every window of the split in memory (windows.load_windows)."""
+        return load_windows(root, split, *self._spec())
+
+    def blocks(self, root: str | Path, split: str
+               ) -> Iterator[tuple[np.ndarray, np.ndarray, pd.DataFrame]]:
+        """The same windows, block by block (windows.window_blocks)."""
+        return window_blocks(root, split, *self._spec())
 
 
 def _workers() -> int:
@@ -301,6 +309,21 @@ class Method:
     def predict(self, root: str | Path, split: str) -> Predictions:
         raise NotImplementedError
 
+    @staticmethod
+    def _predict_blocks(options: WindowOptions, root: str | Path, split: str,
+                        score: Callable[[np.ndarray, pd.DataFrame], tuple]) -> Predictions:
+        """Predictions of a split scored block by block, so that it is never held in
+        memory whole: ``score(X, meta)`` gives the block's predicted labels (k,),
+        class scores (k, n_classes) and extra per-window columns (a frame, or None)."""
+        parts = []
+        for X, y, meta in options.blocks(root, split):
+            parts.append((y, *score(X, meta), meta))
+        y, pred, scores, extra, meta = zip(*parts)
+        extra = [e for e in extra if e is not None]
+        return Predictions(np.concatenate(y), np.concatenate(pred), np.concatenate(scores),
+                           pd.concat(meta, ignore_index=True), options.channels,
+                           pd.concat(extra, ignore_index=True) if extra else pd.DataFrame())
+
     def save_files(self, rundir: Path) -> None:
         """Write the method's own files (the fitted model) into rundir."""
 
@@ -395,11 +418,12 @@ class EnvelopeMethod(Method):
         return score_windows(X, meta, tolerances_bins=(self.params.get("tolerance_bins"),))[0]
 
     def predict(self, root, split):
-        options = self.options.for_dataset(root, partial=True)
-        X, y, meta = options.load(root, split)
-        scores = self.scores(X, meta)
-        pred, class_scores = classify_lines(scores, self.params["thresholds_db"])
-        return Predictions(y, pred, class_scores, meta, options.channels, scores)
+        def score(X, meta):
+            scores = self.scores(X, meta)
+            return (*classify_lines(scores, self.params["thresholds_db"]), scores)
+
+        return self._predict_blocks(self.options.for_dataset(root, partial=True), root, split,
+                                    score)
 
 
 class FeatureMethod(Method):
@@ -416,29 +440,32 @@ class FeatureMethod(Method):
         self.name = name
         self.pipeline = None
 
-    def _frame(self, root, split):
+    def _frame(self, root, split) -> tuple[pd.DataFrame, np.ndarray]:
+        """The feature frame of a split's windows (in memory) and their labels."""
         from .features import window_frame
-        options = self.options.for_dataset(root)
-        X, y, meta = options.load(root, split)
-        return window_frame(X, meta), y, meta, options.channels
+        X, y, meta = self.options.for_dataset(root).load(root, split)
+        return window_frame(X, meta), y
 
     def fit(self, root):
         from .features import make_pipeline
         self.pipeline = make_pipeline(self.name.split("-")[1], seed=self.params.get("seed", 0),
                                       time_features=self.time_features)
-        frame, y, _, _ = self._frame(root, "train")
+        frame, y = self._frame(root, "train")
         self.pipeline.fit(frame, y)
-        val_frame, val_y, _, _ = self._frame(root, "val")
+        val_frame, val_y = self._frame(root, "val")
         accuracy = float(np.mean(self.pipeline.predict(val_frame) == val_y))
         return {"train_windows": int(len(y)), "val_windows": int(len(val_y)),
                 "val_accuracy": accuracy}
 
     def predict(self, root, split):
-        frame, y, meta, channels = self._frame(root, split)
-        proba = self.pipeline.predict_proba(frame)
-        scores = np.zeros((len(y), len(CLASSES)))
-        scores[:, self.pipeline.classes_] = proba
-        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta, channels)
+        from .features import window_frame
+
+        def score(X, meta):
+            scores = np.zeros((len(X), len(CLASSES)))
+            scores[:, self.pipeline.classes_] = self.pipeline.predict_proba(window_frame(X, meta))
+            return scores.argmax(axis=1).astype(np.int64), scores, None
+
+        return self._predict_blocks(self.options.for_dataset(root), root, split, score)
 
     def save_files(self, rundir):
         import joblib
@@ -506,11 +533,12 @@ class CNNMethod(Method):
 
     def predict(self, root, split):
         from .cnn import predict_proba
-        options = self.options.for_dataset(root)
-        X, y, meta = options.load(root, split)
-        scores = predict_proba(self.model, X)
-        return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta,
-                           options.channels)
+
+        def score(X, meta):
+            scores = predict_proba(self.model, X)
+            return scores.argmax(axis=1).astype(np.int64), scores, None
+
+        return self._predict_blocks(self.options.for_dataset(root), root, split, score)
 
     def save_files(self, rundir):
         from .cnn import save_checkpoint

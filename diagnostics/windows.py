@@ -5,9 +5,10 @@ A dataset root holds ``records/part-NNNNN.parquet`` shards; one row is one recor
 float32 list column per channel (the columns named ``acc_*``). Windows are cut
 inside one record, so the windows of one run never land in two splits.
 
-Two readers share one code path: :class:`WindowDataset` streams windows for torch
-without loading the dataset, :func:`load_windows` returns the windows of a split as
-numpy arrays (held in memory: meant for small datasets and for evaluation).
+Three readers share one code path: :class:`WindowDataset` streams windows for torch
+without loading the dataset, :func:`window_blocks` yields the windows of a split as
+numpy arrays block by block (how the methods score a split), :func:`load_windows`
+returns them all at once (held in memory: for the splits a method fits on).
 A record's index is its position among the selected records, in shard order
 (files sorted by name, then row groups, then rows); :func:`record_table` lists
 the records in that order.
@@ -417,6 +418,44 @@ class WindowDataset(IterableDataset):
                 yield torch.from_numpy(window), label, index
 
 
+BLOCK_SAMPLES = 1 << 26     # window_blocks: about this many samples (256 MB float32) a block
+
+
+def window_blocks(root: str | Path, split: str | Sequence[str] | None,
+                  channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
+                  normalization: str = "none", target_fs: float | None = None,
+                  samples_per_rev: float | None = None, highpass_hz: float | None = None,
+                  records_per_batch: int = 16, block_samples: int | None = BLOCK_SAMPLES
+                  ) -> Iterator[tuple[np.ndarray, np.ndarray, pd.DataFrame]]:
+    """The windows of :func:`load_windows`, in record order, in blocks of whole records
+    holding about ``block_samples`` samples (at least one record; None: all in one
+    block), so that a split is scored without holding it in memory: (X, y, meta) per
+    block, as load_windows."""
+    records = _Records(root, split)
+    chosen = records.resolve_channels(None if channels is None else
+                                      WindowSpec(channels=channels).channels)
+    spec = WindowSpec(chosen, length, overlap, normalization, target_fs, samples_per_rev,
+                      highpass_hz)
+    per_block = None if block_samples is None \
+        else max(1, block_samples // (len(chosen) * spec.length))
+    blocks, labels, rows = [], [], []
+    yielded = False
+    for rec in _iter_windows(records, spec, chosen, records.scalar_names,
+                             range(len(records.units)), lambda index: True, records_per_batch):
+        k = len(rec.windows)
+        blocks.append(rec.windows)
+        labels.append(np.full(k, rec.label, dtype=np.int64))
+        base = {**rec.meta, "record_index": rec.index, "source_fs": rec.meta["fs"], "fs": rec.fs}
+        rows.extend({**base, "window_start": int(s)} for s in rec.starts)
+        if per_block is not None and len(rows) >= per_block:
+            yield np.concatenate(blocks), np.concatenate(labels), pd.DataFrame(rows)
+            blocks, labels, rows, yielded = [], [], [], True
+    if rows:
+        yield np.concatenate(blocks), np.concatenate(labels), pd.DataFrame(rows)
+    elif not yielded:
+        raise DatasetError(f"{root}: no record of the split is at least {length} samples long")
+
+
 def load_windows(root: str | Path, split: str | Sequence[str] | None,
                  channels: Sequence[str] | None = None, length: int = 2048, overlap: int = 0,
                  normalization: str = "none", target_fs: float | None = None,
@@ -431,22 +470,10 @@ def load_windows(root: str | Path, split: str | Sequence[str] | None,
     window's rate in Hz; source_fs is the record's own). Same options as
     :class:`WindowDataset`; the windows are the ones it yields unshuffled.
     """
-    records = _Records(root, split)
-    chosen = records.resolve_channels(None if channels is None else
-                                      WindowSpec(channels=channels).channels)
-    spec = WindowSpec(chosen, length, overlap, normalization, target_fs, samples_per_rev,
-                      highpass_hz)
-    blocks, labels, rows = [], [], []
-    for rec in _iter_windows(records, spec, chosen, records.scalar_names,
-                             range(len(records.units)), lambda index: True, records_per_batch):
-        k = len(rec.windows)
-        blocks.append(rec.windows)
-        labels.append(np.full(k, rec.label, dtype=np.int64))
-        base = {**rec.meta, "record_index": rec.index, "source_fs": rec.meta["fs"], "fs": rec.fs}
-        rows.extend({**base, "window_start": int(s)} for s in rec.starts)
-    if not rows:
-        raise DatasetError(f"{root}: no record of the split is at least {length} samples long")
-    return np.concatenate(blocks), np.concatenate(labels), pd.DataFrame(rows)
+    X, y, meta = zip(*window_blocks(root, split, channels, length, overlap, normalization,
+                                    target_fs, samples_per_rev, highpass_hz, records_per_batch,
+                                    block_samples=None))
+    return X[0], y[0], meta[0]
 
 
 def record_table(root: str | Path, split: str | Sequence[str] | None = None) -> pd.DataFrame:

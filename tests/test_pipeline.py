@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 import shutil
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -77,6 +78,22 @@ def test_an_envelope_that_finds_no_bpfi_still_reports(trained, quick, tmp_path, 
     assert "BPFI found in 0.0% " in capsys.readouterr().out
     bpfi = json.loads((tmp_path / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["found_rate"] == 0.0 and bpfi["median_error_bins"] is None
+
+
+def test_predictions_do_not_depend_on_the_block_size(trained, quick, monkeypatch):
+    """Methods score a split block by block; tiny blocks give the same predictions."""
+    import functools
+    from diagnostics import windows
+    whole = {name: load_method(trained / name).predict(quick, "test") for name in METHODS}
+    assert len(list(windows.window_blocks(quick, "test", block_samples=50_000))) > 2
+    monkeypatch.setattr("diagnostics.methods.window_blocks",
+                        functools.partial(windows.window_blocks, block_samples=50_000))
+    for name in METHODS:
+        blocks = load_method(trained / name).predict(quick, "test")
+        assert (blocks.y_pred == whole[name].y_pred).all()
+        np.testing.assert_allclose(blocks.scores, whole[name].scores, rtol=1e-6, atol=1e-9)
+        pd.testing.assert_frame_equal(blocks.meta, whole[name].meta)
+        pd.testing.assert_frame_equal(blocks.extra, whole[name].extra)
 
 
 def test_predict_writes_one_row_per_record(trained, quick, tmp_path):

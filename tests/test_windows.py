@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -19,7 +20,7 @@ from torch.utils.data import DataLoader
 from datagen import simulate
 from diagnostics.windows import (CLASSES, DatasetError, WindowDataset, WindowSpec, encode_labels,
                                  load_windows, order_rate, record_table, record_windows,
-                                 resample)
+                                 resample, window_blocks)
 
 FAULT_NAMES = {"none": "normal", "inner": "inner", "outer": "outer", "ball": "rolling_element"}
 STRING_COLUMNS = ("record_id", "run_id", "split", "fault_type", "fault_location", "bearing_model",
@@ -158,6 +159,21 @@ def test_streaming_matches_load_windows(tmp_path):
     dataset.set_epoch(1)
     assert [w.tobytes() for w, _, _ in stream(dataset)] != [w.tobytes() for w, _, _ in first]
     assert key(stream(dataset, num_workers=2)) == key(plain)
+
+
+def test_blocks_of_whole_records_add_up_to_load_windows(tmp_path):
+    root = write_records(tmp_path, ramp_rows(7, 900), rows_per_group=2, n_shards=2)
+    options = dict(channels=["acc_c_x", "acc_bR1_y"], length=128, overlap=28)
+    X, y, meta = load_windows(root, "train", **options)
+    blocks = list(window_blocks(root, "train", block_samples=2 * 128 * 20, **options))
+    assert len(blocks) > 2                      # 8 windows a record, about 20 a block
+    for bX, _, bmeta in blocks[:-1]:
+        assert 20 <= len(bX) < 28 and bmeta["record_index"].nunique() * 8 == len(bX)
+    np.testing.assert_array_equal(np.concatenate([b[0] for b in blocks]), X)
+    np.testing.assert_array_equal(np.concatenate([b[1] for b in blocks]), y)
+    pd.testing.assert_frame_equal(pd.concat([b[2] for b in blocks], ignore_index=True), meta)
+    with pytest.raises(DatasetError, match="at least 1000 samples"):
+        next(window_blocks(root, "train", length=1000))
 
 
 def test_worker_sharding_by_record_when_one_row_group(tmp_path):
