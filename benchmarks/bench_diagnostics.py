@@ -81,6 +81,17 @@ shard (``L`` in 2048, 8192, 16384):
     $B $C --cnn-length L --train-every 4 --train-every-methods cnn --eval-split val \\
        --out data/bench-lenL
 
+How much of the held-out gap is the extrapolation: the same sweep without its
+holdout (the 60 Hz runs split 70/15/15 like the others, the same records), the CNN
+and the envelope trained on it, and the runs above evaluated on its 60 Hz test runs:
+
+    sed -e '/^.*split.holdout/,/^above/d' configs/default.toml > data/all_speeds.toml
+    A="--config data/all_speeds.toml --dataset data/default_all_speeds"
+    $B $A $C --cnn-length 8192 --out data/bench-all-speeds        # and --seed 1
+    $B $A --methods envelope --out data/bench-all-speeds-env
+    .venv/bin/diagnostics evaluate data/bench/runs/cnn data/default_all_speeds \\
+       --out data/bench/runs/cnn/eval-all-speeds-test
+
 configs/bench/cnn.toml trains on one thread without a progress bar;
 configs/bench/ratios.toml keeps only the six ratio statistics (the baselines without
 those that grow with the signal's level).
@@ -99,7 +110,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from datagen.dataset import JOURNAL, MANIFEST, RUNS, verify
+from datagen.dataset import JOURNAL, MANIFEST, RUNS, open_dataset, verify
 from datagen.generate import generate
 from datagen.simulate import simulate
 from diagnostics import cli
@@ -406,6 +417,13 @@ def fault_visibility(speeds_hz=(20.0, 30.0, 40.0, 50.0, 60.0),
     return table
 
 
+def holds_out_speeds(dataset: Path) -> bool:
+    """Whether the dataset's sweep sends the speeds above HELD_OUT_SPEED_HZ to test."""
+    holdouts = open_dataset(dataset).manifest.get("config", {}).get("split", {}).get("holdout", [])
+    return any(h.get("key") == "operating.hp_speed_hz" and h.get("above", math.inf)
+               <= HELD_OUT_SPEED_HZ for h in holdouts)
+
+
 def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
@@ -586,6 +604,9 @@ def main(argv: list[str] | None = None) -> int:
         speeds[method] = compute_speed(method, test_view, out, args.eval_split)
     print(f"\nevaluated on {test_view} ({args.eval_split} split); trained on: "
           + ", ".join(f"{m} {trained[m]['dataset']}" for m in args.methods))
+    if not holds_out_speeds(dataset):
+        print(f"note: {dataset} holds no speed out of training; its 'held-out speeds' are the "
+              f"speeds above {HELD_OUT_SPEED_HZ:g} Hz, trained on like the others")
     summary = summarize(args.methods, reports, trained, speeds, args.eval_split)
     summary["clean_signal"] = fault_visibility()
     summary["test_dataset"] = str(test_view)
