@@ -53,17 +53,33 @@ def release_depth(kind: str, bearing: Bearing, width_m: float, depth_m: float) -
     raise ValueError(f"unknown defect kind {kind!r}")
 
 
-def check_width(kind: str, bearing: Bearing, width_m: float) -> str | None:
-    """Why ``width_m`` cannot fit the defect's surface, or None when it fits.
+def check_fault(fault: dict, bearing: Bearing) -> str | None:
+    """Why the ``fault`` table of a config cannot be simulated as labelled on
+    ``bearing``, in one line naming its keys, or None when it can.
 
-    The width must be a chord of both the surface it lies on and the ball (C_dr).
+    A fault's width must be positive and a chord of both the surface it lies on and
+    the ball (C_dr), and the defect must release the contact: one that releases
+    nothing would write a healthy signal under a fault's label.
     """
+    kind = fault["type"]
+    if kind == "none":
+        return None
+    width_m, depth_m = fault["width_mm"] * 1e-3, fault["depth_mm"] * 1e-3
+    where = f"fault.width_mm = {fault['width_mm']!r}"
+    name = {"inner": "an inner-race", "outer": "an outer-race", "ball": "a ball"}[kind]
+    if width_m <= 0:
+        return f"{where}: {name} fault needs a width > 0 (fault.type = 'none' is healthy)"
     surface = {"inner": bearing.inner_race_m, "outer": bearing.outer_race_m,
                "ball": bearing.ball_m}[kind]
     limit = min(surface, bearing.ball_m)
     if width_m >= limit:
-        return (f"{width_m * 1e3:g} mm is not less than the {bearing.name} "
+        return (f"{where}: not less than the {bearing.name} "
                 f"{'ball' if limit == bearing.ball_m else 'raceway'} diameter ({limit * 1e3:g} mm)")
+    if release_depth(kind, bearing, width_m, depth_m) <= 0:
+        why = ("the depth the ball can drop into it, min(depth, C_dr), is no more than the "
+               "race's own sag over the width, C_do" if kind == "outer" else "its depth is 0")
+        return (f"{where}, fault.depth_mm = {fault['depth_mm']!r}: {name} defect that "
+                f"releases no contact ({why})")
     return None
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
-from .defects import Windows, active_at, check_width, defect_windows, window_events
+from .defects import Windows, active_at, check_fault, defect_windows, window_events
 from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .model import BEARING_LOCATIONS, BODY, CHANNELS, N_DOF, Model, build_model
@@ -104,10 +104,9 @@ def prepare(cfg: dict) -> Prepared:
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = model.bearings[index]
     f_in, f_out = model.ring_speeds_hz[index]
-    if fault["type"] != "none":
-        problem = check_width(fault["type"], bearing, fault["width_mm"] * 1e-3)
-        if problem:
-            raise ConfigError(f"fault.width_mm = {fault['width_mm']!r}: {problem}")
+    problem = check_fault(fault, bearing)
+    if problem:
+        raise ConfigError(problem)
     windows = defect_windows(fault["type"], bearing, f_in, f_out,
                              math.radians(op["cage_phase_deg"]), math.radians(fault["phase_deg"]),
                              fault["width_mm"] * 1e-3, fault["depth_mm"] * 1e-3)

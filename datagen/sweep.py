@@ -49,7 +49,7 @@ import numpy as np
 
 from .config import CATALOG_FIELDS, SCHEMA, ConfigError, Field, load_config, read_toml
 from .dataset import SPLITS
-from .defects import check_width
+from .defects import check_fault
 from .model import BEARING_LOCATIONS, build_model
 from .noise import NOISE_KINDS
 
@@ -438,9 +438,9 @@ def _scenario(sweep: Sweep, group: Group, point: dict, index: int) -> tuple[dict
         fault = cfg["fault"]
         if fault["type"] != "none":
             bearing = build_model(cfg).bearings[BEARING_LOCATIONS.index(fault["location"])]
-            problem = check_width(fault["type"], bearing, fault["width_mm"] * 1e-3)
+            problem = check_fault(fault, bearing)
             if problem:
-                raise ConfigError(f"fault.width_mm = {fault['width_mm']!r}: {problem}")
+                raise ConfigError(problem)
     except ConfigError as err:
         raise ConfigError(f"sweep.group[{group.name}], run {index}: {err}") from None
     return {k: get_dotted(cfg, k) for k in overrides}, cfg
@@ -479,7 +479,12 @@ def plan_runs(sweep: Sweep) -> list[Run]:
 
 def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]]) -> list[str]:
     """Split of each (group name, validated config): held-out runs go to test, the
-    others of each group are shuffled (seeded) and cut by the fractions."""
+    others of each group are shuffled (seeded) and cut by the fractions. A holdout
+    that matches no run is a ConfigError (a typo would silently hold nothing out)."""
+    for i, h in enumerate(sweep.holdouts):
+        if not any(h.matches(name, cfg) for name, cfg in runs):
+            raise ConfigError(f"split.holdout[{i}]: no run has {h.key} {h.op} {h.value!r}"
+                              + ("" if h.groups is None else f" in {', '.join(h.groups)}"))
     out = ["test"] * len(runs)
     for g, group in enumerate(sweep.groups):
         free = [i for i, (name, cfg) in enumerate(runs) if name == group.name

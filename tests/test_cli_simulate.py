@@ -40,6 +40,11 @@ def test_simulate_writes_one_record_and_a_plot(tmp_path, capsys):
     (["--set", "nosuch.key=1"], "unknown section [nosuch]"),
     (["--config", "/nonexistent/x.toml"], "config file not found"),
     (["--set", "fault.width_mm=15"], "fault.width_mm = 15.0"),
+    # A fault that releases nothing would be a healthy signal under a fault's label.
+    (["--set", "fault.width_mm=0"], "an inner-race fault needs a width > 0"),
+    (["--set", "fault.type=outer", "--set", "fault.width_mm=1.6", "--set", "fault.depth_mm=0.005"],
+     "an outer-race defect that releases no contact"),
+    (["--set", "fault.type=ball", "--set", "fault.depth_mm=0"], "(its depth is 0)"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
     out = tmp_path / "never.parquet"

@@ -178,6 +178,8 @@ def test_bad_values_are_named():
     _bad(tiny(split={"holdout": [{"key": "fault.location", "above": 1.0}]}), "not a number")
     _bad(tiny(split={"holdout": [{"key": "fault.type", "equals": "x"}]}), "fault.type = 'x'")
     _bad(tiny(split={"holdout": [{"key": "operating.hp_speed_hz"}]}), "exactly one of")
+    _bad(tiny(split={"holdout": [{"key": "fault.width_mm", "equals": 0.45}]}),
+         r"split.holdout\[0\]: no run has fault.width_mm equals 0.45")
     _bad(tiny(seed=-1), "seed = -1")
     _bad(tiny(output={"max_shard_mb": 0}), "output.max_shard_mb")
 
@@ -187,6 +189,9 @@ def test_every_scenario_is_checked_before_anything_runs():
     tree = tiny()
     tree["sweep"]["group"][1]["grid"].update({"fault.type": "ball", "fault.width_mm": [3.0]})
     _bad(tree, r"sweep.group\[inner\], run \d+: fault.width_mm = 3.0: .*not less than")
+    tree["sweep"]["group"][1]["grid"].update({"fault.type": "outer", "fault.width_mm": [1.6],
+                                             "fault.depth_mm": 0.005})
+    _bad(tree, r"sweep.group\[inner\], run \d+: .*outer-race defect that releases no contact")
 
 
 def test_identical_scenarios_are_refused():
