@@ -16,6 +16,7 @@ from . import cli_dataset, cli_import
 from .config import ConfigError, default_config_path, load_config, parse_assignment
 from .dataset import (DatasetError, encode_shard, first_line, records_table, simulated_record,
                       write_atomic)
+from .equilibrium import EquilibriumError
 from .simulate import SimulationDiverged, simulate
 
 
@@ -98,7 +99,8 @@ def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run("datagen", build_parser(), argv, (SimulationDiverged, DatasetError))
+    return run("datagen", build_parser(), argv,
+               (SimulationDiverged, EquilibriumError, DatasetError))
 
 
 if __name__ == "__main__":

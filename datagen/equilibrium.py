@@ -41,7 +41,19 @@ def _linear_guess(model: Model, k_bearing: float = 1e8) -> np.ndarray:
         # Spring rest length: the inner ring drops by the clearance before it bears.
         f[2 * i + 1] -= k_bearing * d0
         f[2 * o + 1] += k_bearing * d0
-    return np.linalg.solve(k, f)
+    return _solve(k, f)
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.linalg.solve, with a singular or non-finite system as an EquilibriumError."""
+    try:
+        x = np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        x = None
+    if x is None or not np.isfinite(x).all():
+        raise EquilibriumError("no static equilibrium: a singular stiffness matrix; check the "
+                               "stiffnesses, clearances, masses and gravity")
+    return x
 
 
 def static_equilibrium(model: Model, release: np.ndarray, tol_n: float = 1e-8,
@@ -75,7 +87,7 @@ def static_equilibrium(model: Model, release: np.ndarray, tol_n: float = 1e-8,
             dq = np.zeros(N_DOF)
             dq[j] = step
             jac[:, j] = (force(q + dq) - force(q - dq)) / (2 * step)
-        dq = np.linalg.solve(jac, -f)
+        dq = _solve(jac, -f)
         # Damped Newton: halve the step until the residual falls.
         lam, norm0 = 1.0, np.linalg.norm(f)
         while lam > 1e-4 and np.linalg.norm(force(q + lam * dq)) >= norm0:

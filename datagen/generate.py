@@ -8,7 +8,8 @@ the manifest, then drops the journal. At most ``2 * workers`` jobs are in flight
 so memory stays bounded whatever the sweep's size. A generation that was killed
 resumes from its journal: stray temporary files and shards that the journal does
 not vouch for are removed, the missing shards are run again. Shard content
-depends only on the config and seed, not on the worker count or the scheduler.
+depends only on the config and seed, not on the worker count or the scheduler
+(given workers with the same CPU family and library versions).
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from .dataset import (JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION, TMP_
                       simulated_record, table_bytes, write_atomic, write_manifest)
 from .model import CHANNELS
 from .noise import noisy_channels
+from .equilibrium import EquilibriumError
 from .simulate import SimulationDiverged, simulate
 from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
 
@@ -60,7 +62,7 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
     """Simulate ``run`` once; one record dict per noise level (schema of datagen.dataset)."""
     try:
         result = simulate(None, run.overrides)
-    except (ConfigError, SimulationDiverged) as err:
+    except (ConfigError, SimulationDiverged, EquilibriumError) as err:
         raise GenerationError(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
                               f"{err}") from None
     records = []
@@ -211,8 +213,10 @@ def _start(root: Path, header: dict, done: dict[int, dict]) -> None:
     write_atomic(root / JOURNAL, ("\n".join(lines) + "\n").encode())
 
 
-def _resume_state(root: Path, sweep: Sweep | None, config: Any) -> tuple[Sweep, list[dict] | None]:
-    """The sweep to resume and its journal's shard entries (None: the dataset is complete)."""
+def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
+                  ) -> tuple[Sweep, list[dict] | None]:
+    """The sweep to resume and its journal's shard entries (None: the dataset is
+    complete); ``seed``, when given without a config, must be the stored one."""
     if (root / JOURNAL).is_file():
         header, entries = _read_journal(root)
     elif (root / MANIFEST).is_file():
@@ -225,6 +229,9 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any) -> tuple[Sweep, 
                               "use --overwrite")
     stored = load_sweep(header["config"])
     if sweep is None:
+        if seed is not None and seed != stored.seed:
+            raise GenerationError(f"{root}: was generated with seed {stored.seed}, not {seed}; "
+                                  "resume without --seed, or use --overwrite")
         sweep = stored
     elif plan_digest(sweep) != plan_digest(stored):
         raise GenerationError(f"{root}: was generated from another config or seed than "
@@ -252,7 +259,7 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     sweep = None if config is None else load_sweep(config, seed)
     entries: list[dict] | None = []
     if resume and root.is_dir() and any(root.iterdir()):
-        sweep, entries = _resume_state(root, sweep, config)
+        sweep, entries = _resume_state(root, sweep, config, seed)
     else:
         check_output_dir(root, overwrite, hint="--resume to complete a generation or "
                                                "--overwrite to replace the dataset")

@@ -63,6 +63,14 @@ def test_bad_input_from_the_shell_has_no_traceback(tmp_path):
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
+def test_no_static_equilibrium_exits_1_in_one_line(tmp_path, capsys):
+    out = tmp_path / "never.parquet"
+    assert main(["simulate", "--out", str(out), "--set", "loads.gravity_m_per_s2=1e-7"]) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "no static equilibrium" in lines[0]
+    assert not out.exists()
+
+
 def test_diverging_run_exits_1_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "never.parquet"
     assert main(["simulate", "--out", str(out), "--set", "simulation.fs_hz=1000",

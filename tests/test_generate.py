@@ -186,6 +186,8 @@ def test_a_killed_generation_resumes_without_duplicates_or_gaps(tmp_path):
     (out / "records" / "part-00014.parquet.tmp").write_bytes(b"junk")
     with pytest.raises(GenerationError, match="another config or seed"):
         generate(config, out, resume=True, seed=4, progress=False)
+    with pytest.raises(GenerationError, match="seed 3, not 4"):
+        generate(None, out, resume=True, seed=4, progress=False)
     generate(None, out, resume=True, workers=1, progress=False)
     assert _files(out) == _files(reference)
     assert verify(out) == []
