@@ -39,15 +39,19 @@ def solve_ivp_accelerations(prep: Prepared, method: str = "DOP853", rtol: float 
                             atol: float = 1e-13) -> tuple[np.ndarray, int]:
     """Accelerations (n_samples, 6) at the prepared scenario's sample times, by solve_ivp.
 
-    The step is capped at one sample so that no defect window is stepped over.
-    Returns the accelerations and the number of right-hand-side evaluations.
+    The step is capped at one sample and at half the shortest defect window, so
+    that no window is stepped over. Returns the accelerations and the number of
+    right-hand-side evaluations.
     """
     w = prep.windows
+    moving = w.rate != 0
+    durations_s = 2 * w.half_width[moving] / np.abs(w.rate[moving])
+    max_step = min(1.0 / prep.fs, 0.5 * durations_s.min()) if durations_s.size else 1.0 / prep.fs
     args = (prep.model.angle_rate, prep.model.angle_phase, w.ball, w.rate, w.offset,
             w.half_width, w.depth_m, prep.fault_bearing, prep.model.kernel_args())
     times = prep.sample_times
     sol = solve_ivp(lambda t, y: rhs_at(t, y, *args), (0.0, times[-1]), prep.y0,
-                    method=method, rtol=rtol, atol=atol, t_eval=times, max_step=1.0 / prep.fs)
+                    method=method, rtol=rtol, atol=atol, t_eval=times, max_step=max_step)
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     dofs = N_DOF + acc_dofs()
