@@ -1,6 +1,4 @@
 """Characteristic frequencies and geometry against MODEL.md §3, §5 and the CWRU sheet."""
-import math
-
 import pytest
 
 from datagen.bearings import Bearing, cage_speed, characteristic_frequencies
@@ -40,11 +38,14 @@ def test_cwru_6205_orders_match_the_data_sheet():
 def test_intermediate_bearing_uses_both_ring_speeds():
     b = bearing("SKF6002")
     f = characteristic_frequencies(b, 20.0, 30.0)     # inner LP 20 Hz, outer HP 30 Hz
-    z, d_o, d_i = b.n_balls, b.outer_race_m, b.inner_race_m
-    assert f["bpfi"] == pytest.approx(z * 10.0 * d_o / (d_o + d_i))
-    assert f["ftf"] == pytest.approx((20 * d_i + 30 * d_o) / (d_o + d_i))
-    assert f["bpfi_order"] == pytest.approx(f["bpfi"] / 20.0)
+    z = b.n_balls
+    # By hand from MODEL.md 5 (D_o 14.13, D_i 9.37, d 2.38, D_p 11.75 mm; f_rel 10 Hz):
+    # BPFI = 9 * 10 * 14.13 / 23.5, FTF = (20 * 9.37 + 30 * 14.13) / 23.5, ...
+    assert f["bpfi"] == pytest.approx(54.115, abs=1e-3)
+    assert f["bpfo"] == pytest.approx(35.885, abs=1e-3)
+    assert f["ftf"] == pytest.approx(26.013, abs=1e-3)
+    assert f["bsf"] == pytest.approx(23.672, abs=1e-3)
+    assert f["bpfi_order"] == pytest.approx(54.115 / 20.0, abs=1e-4)
     # Relative to the cage, the inner and outer rings pass the balls at BPFI/Z and BPFO/Z.
     assert z * abs(cage_speed(b, 20.0, 30.0) - 20.0) == pytest.approx(f["bpfi"])
     assert z * abs(cage_speed(b, 20.0, 30.0) - 30.0) == pytest.approx(f["bpfo"])
-    assert math.isfinite(f["bsf"]) and f["bsf"] > 0

@@ -281,11 +281,6 @@ def test_import_command_prints_one_line_per_file(tmp_path, capsys):
 
 def test_main_cli_reports_a_bad_file_in_one_line(tmp_path, capsys):
     from datagen import cli
-    try:
-        cli.build_parser().parse_args(["import", "cwru", "x.mat", "--out", "o"])
-    except SystemExit:
-        pytest.skip("datagen.cli does not add the import command yet")
-    capsys.readouterr()
     path = tmp_path / "105.mat"
     path.write_bytes(b"not a mat file")
     assert cli.main(["import", "cwru", str(path), "--out", str(tmp_path / "ds")]) == 1

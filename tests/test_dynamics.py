@@ -140,17 +140,19 @@ def test_defect_events_match_the_kinematics():
     assert entries == pytest.approx(bpfi * 0.2, abs=prep.windows.ball.size)
 
 
-def test_release_depth_formulas():
+def test_release_depth_against_hand_computed_values():
+    """MODEL.md 4 for the JIS6306 (ball 11.9 mm, D_i 40.1 mm, D_o 63.9 mm): at 0.3 mm
+    wide, C_dr = 1.8911 um, C_di = 0.5611 um, C_do = 0.3521 um; at 1.6 mm, C_dr =
+    54.027 um and C_do = 10.017 um (r - sqrt(r^2 - (L_D/2)^2) worked by hand)."""
     from datagen.bearings import Bearing
     b = Bearing("JIS6306", 63.9e-3, 40.1e-3, 8, 13.34e9, 5e-6)
-    width, depth = 0.3e-3, 2.5e-3
-    c_dr = b.ball_m / 2 - math.sqrt((b.ball_m / 2) ** 2 - (width / 2) ** 2)
-    c_di = b.inner_race_m / 2 - math.sqrt((b.inner_race_m / 2) ** 2 - (width / 2) ** 2)
-    c_do = b.outer_race_m / 2 - math.sqrt((b.outer_race_m / 2) ** 2 - (width / 2) ** 2)
-    assert release_depth("inner", b, width, depth) == pytest.approx(c_dr + c_di)
-    assert release_depth("inner", b, width, 1e-7) == pytest.approx(1e-7 + c_di)
-    assert release_depth("outer", b, width, depth) == pytest.approx(c_dr - c_do)
-    assert release_depth("ball", b, width, depth) == pytest.approx(c_dr)
+    um = 1e-6
+    assert release_depth("inner", b, 0.3e-3, 2.5e-3) == pytest.approx(2.4522 * um, rel=1e-4)
+    assert release_depth("inner", b, 0.3e-3, 0.1 * um) == pytest.approx(0.6611 * um, rel=1e-4)
+    assert release_depth("outer", b, 0.3e-3, 2.5e-3) == pytest.approx(1.5390 * um, rel=1e-4)
+    assert release_depth("ball", b, 0.3e-3, 2.5e-3) == pytest.approx(1.8911 * um, rel=1e-4)
+    assert release_depth("outer", b, 1.6e-3, 20 * um) == pytest.approx(9.983 * um, rel=1e-3)
+    assert release_depth("outer", b, 1.6e-3, 5 * um) == 0.0   # shallower than the race's sag
 
 
 def test_divergence_is_reported():

@@ -93,6 +93,22 @@ def test_faults_on_other_bearings_and_speeds_run():
         assert all(np.isfinite(v).all() for v in result.channels.values())
 
 
+def test_an_intermediate_inner_race_fault_rings_at_the_relative_speed_bpfi():
+    """Both rings of an intermediate bearing turn (inner LP, outer HP): its BPFI is
+    Z f_rel D_o / (D_o + D_i) with f_rel = f_HP - f_LP (MODEL.md 5), 37.46 Hz at HP
+    30 Hz and speed ratio 1.3, not the 124.9 Hz it would be with the outer ring held."""
+    strengths = {}
+    for fault in ("none", "inner"):
+        result = simulate(overrides={"fault.type": fault, "fault.location": "intermediate_right",
+                                     "operating.speed_ratio": 1.3})
+        meta = result.metadata
+        assert meta["bpfi_hz"] == pytest.approx(37.464, abs=1e-3)
+        freqs, env = envelope_spectrum(result.channels["acc_bR1_y"], meta["fs"], BAND_HZ)
+        strengths[fault] = [line_strength(freqs, env, f)[0] for f in (37.464, 124.88)]
+    at_bpfi, at_held_outer = strengths["inner"]
+    assert at_bpfi > 3.5 and at_bpfi > 4 * strengths["none"][0] and at_bpfi > 2 * at_held_outer
+
+
 def test_a_wider_inner_race_defect_adds_more_to_the_signal():
     """The part of acc_bR1_y that an inner-race defect adds (faulty minus healthy, same
     scenario) grows with the defect's width: its ball drop grows as width squared."""
