@@ -27,14 +27,14 @@ from typing import Any, Callable, Iterable, Iterator
 import pyarrow as pa
 
 from . import __version__
-from .config import ConfigError, config_dir
+from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION, TMP_SUFFIX,
                       DatasetError, check_output_dir, clear_output_dir, encode_shard,
                       is_dataset_dir, records_table, sha256_file, shard_entry,
                       simulated_record, table_bytes, write_atomic, write_manifest)
+from .equilibrium import EquilibriumError
 from .model import CHANNELS
 from .noise import noisy_channels
-from .equilibrium import EquilibriumError
 from .simulate import SimulationDiverged, simulate
 from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
 
@@ -168,6 +168,13 @@ def _dask_results(client, fn: Callable, jobs: list) -> Iterator:
         yield result
 
 
+def model_digest() -> str:
+    """Fingerprint of the model a run is built on: the packaged defaults and bearing
+    catalog (configs/paper.toml) that every sweep's base overrides."""
+    return hashlib.sha256(json.dumps(load_config(None), sort_keys=True, default=str)
+                          .encode()).hexdigest()
+
+
 def _read_journal(root: Path) -> tuple[dict, list[dict]]:
     """The journal's header and the complete shard lines (a torn last line is dropped)."""
     lines = (root / JOURNAL).read_text().splitlines()
@@ -227,6 +234,10 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
         raise GenerationError(f"{root}: written with schema version "
                               f"{header.get('schema_version')!r}, this is {SCHEMA_VERSION}; "
                               "use --overwrite")
+    if header.get("model_digest", model_digest()) != model_digest():
+        raise GenerationError(f"{root}: begun with other model defaults (configs/paper.toml or "
+                              "its catalog changed since); finish it with the version that "
+                              "began it, or use --overwrite")
     stored = load_sweep(header["config"])
     if sweep is None:
         if seed is not None and seed != stored.seed:
@@ -272,7 +283,8 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
         done = _recover(root, entries) if entries else {}
         if not done:
             clear_output_dir(root)
-        _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION}, done)
+        _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION,
+                      "model_digest": model_digest()}, done)
         todo = [job for job in jobs if job.index not in done]
         if client is not None:
             results = _dask_results(client, build_shard, todo)

@@ -1,6 +1,7 @@
 """Generation: the record contract, determinism across workers and Dask, resume
 after SIGKILL, and the CLI's handling of bad input."""
 import argparse
+import json
 import math
 import subprocess
 import sys
@@ -188,6 +189,13 @@ def test_a_killed_generation_resumes_without_duplicates_or_gaps(tmp_path):
         generate(config, out, resume=True, seed=4, progress=False)
     with pytest.raises(GenerationError, match="seed 3, not 4"):
         generate(None, out, resume=True, seed=4, progress=False)
+    journal = (out / JOURNAL).read_text()
+    header, rest = journal.split("\n", 1)
+    (out / JOURNAL).write_text(json.dumps({**json.loads(header), "model_digest": "older"})
+                               + "\n" + rest)
+    with pytest.raises(GenerationError, match="other model defaults"):
+        generate(None, out, resume=True, progress=False)
+    (out / JOURNAL).write_text(journal)
     generate(None, out, resume=True, workers=1, progress=False)
     assert _files(out) == _files(reference)
     assert verify(out) == []
