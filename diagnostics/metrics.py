@@ -113,18 +113,22 @@ def _groups(meta: pd.DataFrame, factor: str, bins: int | Sequence[float] | None
         raise ValueError(f"breakdown by {factor!r}: meta has no column {column!r}")
     if factor == "speed":
         groups = speed_bins(meta[column].to_numpy(), bins)
-        return groups, list(dict.fromkeys(sorted(groups, key=_bin_low)))
+        return groups, list(dict.fromkeys(sorted(groups, key=speed_group_hz)))
     values = meta[column].reset_index(drop=True)
     if pd.api.types.is_float_dtype(values):
         values = values.round(6)
     return values, sorted(values.unique(), key=lambda v: (isinstance(v, str), v))
 
 
-def _bin_low(label: str) -> float:
-    """The speed of a speed_bins label, or its lower edge ('outside' last)."""
+def speed_group_hz(label: str) -> tuple[float, float]:
+    """(low, high) speeds (Hz) of a speed_bins label: a bin's edges, or the speed
+    twice; ``outside``: (inf, inf)."""
     if label == "outside":
-        return math.inf
-    return float(label[1:label.index(",")]) if label.startswith("[") else float(label.split()[0])
+        return math.inf, math.inf
+    if label.startswith("["):
+        low, high = label[1:label.index("Hz")].strip(" )]").split(",")
+        return float(low), float(high)
+    return float(label.split()[0]), float(label.split()[0])
 
 
 def breakdown(y_true, y_pred, scores, meta: pd.DataFrame, by: str,

@@ -16,6 +16,7 @@ from datagen.dataset import channel_names, read_records
 from datagen.spectra import envelope_spectrum
 
 from .evaluation import EVALUATION_FILE
+from .metrics import speed_group_hz
 from .methods import MethodError
 from .windows import CHANNEL_PREFERENCE, CLASSES
 
@@ -86,19 +87,32 @@ def accuracy_by_snr(reports: list[dict]):
     return _png(fig)
 
 
-def accuracy_by_severity(reports: list[dict]):
+def _accuracy_against(reports: list[dict], factor: str, x_of, **axes):
+    """Window accuracy of every report against the groups of its by_<factor>
+    breakdown, at x = x_of(group) (groups with x None or not finite left out)."""
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7, 4))
     for report in reports:
-        rows = [r for r in report["windows"].get("by_severity", []) if float(r["group"]) > 0]
-        if rows:
-            ax.plot([float(r["group"]) for r in rows], [r["accuracy"] for r in rows], "o-",
-                    label=_label(report))
-    ax.set(xscale="log", xlabel="defect width (mm)", ylabel="window accuracy (faulted)",
-           ylim=(0, 1.02), title="accuracy against severity")
+        points = sorted((x, r["accuracy"]) for r in report["windows"].get(f"by_{factor}", [])
+                        if (x := x_of(r["group"])) is not None and math.isfinite(x))
+        if points:
+            ax.plot(*zip(*points), "o-", label=_label(report))
+    ax.set(ylim=(0, 1.02), **axes)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _png(fig)
+
+
+def accuracy_by_severity(reports: list[dict]):
+    return _accuracy_against(reports, "severity", lambda g: float(g) if float(g) > 0 else None,
+                             xscale="log", xlabel="defect width (mm)",
+                             ylabel="window accuracy (faulted)", title="accuracy against severity")
+
+
+def accuracy_by_speed(reports: list[dict]):
+    return _accuracy_against(reports, "speed", lambda g: sum(speed_group_hz(g)) / 2,
+                             xlabel="HP speed (Hz; a bin at its middle)",
+                             ylabel="window accuracy", title="accuracy against speed")
 
 
 def confusion(report: dict):
@@ -205,6 +219,7 @@ source column gives the metrics file (written by <code>diagnostics evaluate</cod
 {bpfi_table(reports)}
 <h2>Accuracy against SNR</h2>{accuracy_by_snr(reports)}
 <h2>Accuracy against severity</h2>{accuracy_by_severity(reports)}
+<h2>Accuracy against speed</h2>{accuracy_by_speed(reports)}
 <h2>Confusion matrices (windows)</h2><div>{confusions}</div>
 <h2>Example records</h2>{example_records(reports[0])}"""
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>diagnostics report</title>"

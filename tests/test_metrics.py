@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from diagnostics.metrics import (aggregate_records, breakdown, evaluate, evaluation_table,
-                                 inner_vs_rest_auc, jsonable, speed_bins, summary)
+                                 inner_vs_rest_auc, jsonable, speed_bins, speed_group_hz,
+                                 summary)
 
 Y_TRUE = np.array([0, 0, 1, 1, 1, 2, 3, 3])
 Y_PRED = np.array([0, 1, 1, 1, 0, 2, 3, 2])
@@ -74,6 +75,8 @@ def test_speed_bins():
     # A few distinct speeds, the default: each its own group (50 Hz is not pooled with 60 Hz).
     assert speed_bins(np.array([60.0, 50.0, 50.0])).tolist() == ["60 Hz", "50 Hz", "50 Hz"]
     assert speed_bins(np.linspace(20, 60, 41)).nunique() == 4
+    assert [speed_group_hz(g) for g in ("60 Hz", "[20, 30) Hz", "[30, 40] Hz", "outside")] \
+        == [(60.0, 60.0), (20.0, 30.0), (30.0, 40.0), (math.inf, math.inf)]
     assert speed_bins(speeds, [0, 25, 50]).tolist() == ["[0, 25) Hz"] + ["[25, 50] Hz"] * 3
     assert speed_bins(np.array([60.0, 10.0]), [0, 50]).tolist() == ["outside", "[0, 50] Hz"]
     assert speed_bins(np.array([30.0, 30.0]), 3).nunique() == 1

@@ -109,7 +109,8 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     out = tmp_path / "report.html"
     assert main(["report", *(str(trained / m) for m in METHODS), "--out", str(out)]) == 0
     page = out.read_text()
-    assert page.count("data:image/png;base64,") >= 4 + len(METHODS)
+    assert page.count("data:image/png;base64,") >= 5 + len(METHODS)
+    assert "Accuracy against speed" in page
     assert all(name in page for name in METHODS)
     assert "src='http" not in page and "src=\"http" not in page
 
