@@ -78,6 +78,8 @@ def _print_headline(report: dict) -> None:
     for row in report["windows"].get("by_snr", []):
         snr = "clean" if row["group"] in (float("inf"), "inf") else f"{row['group']:g} dB"
         print(f"  SNR {snr:>8}: accuracy {row['accuracy']:.4f} (n = {row['n']})")
+    for row in report["windows"].get("by_speed", []):
+        print(f"  speed {row['group']:>6}: accuracy {row['accuracy']:.4f} (n = {row['n']})")
     alarms = report["alarms"]
     for level in ("windows", "records"):
         a = alarms[level]

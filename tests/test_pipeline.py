@@ -68,14 +68,16 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained):
     assert bpfi["median_error_bins"] <= 1.0
 
 
-def test_an_envelope_that_finds_no_bpfi_still_reports(trained, quick, tmp_path, capsys):
+def test_evaluate_reports_by_speed_even_when_no_bpfi_is_found(trained, quick, tmp_path, capsys):
     rundir = tmp_path / "envelope"
     shutil.copytree(trained / "envelope", rundir)
     info = json.loads((rundir / "method.json").read_text())
     info["params"]["thresholds_db"] = {name: 500.0 for name in info["params"]["thresholds_db"]}
     (rundir / "method.json").write_text(json.dumps(info))
     assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
-    assert "BPFI found in 0.0% " in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "BPFI found in 0.0% " in out
+    assert "speed  30 Hz: accuracy" in out and "speed  45 Hz: accuracy" in out
     bpfi = json.loads((tmp_path / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["found_rate"] == 0.0 and bpfi["median_error_bins"] is None
 
