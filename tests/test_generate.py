@@ -160,7 +160,7 @@ def test_two_workers_give_the_same_bytes(local, tiny_config, tmp_path):
 def test_a_dask_cluster_gives_the_same_bytes(local, tiny_config, tmp_path):
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         generate(tiny_config, tmp_path / "dask", scheduler=cluster.scheduler_address,
                  progress=False)
