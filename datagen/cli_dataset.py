@@ -6,6 +6,8 @@ setting ``func``; the main CLI turns their errors into one line on stderr.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+import sys
 
 from .dataset import DatasetError, describe, verify
 from .generate import generate
@@ -19,6 +21,10 @@ def _positive_int(text: str) -> int:
 
 
 def _generate(args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    if args.resume and not (out.is_dir() and any(out.iterdir())):
+        print(f"{out}: nothing to resume (no such folder, or an empty one); starting a new "
+              "generation", file=sys.stderr)
     manifest = generate(args.config, args.out, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume, overwrite=args.overwrite, seed=args.seed,
                         progress=not args.no_progress, connect_timeout_s=args.connect_timeout)

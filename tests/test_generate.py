@@ -242,6 +242,11 @@ def test_an_existing_dataset_needs_resume_or_overwrite(local, tiny_config, tmp_p
     assert code == 0 and "5 runs, 15 records in 3 shards" in out
     assert open_dataset(root).manifest["seed"] == 12
     assert _files(root)["runs.parquet"] != before["runs.parquet"]
+    fresh = tmp_path / "fresh"            # --resume with nothing to resume says so, then starts
+    code, out, err = _cli(["generate", str(tiny_config), "--out", str(fresh), "--resume",
+                           "--workers", "1", "--no-progress"], capsys)
+    assert code == 0 and "nothing to resume" in err and "5 runs, 15 records" in out
+    assert _files(fresh) == _files(local)
 
 
 def test_info_and_verify_through_the_subparsers(local, capsys):
