@@ -110,7 +110,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from datagen.dataset import JOURNAL, MANIFEST, RUNS, open_dataset, verify
+from datagen.dataset import JOURNAL, MANIFEST, RUNS, read_records, verify
 from datagen.generate import generate
 from datagen.simulate import simulate
 from diagnostics import cli
@@ -418,10 +418,10 @@ def fault_visibility(speeds_hz=(20.0, 30.0, 40.0, 50.0, 60.0),
 
 
 def holds_out_speeds(dataset: Path) -> bool:
-    """Whether the dataset's sweep sends the speeds above HELD_OUT_SPEED_HZ to test."""
-    holdouts = open_dataset(dataset).manifest.get("config", {}).get("split", {}).get("holdout", [])
-    return any(h.get("key") == "operating.hp_speed_hz" and h.get("above", math.inf)
-               <= HELD_OUT_SPEED_HZ for h in holdouts)
+    """Whether every record above HELD_OUT_SPEED_HZ is in the dataset's test split."""
+    records = read_records(dataset, columns=["split", "hp_speed_hz"])
+    fast = records[records["hp_speed_hz"] > HELD_OUT_SPEED_HZ]
+    return len(fast) > 0 and bool((fast["split"] == "test").all())
 
 
 def verdict(ok: bool) -> str:

@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from .dataset import DatasetError, describe, verify
+from .dataset import DatasetError, describe, is_empty_dir, verify
 from .generate import generate
 
 
@@ -21,9 +21,8 @@ def _positive_int(text: str) -> int:
 
 
 def _generate(args: argparse.Namespace) -> None:
-    out = Path(args.out)
-    if args.resume and not (out.is_dir() and any(out.iterdir())):
-        print(f"{out}: nothing to resume (no such folder, or an empty one); starting a new "
+    if args.resume and is_empty_dir(Path(args.out)):
+        print(f"{args.out}: nothing to resume (no such folder, or an empty one); starting a new "
               "generation", file=sys.stderr)
     manifest = generate(args.config, args.out, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume, overwrite=args.overwrite, seed=args.seed,

@@ -220,6 +220,11 @@ def table_bytes(table: pa.Table) -> bytes:
     return sink.getvalue().to_pybytes()
 
 
+def is_empty_dir(root: Path) -> bool:
+    """Whether ``root`` is absent or an empty directory."""
+    return not root.exists() or (root.is_dir() and not any(root.iterdir()))
+
+
 def is_dataset_dir(root: Path) -> bool:
     """Whether ``root`` holds a dataset or a generation in progress."""
     return (root / MANIFEST).is_file() or (root / JOURNAL).is_file()
@@ -231,7 +236,7 @@ def check_output_dir(root: Path, overwrite: bool, hint: str = "--overwrite to re
     says what the caller's user can pass instead."""
     if root.exists() and not root.is_dir():
         raise DatasetError(f"{root}: exists and is not a directory")
-    if not root.exists() or not any(root.iterdir()):
+    if is_empty_dir(root):
         return
     if not overwrite:
         raise DatasetError(f"{root}: not empty; pass {hint}")

@@ -30,7 +30,7 @@ from . import __version__
 from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION, TMP_SUFFIX,
                       DatasetError, check_output_dir, clear_output_dir, encode_shard,
-                      is_dataset_dir, records_table, sha256_file, shard_entry,
+                      is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
                       simulated_record, table_bytes, write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
 from .model import CHANNELS
@@ -234,7 +234,8 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
         raise GenerationError(f"{root}: written with schema version "
                               f"{header.get('schema_version')!r}, this is {SCHEMA_VERSION}; "
                               "use --overwrite")
-    if header.get("model_digest", model_digest()) != model_digest():
+    digest = model_digest()
+    if header.get("model_digest", digest) != digest:
         raise GenerationError(f"{root}: begun with other model defaults (configs/paper.toml or "
                               "its catalog changed since); finish it with the version that "
                               "began it, or use --overwrite")
@@ -269,7 +270,7 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
         config = config_dir() / "quick.toml"
     sweep = None if config is None else load_sweep(config, seed)
     entries: list[dict] | None = []
-    if resume and root.is_dir() and any(root.iterdir()):
+    if resume and root.is_dir() and not is_empty_dir(root):
         sweep, entries = _resume_state(root, sweep, config, seed)
     else:
         check_output_dir(root, overwrite, hint="--resume to complete a generation or "

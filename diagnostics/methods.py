@@ -125,33 +125,42 @@ def _workers() -> int:
 def envelope_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | None = None,
                     band_hz: tuple[float, float] | None = None,
                     envelope: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, float]:
-    """:func:`line_scores` and :func:`fault_location` of one window x (n,).
-    ``row``: the window's record metadata; ``band_hz``: the demodulation band (None:
-    the kurtogram's, :func:`line_band`); ``envelope``: the squared envelope spectrum
-    of x in that band, (freqs_hz, amplitudes), when the caller has it."""
+    """:func:`channel_scores` of one window x (n,) at one tolerance."""
+    return channel_scores(x, fs, row, (tolerance_bins,), band_hz, envelope)[0]
+
+
+def channel_scores(x: np.ndarray, fs: float, row: dict,
+                   tolerances_bins: tuple[float | None, ...],
+                   band_hz: tuple[float, float] | None = None,
+                   envelope: tuple[np.ndarray, np.ndarray] | None = None
+                   ) -> list[dict[str, float]]:
+    """:func:`line_scores` and :func:`fault_location` of one window x (n,), one dict
+    per tolerance (half-width of the search window at BPFI in spectral bins; None:
+    detect_bpfi's default, 2 % of BPFI and at least 2 bins). The kurtogram, the
+    envelope spectrum and the fault's location run once. ``row``: the window's record
+    metadata; ``band_hz``: the demodulation band (None: the kurtogram's,
+    :func:`line_band`); ``envelope``: the squared envelope spectrum of x in that band,
+    (freqs_hz, amplitudes), when the caller has it."""
     band_hz = line_band(x, fs, row) if band_hz is None else band_hz
     envelope = squared_envelope_spectrum(x, fs, band_hz) if envelope is None else envelope
-    return {**line_scores(x, fs, row, tolerance_bins, band_hz, envelope),
-            **fault_location(x, fs, row, band_hz, envelope)}
+
+    def bpfi(tolerance_hz: float | None) -> BpfiDetection:
+        return detect_bpfi(x, fs, row["bpfi_hz"], row["order_reference_hz"], band=band_hz,
+                           tolerance_hz=tolerance_hz, envelope=envelope)
+
+    located = bpfi(None)
+    location = fault_location(located)
+    return [{**line_scores(located if tolerance is None else bpfi(tolerance * located.bin_hz),
+                           row, band_hz, envelope), **location}
+            for tolerance in tolerances_bins]
 
 
-def _bpfi(x: np.ndarray, fs: float, row: dict, tolerance_hz: float | None,
-          band_hz: tuple[float, float], envelope: tuple[np.ndarray, np.ndarray]) -> BpfiDetection:
-    return detect_bpfi(x, fs, row["bpfi_hz"], row["order_reference_hz"], band=band_hz,
-                       tolerance_hz=tolerance_hz, envelope=envelope)
-
-
-def line_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | None,
-                band_hz: tuple[float, float],
+def line_scores(decided: BpfiDetection, row: dict, band_hz: tuple[float, float],
                 envelope: tuple[np.ndarray, np.ndarray]) -> dict[str, float]:
-    """Line prominences (dB) of a window x (n,), ``line_db_<class>``: at BPFI (the
-    mean of the line's and its two ±shaft sidebands'), BPFO and 2 x BSF, each searched
-    within ``tolerance_bins`` (half-width in spectral bins at BPFI, scaled to the
-    other lines' frequencies, at least half a bin so that a window always holds a
-    bin; None: detect_bpfi's default, 2 % of BPFI and at least 2 bins)."""
-    bin_hz = fs / len(x)
-    decided = _bpfi(x, fs, row, None if tolerance_bins is None else tolerance_bins * bin_hz,
-                    band_hz, envelope)
+    """Line prominences (dB), ``line_db_<class>``: at BPFI (the mean of the line's and
+    its two ±shaft sidebands', as ``decided`` found them), BPFO and 2 x BSF, searched
+    within the BPFI window's half-width scaled to their frequencies, at least half a
+    bin so that a window always holds a bin."""
     # An inner-race line comes with shaft-speed sidebands (the defect turns through
     # the load zone): score the three together, a missing line counting 0 dB.
     inner_db = np.mean([max(line.prominence_db, 0.0)
@@ -161,22 +170,19 @@ def line_scores(x: np.ndarray, fs: float, row: dict, tolerance_bins: float | Non
     for name in ("outer", "rolling_element"):
         column, mult = FAULT_LINES[name]
         f0 = row[column] * mult
-        tolerance_hz = max(decided.tolerance_hz * f0 / row["bpfi_hz"], 0.5 * bin_hz)
+        tolerance_hz = max(decided.tolerance_hz * f0 / row["bpfi_hz"], 0.5 * decided.bin_hz)
         found = detect_line(freqs, spectrum, f0, tolerance_hz) \
             if f0 < band_hz[1] - band_hz[0] else None
         out[f"line_db_{name}"] = found.prominence_db if found else -math.inf
     return out
 
 
-def fault_location(x: np.ndarray, fs: float, row: dict, band_hz: tuple[float, float],
-                   envelope: tuple[np.ndarray, np.ndarray]) -> dict[str, float]:
-    """Where the fault line near BPFI lies in a window x (n,), searched in
-    detect_bpfi's default window (2 % of BPFI, at least 2 bins: room for slip)
-    whatever the decision's window, so that its error against BPFI is measured, not
-    bounded by the search: ``estimated_fault_hz``, ``fault_error_hz`` (Hz),
-    ``line_db_bpfi``, the prominence of that line (dB; -inf when it is not a local
-    maximum), and ``bin_hz``."""
-    located = _bpfi(x, fs, row, None, band_hz, envelope)
+def fault_location(located: BpfiDetection) -> dict[str, float]:
+    """Where the fault line near BPFI lies, from a detection in detect_bpfi's default
+    window (2 % of BPFI, at least 2 bins: room for slip) whatever the decision's
+    window, so that its error against BPFI is measured, not bounded by the search:
+    ``estimated_fault_hz``, ``fault_error_hz`` (Hz), ``line_db_bpfi``, the prominence
+    of that line (dB; -inf when it is not a local maximum), and ``bin_hz``."""
     line = located.fundamental
     return {"estimated_fault_hz": located.estimated_fault_hz, "fault_error_hz": located.error_hz,
             "line_db_bpfi": line.prominence_db if line.local_max else -math.inf,
@@ -192,24 +198,17 @@ def line_band(x: np.ndarray, fs: float, row: dict) -> tuple[float, float]:
 
 def window_scores(window: np.ndarray, row: dict,
                   tolerances_bins: tuple[float | None, ...] = (None,)) -> list[dict[str, float]]:
-    """envelope_scores of a window (c, length) over its channels, one dict per
-    tolerance (the kurtogram, the envelope spectrum and the fault location run once
-    per channel): each line's strongest prominence, and the fault's location on the
+    """:func:`channel_scores` of a window (c, length) over its channels, one dict per
+    tolerance: each line's strongest prominence, and the fault's location on the
     channel where BPFI stands highest."""
-    fs = row["fs"]
-    channels = [x.astype(np.float64) for x in window]
-    bands = [line_band(x, fs, row) for x in channels]
-    envelopes = [squared_envelope_spectrum(x, fs, band) for x, band in zip(channels, bands)]
-    located = [fault_location(x, fs, row, band, envelope)
-               for x, band, envelope in zip(channels, bands, envelopes)]
+    per_channel = [channel_scores(x.astype(np.float64), row["fs"], row, tolerances_bins)
+                   for x in window]
     out = []
-    for tolerance in tolerances_bins:
-        per_channel = [line_scores(x, fs, row, tolerance, band, envelope)
-                       for x, band, envelope in zip(channels, bands, envelopes)]
-        best = max(range(len(channels)), key=lambda k: per_channel[k]["line_db_inner"])
-        out.append({**per_channel[best], **located[best],
-                    **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in per_channel)
-                       for name in FAULT_LINES}})
+    for k in range(len(tolerances_bins)):
+        scores = [channel[k] for channel in per_channel]
+        best = max(scores, key=lambda s: s["line_db_inner"])
+        out.append({**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in scores)
+                               for name in FAULT_LINES}})
     return out
 
 
