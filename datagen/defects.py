@@ -121,6 +121,21 @@ def active_at(windows: Windows, t: float) -> np.ndarray:
     return np.abs(wrap(windows.rate * t + windows.offset)) < windows.half_width
 
 
+def open_at_start(windows: Windows, events: tuple[np.ndarray, np.ndarray, np.ndarray]
+                  ) -> np.ndarray:
+    """Boolean (n_windows,): which windows are open at t = 0, consistent with ``events``.
+
+    A window whose first event closes it was open; one whose first event opens it was
+    closed. Only windows with no event take the angle at t = 0, so that rounding on an
+    edge can never leave a window closing before it opened.
+    """
+    is_open = active_at(windows, 0.0)
+    _, index, state = events
+    windows_hit, first = np.unique(index, return_index=True)
+    is_open[windows_hit] = state[first] == 0
+    return is_open
+
+
 def window_events(windows: Windows, t_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All entries and exits in (0, t_end], sorted by time.
 

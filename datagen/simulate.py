@@ -10,7 +10,7 @@ import numpy as np
 
 from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
-from .defects import Windows, active_at, check_fault, defect_windows, window_events
+from .defects import Windows, check_fault, defect_windows, open_at_start, window_events
 from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .model import BEARING_LOCATIONS, BODY, CHANNELS, N_DOF, Model, build_model
@@ -116,14 +116,15 @@ def prepare(cfg: dict) -> Prepared:
     n_samples = round(sim["duration_s"] * fs)
     t_end = (n_settle + n_samples) / fs
     z_max = model.ball_cos.shape[1]
+    events = window_events(windows, t_end)
     count = np.zeros(z_max, dtype=np.int64)
-    np.add.at(count, windows.ball[active_at(windows, 0.0)], 1)
+    np.add.at(count, windows.ball[open_at_start(windows, events)], 1)
     release0 = np.zeros((4, z_max))
     release0[index, count > 0] = windows.depth_m
     q0 = static_equilibrium(model, release0)
     return Prepared(cfg=cfg, model=model, windows=windows, fault_bearing=index, fs=fs,
                     steps_per_sample=sps, n_settle=n_settle, n_samples=n_samples,
-                    events=window_events(windows, t_end), open_count=count,
+                    events=events, open_count=count,
                     y0=np.concatenate([q0, np.zeros(N_DOF)]))
 
 

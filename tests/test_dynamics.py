@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import brentq
 
 from datagen.config import load_config
-from datagen.defects import active_at, release_depth
+from datagen.defects import active_at, defect_windows, open_at_start, release_depth, window_events
 from datagen.dynamics import accelerations
 from datagen.model import BODY, N_DOF, build_model
 from datagen.reference import solve_ivp_accelerations
@@ -138,6 +138,20 @@ def test_defect_events_match_the_kinematics():
         .metadata["bpfi_hz"]
     entries = np.sum(state == 1)
     assert entries == pytest.approx(bpfi * 0.2, abs=prep.windows.ball.size)
+
+
+def test_a_defect_on_a_window_edge_at_t0_opens_before_it_closes():
+    """Phases within rounding of an edge: replaying the events from the state at t = 0
+    never closes a window that is not open (it would cancel that ball's defect)."""
+    bearing = build_model(load_config()).bearings[0]
+    half = math.asin(0.3e-3 / bearing.inner_race_m)
+    for phase in [half + k * 1e-17 for k in range(-3, 4)] + [-half, math.nextafter(half, 0)]:
+        windows = defect_windows("inner", bearing, 30.0, 0.0, 0.0, phase, 0.3e-3, 2.5e-3)
+        events = window_events(windows, 0.2)
+        is_open = open_at_start(windows, events).astype(int)
+        for w, s in zip(events[1], events[2]):
+            is_open[w] += 1 if s else -1
+            assert is_open[w] in (0, 1), phase
 
 
 def test_release_depth_against_hand_computed_values():
