@@ -24,7 +24,8 @@ def paper_case():
 
 @pytest.fixture(scope="module", params=["none", "inner", "outer", "ball"])
 def by_type(request):
-    return request.param, simulate(overrides={"fault.type": request.param, "fault.phase_deg": -90.0})
+    # The default phase: a support bearing's outer-race defect must sit in the load zone.
+    return request.param, simulate(overrides={"fault.type": request.param})
 
 
 def test_paper_case_envelope_shows_bpfi_with_shaft_sidebands(paper_case):
@@ -46,8 +47,10 @@ def test_paper_case_strongest_impacts_repeat_once_per_revolution(paper_case):
     fs, f_r, bpfi = meta["fs"], meta["hp_speed_hz"], meta["bpfi_hz"]
     env = squared_envelope(x, fs, BAND_HZ)
     per_rev = int(round(fs / f_r))
-    peaks = np.array([k * per_rev + np.argmax(env[k * per_rev:(k + 1) * per_rev])
-                      for k in range(len(env) // per_rev)]) / fs
+    # Revolutions cut so that the strongest impact lies mid-way, not on a cut.
+    start = (np.argmax(env) + per_rev // 2) % per_rev
+    peaks = np.array([start + k * per_rev + np.argmax(env[start + k * per_rev:][:per_rev])
+                      for k in range((len(env) - start) // per_rev)]) / fs
     # The defect turns through the load zone once per revolution: the biggest impact of
     # each revolution comes 1/f_r after the last, give or take one ball passage.
     assert np.all(np.abs(np.diff(peaks) - 1 / f_r) < 1 / bpfi)
