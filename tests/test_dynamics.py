@@ -51,6 +51,58 @@ def test_bearing_forces_follow_eq2_and_restore():
             np.testing.assert_allclose(force[2 * inner:2 * inner + 2], -expected, atol=1e-9)
 
 
+def test_linear_connections_follow_the_model_md_table():
+    """MODEL.md 1-2 written out by hand: the kernel's masses, springs and dampers,
+    probed one unit displacement and velocity at a time with the bearings, gravity and
+    unbalance taken out, give the stiffness and damping matrices exactly."""
+    model = build_model(load_config())
+    masses = dict(rp1=14.06, rR1=4.0, rL1=4.0, wR1=2.0, wL1=2.0, bR1=9.0, bL1=9.0,
+                  rp2=20.22, rR2=2.0, rL2=2.0, c=50.0)
+    mass = np.repeat([masses[b] for b in BODY], 2)
+    np.testing.assert_allclose(1 / model.inv_mass, mass, rtol=1e-12)
+    spec_k, spec_c = np.zeros((N_DOF, N_DOF)), np.zeros((N_DOF, N_DOF))
+
+    def connect(matrix, a, b, value):      # b None: to the ground (absolute motion)
+        for axis in (0, 1):
+            i = 2 * BODY[a] + axis
+            matrix[i, i] += value
+            if b is not None:
+                j = 2 * BODY[b] + axis
+                matrix[j, j] += value
+                matrix[i, j] -= value
+                matrix[j, i] -= value
+
+    for side in "RL":
+        connect(spec_k, "rp1", f"r{side}1", 1.0e7)
+        connect(spec_k, "rp2", f"r{side}2", 2.0e7)
+        connect(spec_c, f"r{side}1", None, 1050.0)
+        connect(spec_c, f"r{side}2", None, 1050.0)
+        connect(spec_k, f"w{side}1", f"b{side}1", 2.5e7)
+        connect(spec_c, f"w{side}1", f"b{side}1", 1050.0)
+        connect(spec_k, f"b{side}1", "c", 2.5e7)
+        connect(spec_c, f"b{side}1", "c", 2100.0)
+    connect(spec_c, "rp1", None, 2100.0)
+    connect(spec_c, "rp2", None, 2200.0)
+    connect(spec_k, "c", None, 2.5e9)
+    connect(spec_c, "c", None, 2100.0)
+
+    args = list(model.kernel_args())
+    args[1] = np.zeros(N_DOF)                      # gravity
+    args[4] = np.zeros_like(args[4])               # unbalance
+    args[7] = args[7].copy()
+    args[7][:, 0] = 0.0                            # no contact stiffness: no bearing force
+    angles = model.angle_phase
+    release = np.zeros((4, model.ball_cos.shape[1]))
+    code_k, code_c, out = np.zeros((N_DOF, N_DOF)), np.zeros((N_DOF, N_DOF)), np.zeros(N_DOF)
+    for j, unit in enumerate(np.eye(N_DOF)):
+        accelerations(unit, np.zeros(N_DOF), np.cos(angles), np.sin(angles), release, out, *args)
+        code_k[:, j] = -out * mass
+        accelerations(np.zeros(N_DOF), unit, np.cos(angles), np.sin(angles), release, out, *args)
+        code_c[:, j] = -out * mass
+    np.testing.assert_allclose(code_k, spec_k, rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(code_c, spec_c, rtol=1e-12, atol=1e-9)
+
+
 def test_contact_restores():
     cfg = load_config(overrides={"loads.gravity_m_per_s2": 0.0})
     model = build_model(cfg)

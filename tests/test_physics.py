@@ -1,6 +1,7 @@
 """The simulator against what the paper shows (Sec. 5.2) and MODEL.md §9."""
 import numpy as np
 import pytest
+from scipy.signal import find_peaks
 
 from datagen import simulate
 from datagen.spectra import amplitude_spectrum, envelope_spectrum, squared_envelope
@@ -57,6 +58,26 @@ def test_paper_case_strongest_impacts_repeat_once_per_revolution(paper_case):
     # ... and it stands well above the impacts outside the load zone.
     impact = np.array([env[int(round(t * fs))] for t in peaks])
     assert np.median(impact) > 5 * np.median(env)
+
+
+def test_paper_case_spectrum_has_a_resonance_band_with_bpfi_and_shaft_sidebands(paper_case):
+    """MODEL.md 9: the band is found (not hard-coded) as the most energetic 200 Hz
+    above 500 Hz; its strongest lines sit on n BPFI + m f_r, for more than one n."""
+    x, meta = paper_case.channels["acc_bR1_y"], paper_case.metadata
+    f_r, bpfi = meta["hp_speed_hz"], meta["bpfi_hz"]
+    freqs, amp = amplitude_spectrum(x, meta["fs"])
+    df = freqs[1] - freqs[0]
+    energy = np.convolve(amp ** 2, np.ones(int(200 / df)), "same") * (freqs > 500)
+    centre = freqs[np.argmax(energy)]
+    band = np.flatnonzero(np.abs(freqs - centre) < 300)
+    peaks = band[find_peaks(amp[band])[0]]
+    strongest = peaks[np.argsort(amp[peaks])[-8:]]
+    assert amp[strongest].min() > 20 * np.median(amp[band])
+    harmonic = np.round(freqs[strongest] / bpfi)
+    sideband = np.round((freqs[strongest] - harmonic * bpfi) / f_r)
+    off_grid = np.abs(freqs[strongest] - harmonic * bpfi - sideband * f_r)
+    assert np.all(np.abs(sideband) <= 2) and np.all(off_grid <= df), freqs[strongest]
+    assert len(set(harmonic)) >= 2
 
 
 def test_healthy_bearing_shows_varying_compliance():
