@@ -366,7 +366,8 @@ def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
         sys.exit("envelope predictions.csv without line_db_bpfi (an older evaluation): "
                  "run the bench again without --reuse")
     inner["found"] = bpfi_found(inner, threshold_db)
-    inner["in_bin"] = inner["found"] & (inner["fault_error_hz"].abs() <= inner["bin_hz"])
+    error_hz = (inner["estimated_fault_hz"] - inner["bpfi_hz"]).abs()
+    inner["in_bin"] = inner["found"] & (error_hz <= inner["bin_hz"])
     per_record = inner.groupby("record_id")[["found", "in_bin"]].mean()
     found = per_record["found"] > 0.5
     in_bin = per_record["in_bin"] > 0.5

@@ -5,6 +5,7 @@ Pure functions of the geometry and the two ring speeds; contact angle 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import json
 import math
 
 
@@ -82,3 +83,16 @@ def characteristic_frequencies(bearing: Bearing, f_inner_hz: float, f_outer_hz: 
     for key in list(freqs):
         freqs[f"{key}_order"] = freqs[key] / f_inner_hz if f_inner_hz else math.nan
     return freqs
+
+
+def machine_bearings(positions: list[tuple[str, Bearing, float, float]]) -> str:
+    """The ``machine_bearings`` record column: every bearing a detector may look at,
+    whatever the fault, as a JSON list of {position, bearing_model, shaft_hz (the
+    inner ring's speed, the spacing of its sidebands), bpfi_hz, bpfo_hz, bsf_hz,
+    ftf_hz}. positions: (name, bearing, inner ring Hz, outer ring Hz) each."""
+    out = []
+    for name, bearing, f_inner_hz, f_outer_hz in positions:
+        freqs = characteristic_frequencies(bearing, f_inner_hz, f_outer_hz)
+        out.append({"position": name, "bearing_model": bearing.name, "shaft_hz": f_inner_hz,
+                    **{f"{k}_hz": freqs[k] for k in ("bpfi", "bpfo", "bsf", "ftf")}})
+    return json.dumps(out)

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.io
 from scipy.io.matlab import MatReadError
 
-from .bearings import Bearing, characteristic_frequencies
+from .bearings import Bearing, characteristic_frequencies, machine_bearings
 from .config import load_config
 from .dataset import DatasetError, sha256_file, write_records
 
@@ -271,10 +271,10 @@ def read_cwru_mat(path: str | Path) -> CwruRecording:
                          rpm_source=source, variable_number=number)
 
 
-def bearing_for(info: CwruFile) -> Bearing:
-    """The faulted bearing from the packaged catalog: 6205-2RS at the drive end,
-    6203-2RS at the fan end."""
-    name = FAN_END_BEARING if info.sensor == "FE" else DRIVE_END_BEARING
+def bearing_at(sensor: str) -> Bearing:
+    """The bearing at a sensor's end ("DE" or "FE") from the packaged catalog:
+    6205-2RS at the drive end, 6203-2RS at the fan end."""
+    name = FAN_END_BEARING if sensor == "FE" else DRIVE_END_BEARING
     return Bearing.from_catalog(name, load_config()["catalog"][name])
 
 
@@ -282,7 +282,7 @@ def cwru_record(recording: CwruRecording, channels: list[str]) -> dict:
     """A record dict of the dataset schema for one file, with these channels."""
     info = recording.info
     shaft_hz = recording.rpm / 60.0
-    freqs = characteristic_frequencies(bearing_for(info), shaft_hz, 0.0)
+    freqs = characteristic_frequencies(bearing_at(info.sensor), shaft_hz, 0.0)
     normal = info.fault_type == "normal"
     record = {
         "record_id": f"cwru-{info.number}", "run_id": f"cwru-{info.number}", "split": "test",
@@ -296,6 +296,8 @@ def cwru_record(recording: CwruRecording, channels: list[str]) -> dict:
         **{f"{k}_hz": freqs[k] for k in ("bpfi", "bpfo", "bsf", "ftf", "fvc")},
         **{f"{k}_order": freqs[f"{k}_order"] for k in ("bpfi", "bpfo", "bsf", "ftf", "fvc")},
         "snr_db": math.inf, "noise_kind": "none", "noise_seed": 0,
+        "machine_bearings": machine_bearings(
+            [(LOCATIONS[sensor], bearing_at(sensor), shaft_hz, 0.0) for sensor in LOCATIONS]),
     }
     record.update({name: recording.channels[name] for name in channels})
     return record

@@ -21,7 +21,8 @@ Record columns (in this order, then the channels):
     fault_type (string: normal|inner|outer|rolling_element),
     fault_location (string: support_right|support_left|intermediate_right|
         intermediate_left, or e.g. drive_end for measured data),
-    bearing_model (string), fs (float64, Hz), n_samples (int64),
+    bearing_model (string, of the bearing at fault_location), fs (float64, Hz),
+    n_samples (int64),
     hp_speed_hz, lp_speed_hz, hp_speed_rpm, lp_speed_rpm, speed_ratio (float64),
     order_reference_hz (float64: shaft speed of the faulted bearing's inner ring,
         the reference of every *_order column),
@@ -29,6 +30,9 @@ Record columns (in this order, then the channels):
     bpfi_hz, bpfo_hz, bsf_hz, ftf_hz, fvc_hz, bpfi_order, bpfo_order, bsf_order,
         ftf_order, fvc_order (float64, of the bearing at fault_location, also for
         normal records),
+    machine_bearings (string: JSON list of every bearing position of the machine with
+        its model, inner-ring speed and BPFI/BPFO/BSF/FTF in Hz, the same whatever
+        the fault: what a detector may read, where the columns above are the truth),
     snr_db (float64, +inf for the clean signal), noise_kind (string: none|white|pink),
     noise_seed (int64, 0 for the clean signal),
     one list<float32> column per channel, field metadata {"unit": "m/s^2"}; the
@@ -60,7 +64,7 @@ import pyarrow.parquet as pq
 
 from . import __version__
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 UNIT = "m/s^2"
 CHANNEL_PREFIX = "acc_"
 MANIFEST = "manifest.json"
@@ -83,6 +87,7 @@ METADATA_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("fault_width_mm", _F64), ("fault_depth_mm", _F64), ("fault_phase_deg", _F64),
     *((f"{name}_hz", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc")),
     *((f"{name}_order", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc")),
+    ("machine_bearings", _STRING),
     ("snr_db", _F64), ("noise_kind", _STRING), ("noise_seed", _I64),
 )
 METADATA_NAMES = tuple(name for name, _ in METADATA_COLUMNS)
@@ -433,7 +438,7 @@ def open_dataset(root: str | Path) -> DatasetInfo:
     version = manifest.get("schema_version") if isinstance(manifest, dict) else None
     if version != SCHEMA_VERSION:
         raise DatasetError(f"{path}: schema_version = {version!r}: this reader knows "
-                           f"{SCHEMA_VERSION}")
+                           f"{SCHEMA_VERSION} (generate or import it again)")
     return DatasetInfo(root=root, manifest=manifest)
 
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .bearings import characteristic_frequencies
+from .bearings import characteristic_frequencies, machine_bearings
 from .config import ConfigError, load_config
 from .defects import Windows, check_fault, defect_windows, open_at_start, window_events
 from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
@@ -43,11 +43,10 @@ def _state_index(name: str) -> int:
 
 
 def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
-    """The faulted bearing's identity and characteristic frequencies (Hz, orders).
-
-    A healthy scenario reports the frequencies of the bearing at fault.location,
-    so that a detector knows where to look.
-    """
+    """The faulted bearing's identity and characteristic frequencies (Hz, orders),
+    the ground truth (a healthy scenario reports those of the bearing at
+    fault.location), and ``machine_bearings``, every position's, which is what a
+    detector may read: it says nothing of the fault."""
     fault = cfg["fault"]
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = model.bearings[index]
@@ -60,6 +59,9 @@ def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
         "fault_depth_mm": fault["depth_mm"] if fault["type"] != "none" else 0.0,
         "fault_phase_deg": fault["phase_deg"],
         "order_reference_hz": f_in,
+        "machine_bearings": machine_bearings(
+            [(name, model.bearings[i], *model.ring_speeds_hz[i])
+             for i, name in enumerate(BEARING_LOCATIONS)]),
     }
     for key, value in characteristic_frequencies(bearing, f_in, f_out).items():
         meta[key if key.endswith("_order") else f"{key}_hz"] = value

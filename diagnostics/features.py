@@ -3,9 +3,9 @@
 The transformers take either an array of windows, (n, c, length) or (n, length),
 or a DataFrame from :func:`window_frame`: one row per window, its samples in the
 ``window`` column next to its metadata. :class:`EnvelopeOrderFeatures` needs the
-DataFrame, because it reads each window's own ``fs`` and shaft speed
-(``order_reference_hz``) and the bearing's characteristic orders (``*_order``):
-orders carry across speeds, Hz do not.
+DataFrame, because it reads each window's own ``fs`` and the lines of the machine's
+bearings at its speeds (``machine_bearings``): lines at the record's own speeds
+carry across speeds, fixed Hz do not.
 """
 from __future__ import annotations
 
@@ -19,13 +19,15 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import FeatureUnion, Pipeline
 from sklearn.preprocessing import StandardScaler
 
+from .machine import COLUMN as MACHINE_COLUMN, BearingLines, machine_lines
+
 TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak", "skewness", "kurtosis",
                  "crest_factor", "shape_factor", "impulse_factor", "clearance_factor")
 # The statistics in m/s^2: they grow with the healthy response's level, which rises
 # steeply with speed; the others are ratios and carry across speeds and gains.
 ABSOLUTE_TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak")
 FAULT_ORDERS = ("bpfi", "bpfo", "bsf", "ftf")
-ORDER_COLUMNS = ("fs", "order_reference_hz") + tuple(f"{name}_order" for name in FAULT_ORDERS)
+LINE_COLUMNS = ("fs", MACHINE_COLUMN)
 PIPELINES = ("rf", "linear")
 FEATURE_SETS = ("time", "envelope")
 
@@ -139,17 +141,19 @@ def _default_envelope_function() -> Callable:
 
 
 class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
-    """Squared-envelope-spectrum amplitudes at the orders of the shaft speed where
-    bearing faults show: 1x shaft, BPFI, BPFO, BSF and FTF, each with harmonics
-    1..``harmonics``, and BPFI +- 1x shaft (the inner-race sidebands) if ``sidebands``.
+    """Squared-envelope-spectrum amplitudes at the lines where bearing faults show:
+    1x shaft, BPFI, BPFO, BSF and FTF, each with harmonics 1..``harmonics``, and
+    BPFI +- 1x shaft (the inner-race sidebands) if ``sidebands``; each line is looked
+    up on every bearing of the machine (:mod:`diagnostics.machine`, each with its
+    own inner ring's speed) and the strongest kept, so that the features neither
+    depend on nor reveal which bearing is at fault.
 
-    Input: a :func:`window_frame` DataFrame with the columns ``window``, ``fs`` (Hz),
-    ``order_reference_hz`` (shaft speed, Hz) and ``bpfi_order``, ``bpfo_order``,
-    ``bsf_order``, ``ftf_order``. Output: (n, c * n_orders), log10 of the amplitudes
+    Input: a :func:`window_frame` DataFrame with the columns ``window``, ``fs`` (Hz)
+    and ``machine_bearings``. Output: (n, c * n_lines), log10 of the amplitudes
     (floored at 1e-6) if ``log``. func: ``f(x (length,), fs, shaft_hz, orders) ->
     (n_orders,)``; None uses :func:`diagnostics.envelope.envelope_order_features`.
-    Orders above the window's Nyquist rate are left out of the lookup and read 0
-    (the floor, under ``log``).
+    Lines above the window's Nyquist rate are left out of the lookup and read 0 (the
+    floor, under ``log``).
     """
 
     def __init__(self, harmonics: int = 3, sidebands: bool = True, log: bool = True,
@@ -159,21 +163,20 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
         self.log = log
         self.func = func
 
-    def _order_terms(self) -> list[tuple[str, str, int, int]]:
-        """(feature name, base order, multiplier, offset): order = multiplier * base + offset."""
+    def _line_terms(self) -> list[tuple[str, str, int, int]]:
+        """(feature name, base line, multiplier, offset): multiplier x base + offset x shaft."""
         terms = [(f"{base}_{k}x", base, k, 0) for base in ("shaft", *FAULT_ORDERS)
                  for k in range(1, self.harmonics + 1)]
         if self.sidebands:
             terms += [("bpfi_minus_shaft", "bpfi", 1, -1), ("bpfi_plus_shaft", "bpfi", 1, 1)]
         return terms
 
-    def _orders(self, frame: pd.DataFrame) -> np.ndarray:
-        """(n, n_orders) orders of every window."""
-        ones = np.ones(len(frame))
-        base = {"shaft": ones, **{name: frame[f"{name}_order"].to_numpy(dtype=float)
-                                  for name in FAULT_ORDERS}}
-        return np.stack([k * base[name] + offset for _, name, k, offset in self._order_terms()],
-                        axis=-1)
+    def _line_hz(self, bearings: tuple[BearingLines, ...]) -> np.ndarray:
+        """(n_bearings, n_lines) frequencies (Hz) of the lines on each bearing."""
+        def base(b: BearingLines, name: str) -> float:
+            return b.shaft_hz if name == "shaft" else getattr(b, f"{name}_hz")
+        return np.array([[k * base(b, name) + offset * b.shaft_hz
+                          for _, name, k, offset in self._line_terms()] for b in bearings])
 
     def _check(self, X) -> pd.DataFrame:
         if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, (int, np.integer)) \
@@ -181,8 +184,8 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
             raise ValueError(f"harmonics = {self.harmonics!r}: expected an integer >= 1")
         if not isinstance(X, pd.DataFrame):
             raise ValueError("EnvelopeOrderFeatures: expected a DataFrame from window_frame "
-                             "(windows with fs, order_reference_hz and *_order columns)")
-        missing = [c for c in ("window", *ORDER_COLUMNS) if c not in X]
+                             f"(windows with {', '.join(LINE_COLUMNS)} columns)")
+        missing = [c for c in ("window", *LINE_COLUMNS) if c not in X]
         if missing:
             raise ValueError("EnvelopeOrderFeatures: missing column(s) " + ", ".join(missing))
         return X
@@ -199,22 +202,28 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
                              f"{self.n_channels_}")
         func = self.func or _default_envelope_function()
         fs = frame["fs"].to_numpy(dtype=float)
-        shaft = frame["order_reference_hz"].to_numpy(dtype=float)
-        orders = self._orders(frame)
-        out = np.zeros((len(windows), self.n_channels_, orders.shape[1]))
-        for i, window in enumerate(windows):
-            # the lookup reaches order * (1 + tolerance): keep a 5 % margin below Nyquist
-            usable = (orders[i] > 0) & (orders[i] * shaft[i] * 1.05 < fs[i] / 2)
+        n_lines = len(self._line_terms())
+        out = np.zeros((len(windows), self.n_channels_, n_lines))
+        for i, (window, row) in enumerate(zip(windows, frame.to_dict("records"))):
+            bearings = machine_lines(row)
+            line_hz = self._line_hz(bearings)
+            # One lookup for every bearing's lines, as orders of the first one's shaft;
+            # it reaches a line's frequency x (1 + tolerance): keep a 5 % margin below
+            # Nyquist.
+            shaft = bearings[0].shaft_hz
+            usable = (line_hz > 0) & (line_hz * 1.05 < fs[i] / 2)
             if usable.any():
                 for c, x in enumerate(window):
-                    out[i, c, usable] = func(x, fs[i], shaft[i], orders[i, usable])
+                    amps = np.zeros(line_hz.shape)
+                    amps[usable] = func(x, fs[i], shaft, line_hz[usable] / shaft)
+                    out[i, c] = amps.max(axis=0)
         if self.log:
             out = np.log10(np.maximum(out, 1e-6))
         return out.reshape(len(out), -1)
 
     def get_feature_names_out(self, input_features=None) -> np.ndarray:
         return np.array([f"ch{c}_env_{name}" for c in range(self.n_channels_)
-                         for name, _, _, _ in self._order_terms()])
+                         for name, _, _, _ in self._line_terms()])
 
 
 def make_pipeline(kind: str = "rf", features: Sequence[str] = FEATURE_SETS, seed: int = 0,

@@ -2,9 +2,9 @@
 val) split, predict window scores on any split, save to and load from a run folder.
 
 - ``envelope``: squared-envelope spectrum in the kurtogram's band; the prominence
-  of the lines at BPFI, BPFO and 2 x BSF of each record's own bearing and speed. It
-  fits only its three thresholds and the width of its search window at BPFI, on the
-  validation split.
+  of the lines at BPFI, BPFO and 2 x BSF of every bearing of the machine at the
+  record's speeds (:mod:`diagnostics.machine`). It fits only its three thresholds and
+  the width of its search window at BPFI, on the validation split.
 - ``features-rf`` / ``features-linear``: time-domain statistics and envelope
   amplitudes at the characteristic orders, into a random forest or a logistic
   regression (:mod:`diagnostics.features`).
@@ -30,12 +30,13 @@ from datagen.dataset import DatasetError, channel_names, first_line, read_record
 
 from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_line,
                        squared_envelope_spectrum)
+from .machine import BearingLines, machine_lines
 from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset,
                       load_windows, window_blocks)
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 METHOD_FILE = "method.json"
-# The envelope line that marks each fault class, as (record column, multiple).
+# The envelope line that marks each fault class, as (BearingLines field, multiple).
 FAULT_LINES = {"inner": ("bpfi_hz", 1.0), "outer": ("bpfo_hz", 1.0),
                "rolling_element": ("bsf_hz", 2.0)}
 THRESHOLD_GRID_DB = np.arange(0.0, 40.5, 0.5)
@@ -136,31 +137,46 @@ def channel_scores(x: np.ndarray, fs: float, row: dict,
                    ) -> list[dict[str, float]]:
     """:func:`line_scores` and :func:`fault_location` of one window x (n,), one dict
     per tolerance (half-width of the search window at BPFI in spectral bins; None:
-    detect_bpfi's default, 2 % of BPFI and at least 2 bins). The kurtogram, the
-    envelope spectrum and the fault's location run once. ``row``: the window's record
-    metadata; ``band_hz``: the demodulation band (None: the kurtogram's,
-    :func:`line_band`); ``envelope``: the squared envelope spectrum of x in that band,
-    (freqs_hz, amplitudes), when the caller has it."""
-    band_hz = line_band(x, fs, row) if band_hz is None else band_hz
+    detect_bpfi's default, 2 % of BPFI and at least 2 bins). Every bearing of the
+    machine (``row``'s machine_bearings, never its fault columns) is looked at: each
+    line scores its strongest bearing, and the fault is located on the bearing whose
+    BPFI scores highest. The kurtogram and the envelope spectrum run once.
+    ``band_hz``: the demodulation band (None: the kurtogram's, :func:`line_band`);
+    ``envelope``: the squared envelope spectrum of x in that band, (freqs_hz,
+    amplitudes), when the caller has it."""
+    bearings = machine_lines(row)
+    band_hz = line_band(x, fs, bearings) if band_hz is None else band_hz
     envelope = squared_envelope_spectrum(x, fs, band_hz) if envelope is None else envelope
+    per_bearing = []
+    for bearing in bearings:
+        def bpfi(tolerance_hz: float | None, bearing=bearing) -> BpfiDetection:
+            return detect_bpfi(x, fs, bearing.bpfi_hz, bearing.shaft_hz, band=band_hz,
+                               tolerance_hz=tolerance_hz, envelope=envelope)
 
-    def bpfi(tolerance_hz: float | None) -> BpfiDetection:
-        return detect_bpfi(x, fs, row["bpfi_hz"], row["order_reference_hz"], band=band_hz,
-                           tolerance_hz=tolerance_hz, envelope=envelope)
+        located = bpfi(None)
+        location = {**fault_location(located), "located_at": "|".join(bearing.positions)}
+        per_bearing.append([
+            {**line_scores(located if tolerance is None else bpfi(tolerance * located.bin_hz),
+                           bearing, band_hz, envelope), **location}
+            for tolerance in tolerances_bins])
+    return [strongest([scores[k] for scores in per_bearing])
+            for k in range(len(tolerances_bins))]
 
-    located = bpfi(None)
-    location = fault_location(located)
-    return [{**line_scores(located if tolerance is None else bpfi(tolerance * located.bin_hz),
-                           row, band_hz, envelope), **location}
-            for tolerance in tolerances_bins]
+
+def strongest(scores: list[dict]) -> dict:
+    """Scores of several bearings or channels combined: each line's strongest
+    prominence, and the fault's location where BPFI stands highest."""
+    best = max(scores, key=lambda s: s["line_db_inner"])
+    return {**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in scores)
+                       for name in FAULT_LINES}}
 
 
-def line_scores(decided: BpfiDetection, row: dict, band_hz: tuple[float, float],
+def line_scores(decided: BpfiDetection, bearing: BearingLines, band_hz: tuple[float, float],
                 envelope: tuple[np.ndarray, np.ndarray]) -> dict[str, float]:
-    """Line prominences (dB), ``line_db_<class>``: at BPFI (the mean of the line's and
-    its two ±shaft sidebands', as ``decided`` found them), BPFO and 2 x BSF, searched
-    within the BPFI window's half-width scaled to their frequencies, at least half a
-    bin so that a window always holds a bin."""
+    """Line prominences (dB) of one bearing, ``line_db_<class>``: at BPFI (the mean
+    of the line's and its two ±shaft sidebands', as ``decided`` found them), BPFO and
+    2 x BSF, searched within the BPFI window's half-width scaled to their
+    frequencies, at least half a bin so that a window always holds a bin."""
     # An inner-race line comes with shaft-speed sidebands (the defect turns through
     # the load zone): score the three together, a missing line counting 0 dB.
     inner_db = np.mean([max(line.prominence_db, 0.0)
@@ -168,9 +184,9 @@ def line_scores(decided: BpfiDetection, row: dict, band_hz: tuple[float, float],
     out = {"line_db_inner": float(inner_db)}
     freqs, spectrum = envelope
     for name in ("outer", "rolling_element"):
-        column, mult = FAULT_LINES[name]
-        f0 = row[column] * mult
-        tolerance_hz = max(decided.tolerance_hz * f0 / row["bpfi_hz"], 0.5 * decided.bin_hz)
+        field_name, mult = FAULT_LINES[name]
+        f0 = getattr(bearing, field_name) * mult
+        tolerance_hz = max(decided.tolerance_hz * f0 / bearing.bpfi_hz, 0.5 * decided.bin_hz)
         found = detect_line(freqs, spectrum, f0, tolerance_hz) \
             if f0 < band_hz[1] - band_hz[0] else None
         out[f"line_db_{name}"] = found.prominence_db if found else -math.inf
@@ -180,36 +196,32 @@ def line_scores(decided: BpfiDetection, row: dict, band_hz: tuple[float, float],
 def fault_location(located: BpfiDetection) -> dict[str, float]:
     """Where the fault line near BPFI lies, from a detection in detect_bpfi's default
     window (2 % of BPFI, at least 2 bins: room for slip) whatever the decision's
-    window, so that its error against BPFI is measured, not bounded by the search:
-    ``estimated_fault_hz``, ``fault_error_hz`` (Hz), ``line_db_bpfi``, the prominence
-    of that line (dB; -inf when it is not a local maximum), and ``bin_hz``."""
+    window, so that its error against BPFI is measured, not bounded by the decision's
+    search: ``estimated_fault_hz`` (Hz), ``line_db_bpfi``, the prominence of that
+    line (dB; -inf when it is not a local maximum), and ``bin_hz``."""
     line = located.fundamental
-    return {"estimated_fault_hz": located.estimated_fault_hz, "fault_error_hz": located.error_hz,
+    return {"estimated_fault_hz": located.estimated_fault_hz,
             "line_db_bpfi": line.prominence_db if line.local_max else -math.inf,
             "bin_hz": located.bin_hz}
 
 
-def line_band(x: np.ndarray, fs: float, row: dict) -> tuple[float, float]:
+def line_band(x: np.ndarray, fs: float, bearings: tuple[BearingLines, ...]
+              ) -> tuple[float, float]:
     """The kurtogram's demodulation band (Hz) of a window x (n,), wide enough for the
-    highest fault line of ``row``'s bearing and speed plus a shaft-speed sideband."""
-    top = max(row[column] * mult for column, mult in FAULT_LINES.values())
-    return demodulation_band(x, fs, 3 * (top + row["order_reference_hz"]))
+    highest fault line of the machine's bearings plus a shaft-speed sideband."""
+    top = max(getattr(b, field_name) * mult + b.shaft_hz
+              for b in bearings for field_name, mult in FAULT_LINES.values())
+    return demodulation_band(x, fs, 3 * top)
 
 
 def window_scores(window: np.ndarray, row: dict,
                   tolerances_bins: tuple[float | None, ...] = (None,)) -> list[dict[str, float]]:
     """:func:`channel_scores` of a window (c, length) over its channels, one dict per
-    tolerance: each line's strongest prominence, and the fault's location on the
-    channel where BPFI stands highest."""
+    tolerance, combined by :func:`strongest`."""
     per_channel = [channel_scores(x.astype(np.float64), row["fs"], row, tolerances_bins)
                    for x in window]
-    out = []
-    for k in range(len(tolerances_bins)):
-        scores = [channel[k] for channel in per_channel]
-        best = max(scores, key=lambda s: s["line_db_inner"])
-        out.append({**best, **{f"line_db_{name}": max(s[f"line_db_{name}"] for s in scores)
-                               for name in FAULT_LINES}})
-    return out
+    return [strongest([channel[k] for channel in per_channel])
+            for k in range(len(tolerances_bins))]
 
 
 def _score_chunk(args: tuple[np.ndarray, list[dict], tuple]) -> list[list[dict]]:

@@ -86,7 +86,7 @@ def test_file_number_from_the_name(name, number):
 
 
 def test_fan_end_frequencies_use_the_6203_geometry():
-    freqs = characteristic_frequencies(cwru.bearing_for(cwru.FILES[278]), 30.0, 0.0)
+    freqs = characteristic_frequencies(cwru.bearing_at(cwru.FILES[278].sensor), 30.0, 0.0)
     assert freqs["bpfi_order"] == pytest.approx(4.9469, abs=1e-3)
     assert freqs["bpfo_order"] == pytest.approx(3.0530, abs=1e-3)
     assert freqs["bpfi"] == pytest.approx(4.9469 * 30.0, rel=1e-3)

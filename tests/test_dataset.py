@@ -24,7 +24,7 @@ def measured_record(run, split, fault="inner", fs=12000.0, n=600, snr=math.inf, 
     record.update(record_id=f"{run}-{kind}{snr}", run_id=run, split=split, fault_type=fault,
                   fault_location="drive_end", bearing_model="6205-2RS", fs=fs, n_samples=n,
                   snr_db=snr, noise_kind=kind, noise_seed=seed, hp_speed_hz=29.9,
-                  fault_width_mm=0.1778 if fault != "normal" else 0.0)
+                  fault_width_mm=0.1778 if fault != "normal" else 0.0, machine_bearings="[]")
     record.update({ch: rng.standard_normal(n) for ch in ("acc_DE", "acc_FE", "acc_BA")})
     return record
 
@@ -45,7 +45,7 @@ def measured(tmp_path_factory):
 def test_write_records_gives_the_layout_with_a_manifest(measured):
     root, records = measured
     manifest = json.loads((root / "manifest.json").read_text())
-    assert manifest["schema_version"] == 1 and manifest["config"] == {"source": "test importer"}
+    assert manifest["schema_version"] == 2 and manifest["config"] == {"source": "test importer"}
     assert manifest["counts"]["records"] == 8 and manifest["counts"]["runs"] == 4
     assert manifest["counts"]["shards"] == len(manifest["shards"]) > 1
     assert sum(s["rows"] for s in manifest["shards"]) == 8

@@ -8,24 +8,12 @@ import pandas as pd
 import pytest
 from scipy.special import gamma
 
+from diagnostics.envelope import envelope_order_features
 from diagnostics.features import (ABSOLUTE_TIME_FEATURES, TIME_FEATURES, EnvelopeOrderFeatures,
                                   TimeFeatures,
                                   make_pipeline, time_features, window_frame)
 from diagnostics.windows import load_windows
-from test_windows import simulated_row, write_records
-
-try:
-    from diagnostics.envelope import envelope_order_features
-except ImportError:  # the envelope module is written elsewhere; a minimal stand-in
-    from scipy.signal import hilbert
-
-    def envelope_order_features(x, fs, shaft_hz, orders):
-        env = np.abs(hilbert(x - x.mean())) ** 2
-        spectrum = np.abs(np.fft.rfft((env - env.mean()) * np.hanning(len(x))))
-        freqs = np.fft.rfftfreq(len(x), 1 / fs)
-        return np.array([spectrum[np.abs(freqs - o * shaft_hz) <= max(0.02 * o * shaft_hz,
-                                                                      fs / len(x))].max()
-                         for o in orders]) / np.median(spectrum[1:])
+from test_windows import one_bearing_machine, simulated_row, write_records
 
 FS = 25600.0
 BPFI, BPFO = 4.9154, 3.0846
@@ -117,9 +105,8 @@ def fault_window(rate_order, shaft_hz, n, rng, snr_amp=0.3):
 
 def frame_of(windows, shaft_hz):
     n = len(windows)
-    meta = pd.DataFrame({"fs": np.full(n, FS), "order_reference_hz": shaft_hz,
-                         "bpfi_order": BPFI, "bpfo_order": BPFO, "bsf_order": 2.0705,
-                         "ftf_order": 0.3856})
+    meta = pd.DataFrame({"fs": np.full(n, FS),
+                         "machine_bearings": [one_bearing_machine(s) for s in shaft_hz]})
     return window_frame(np.asarray(windows)[:, None, :], meta)
 
 
@@ -149,8 +136,8 @@ def test_envelope_orders_beyond_nyquist_read_the_floor():
 def test_envelope_rejects_plain_arrays_and_missing_columns():
     with pytest.raises(ValueError, match="expected a DataFrame"):
         EnvelopeOrderFeatures().fit(np.zeros((2, 1, 64)))
-    frame = frame_of(np.zeros((2, 64)), np.array([30.0, 30.0])).drop(columns=["bpfo_order"])
-    with pytest.raises(ValueError, match="missing column.*bpfo_order"):
+    frame = frame_of(np.zeros((2, 64)), np.array([30.0, 30.0])).drop(columns=["machine_bearings"])
+    with pytest.raises(ValueError, match="missing column.*machine_bearings"):
         EnvelopeOrderFeatures().fit(frame)
 
 

@@ -1,13 +1,23 @@
 """The envelope method's pieces and the channel mapping that lets methods carry
 across machines."""
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from datagen import simulate
 from diagnostics.evaluation import bpfi_found
+from diagnostics.features import EnvelopeOrderFeatures, window_frame
 from diagnostics.methods import (CLASSES, MethodError, WindowOptions, classify_lines,
                                  envelope_scores, fit_thresholds, make_method, window_scores)
+
+
+def bearing_row(shaft_hz, bpfi_hz, bpfo_hz, bsf_hz, ftf_hz=10.0):
+    """Record metadata of a machine with one bearing of these lines (Hz)."""
+    return {"machine_bearings": json.dumps([{
+        "position": "p", "bearing_model": "b", "shaft_hz": shaft_hz, "bpfi_hz": bpfi_hz,
+        "bpfo_hz": bpfo_hz, "bsf_hz": bsf_hz, "ftf_hz": ftf_hz}])}
 
 
 def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():
@@ -31,6 +41,43 @@ def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():
         assert both[f"line_db_{name}"] == max(s[f"line_db_{name}"] for s in alone.values())
 
 
+@pytest.fixture(scope="module")
+def healthy_and_intermediate():
+    """A healthy record (reporting support_right's lines, as a sweep's do) and an
+    inner-race fault on an intermediate bearing (speed
+    ratio 1.3, BPFI 37.46 Hz), 16384 samples of both support seats each."""
+    out = []
+    for fault, location in (("none", "support_right"), ("inner", "intermediate_right")):
+        result = simulate(overrides={"fault.type": fault, "fault.location": location,
+                                     "operating.speed_ratio": 1.3, "fault.width_mm": 0.4,
+                                     "simulation.duration_s": 0.7})
+        window = np.stack([result.channels[c][:16384] for c in ("acc_bR1_y", "acc_bL1_y")])
+        out.append((window, result.metadata))
+    return out
+
+
+def test_methods_read_the_machine_not_the_fault_columns(healthy_and_intermediate):
+    """The fault columns (bpfi_hz, order_reference_hz, *_order, bearing_model, ...)
+    describe the faulted bearing, so they give the fault away: swapping a healthy and a
+    faulty record's leaves every envelope score and feature as it was."""
+    (healthy, healthy_meta), (faulty, faulty_meta) = healthy_and_intermediate
+    assert healthy_meta["machine_bearings"] == faulty_meta["machine_bearings"]
+    assert healthy_meta["bpfi_hz"] != faulty_meta["bpfi_hz"]
+    for window, own, other in ((healthy, healthy_meta, faulty_meta),
+                               (faulty, faulty_meta, healthy_meta)):
+        assert window_scores(window, own) == window_scores(window, other)
+        frames = [window_frame(window[None], pd.DataFrame([meta])) for meta in (own, other)]
+        features = [EnvelopeOrderFeatures().fit_transform(frame) for frame in frames]
+        np.testing.assert_array_equal(*features)
+
+
+def test_an_intermediate_bearing_fault_is_located_on_it_untold(healthy_and_intermediate):
+    (_, _), (faulty, meta) = healthy_and_intermediate
+    scores = window_scores(faulty, meta)[0]
+    assert scores["located_at"] == "intermediate_right|intermediate_left"
+    assert abs(scores["estimated_fault_hz"] - meta["bpfi_hz"]) <= scores["bin_hz"]
+
+
 def test_the_line_standing_highest_above_its_threshold_decides():
     scores = pd.DataFrame({"line_db_inner": [20.0, 5.0, 5.0, 5.0, 16.0],
                            "line_db_outer": [5.0, 20.0, 5.0, 5.0, 19.0],
@@ -49,7 +96,7 @@ def _am_line(f_line_hz: float, fs: float = 25600.0, n: int = 16384) -> np.ndarra
 
 
 def test_a_narrow_tolerance_passes_over_a_line_a_few_bins_off_bpfi():
-    row = {"bpfi_hz": 250.0, "bpfo_hz": 160.0, "bsf_hz": 60.0, "order_reference_hz": 40.0}
+    row = bearing_row(40.0, 250.0, 160.0, 60.0)
     fs, n = 25600.0, 16384
     bin_hz = fs / n
     band = (5000.0, 7000.0)
@@ -64,11 +111,11 @@ def test_a_narrow_tolerance_passes_over_a_line_a_few_bins_off_bpfi():
 def test_the_fault_frequency_is_located_beyond_the_narrow_search_window():
     """The estimate of where the line near BPFI lies has room for slip whatever the
     decision's window, so its error is measured, not bounded by that window."""
-    row = {"bpfi_hz": 250.0, "bpfo_hz": 160.0, "bsf_hz": 60.0, "order_reference_hz": 40.0}
+    row = bearing_row(40.0, 250.0, 160.0, 60.0)
     fs, n = 25600.0, 16384
     bin_hz = fs / n
     scores = envelope_scores(_am_line(250.0 + 3 * bin_hz), fs, row, 1.0, (5000.0, 7000.0))
-    assert scores["fault_error_hz"] / bin_hz == pytest.approx(3.0, abs=0.2)
+    assert (scores["estimated_fault_hz"] - 250.0) / bin_hz == pytest.approx(3.0, abs=0.2)
     assert scores["line_db_bpfi"] > 15.0
     assert not bpfi_found(pd.DataFrame([scores]), 10.0)[0]      # not at BPFI: not found
 
@@ -85,7 +132,7 @@ def test_a_line_narrower_than_half_a_bin_still_has_a_bin_to_look_at():
     fs, n = 25600.0, 16384
     bin_hz = fs / n
     bpfo = (100 + 0.45) * bin_hz
-    row = {"bpfi_hz": bpfo / 0.4, "bpfo_hz": bpfo, "bsf_hz": 20.0, "order_reference_hz": 40.0}
+    row = bearing_row(40.0, bpfo / 0.4, bpfo, 20.0)
     scores = envelope_scores(_am_line(bpfo), fs, row, 0.6, (5000.0, 7000.0))
     assert scores["line_db_outer"] > 15.0
 

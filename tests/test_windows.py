@@ -6,6 +6,7 @@ other diagnostics tests import them.
 """
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from diagnostics.windows import (CLASSES, DatasetError, WindowDataset, WindowSpe
 
 FAULT_NAMES = {"none": "normal", "inner": "inner", "outer": "outer", "ball": "rolling_element"}
 STRING_COLUMNS = ("record_id", "run_id", "split", "fault_type", "fault_location", "bearing_model",
-                  "noise_kind")
+                  "machine_bearings", "noise_kind")
 INT_COLUMNS = ("n_samples", "noise_seed")
 FLOAT_COLUMNS = ("fs", "hp_speed_hz", "lp_speed_hz", "hp_speed_rpm", "lp_speed_rpm", "speed_ratio",
                  "order_reference_hz", "fault_width_mm", "fault_depth_mm", "fault_phase_deg",
@@ -33,16 +34,26 @@ FLOAT_COLUMNS = ("fs", "hp_speed_hz", "lp_speed_hz", "hp_speed_rpm", "lp_speed_r
 SIM_CHANNELS = ("acc_bR1_x", "acc_bR1_y", "acc_bL1_x", "acc_bL1_y", "acc_c_x", "acc_c_y")
 
 
+JIS6306_ORDERS = {"bpfi": 4.9154, "bpfo": 3.0846, "bsf": 2.0705, "ftf": 0.3856, "fvc": 3.0846}
+
+
+def one_bearing_machine(shaft_hz: float) -> str:
+    """machine_bearings of a machine with one JIS6306, its inner ring at shaft_hz."""
+    return json.dumps([{"position": "support_right", "bearing_model": "JIS6306",
+                        "shaft_hz": shaft_hz, **{f"{name}_hz": JIS6306_ORDERS[name] * shaft_hz
+                                                 for name in ("bpfi", "bpfo", "bsf", "ftf")}}])
+
+
 def synthetic_row(record_id: str, split: str, fault_type: str, channels: dict[str, np.ndarray],
                   fs: float = 25600.0, shaft_hz: float = 30.0, **fields) -> dict:
     """One record with every contract column; bearing orders of the JIS6306 at 0 contact angle."""
     n = len(next(iter(channels.values())))
-    orders = {"bpfi": 4.9154, "bpfo": 3.0846, "bsf": 2.0705, "ftf": 0.3856, "fvc": 3.0846}
+    orders = JIS6306_ORDERS
     row = {"record_id": record_id, "run_id": record_id.split("/")[0], "split": split,
            "fault_type": fault_type, "fault_location": "support_right", "bearing_model": "JIS6306",
            "fs": fs, "n_samples": n, "hp_speed_hz": shaft_hz, "lp_speed_hz": shaft_hz / 1.5,
            "hp_speed_rpm": 60 * shaft_hz, "lp_speed_rpm": 40 * shaft_hz, "speed_ratio": 1.5,
-           "order_reference_hz": shaft_hz,
+           "order_reference_hz": shaft_hz, "machine_bearings": one_bearing_machine(shaft_hz),
            "fault_width_mm": 0.0 if fault_type == "normal" else 0.3,
            "fault_depth_mm": 0.0 if fault_type == "normal" else 2.5, "fault_phase_deg": 0.0,
            "snr_db": math.inf, "noise_kind": "none", "noise_seed": 0}
