@@ -409,7 +409,12 @@ class DatasetInfo:
         channels (they come as float32 numpy arrays)."""
         columns = list(METADATA_NAMES) if columns is None else columns
         self._check_columns(columns)
-        table = self.arrow().to_table(columns=columns, filter=_filter_expression(filters, split))
+        try:
+            table = self.arrow().to_table(columns=columns,
+                                          filter=_filter_expression(filters, split))
+        except (pa.ArrowException, OSError) as exc:
+            raise DatasetError(f"{self.root}: cannot read the records ({first_line(exc)}); "
+                               "run datagen verify") from None
         return table.to_pandas()
 
     def runs(self) -> pd.DataFrame:
@@ -473,6 +478,10 @@ def verify(root: str | Path) -> list[str]:
         problems += found
         if not found:
             readable.append(data.root / shard["path"])
+    listed = {Path(shard["path"]) for shard in data.manifest["shards"]}
+    problems += [f"{path.relative_to(data.root)}: not in {MANIFEST} (no reader reads it)"
+                 for path in sorted((data.root / RECORDS_DIR).glob("*.parquet"))
+                 if path.relative_to(data.root) not in listed]
     if readable and not problems:
         meta = ds.dataset([str(p) for p in readable], format="parquet").to_table(
             columns=["record_id", "run_id", "split"]).to_pandas()

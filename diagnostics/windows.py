@@ -29,7 +29,8 @@ from scipy.signal import resample_poly
 import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
-from datagen.dataset import CHANNEL_PREFIX, FAULT_TYPE_NAMES, DatasetError, first_line
+from datagen.dataset import (CHANNEL_PREFIX, FAULT_TYPE_NAMES, MANIFEST, DatasetError, first_line,
+                             open_dataset)
 from datagen.spectra import bandpass
 
 CLASSES = tuple(FAULT_TYPE_NAMES.values())   # normal, inner, outer, rolling_element
@@ -202,8 +203,17 @@ def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec,
 
 
 def shard_paths(root: str | Path) -> list[Path]:
-    """The record shards ``<root>/records/*.parquet``, sorted by name."""
-    folder = Path(root) / "records"
+    """The record shards of a dataset: those its manifest.json lists, each of which
+    must exist, or without a manifest (shards written by another tool) every
+    ``<root>/records/*.parquet``, sorted by name."""
+    root = Path(root)
+    if (root / MANIFEST).is_file():
+        paths = open_dataset(root).shard_paths
+        for path in paths:
+            if not path.is_file():
+                raise DatasetError(f"{path}: listed in {MANIFEST} but missing")
+        return paths
+    folder = root / "records"
     if not folder.is_dir():
         raise DatasetError(f"{root}: not a dataset (no records/ folder)")
     paths = sorted(folder.glob("*.parquet"))
@@ -453,7 +463,9 @@ def window_blocks(root: str | Path, split: str | Sequence[str] | None,
     if rows:
         yield np.concatenate(blocks), np.concatenate(labels), pd.DataFrame(rows)
     elif not yielded:
-        raise DatasetError(f"{root}: no record of the split is at least {length} samples long")
+        rate = "" if target_fs is None and samples_per_rev is None else " once resampled"
+        raise DatasetError(f"{root}: no record of split {split!r} holds a window of "
+                           f"{spec.length} samples{rate} (--length)")
 
 
 def load_windows(root: str | Path, split: str | Sequence[str] | None,

@@ -142,15 +142,20 @@ def test_verify_names_a_corrupt_truncated_or_missing_shard(measured, tmp_path, c
     raw[len(raw) // 2] ^= 0xFF
     shards[0].write_bytes(bytes(raw))
     shards[1].write_bytes(shards[1].read_bytes()[:100])
-    shards[2].unlink()
+    shards[2].rename(shards[2].with_name("part-00099.parquet"))
     problems = verify(root)
-    assert len(problems) == 3
+    assert len(problems) == 4
     assert problems[0].startswith("records/part-00000.parquet: sha256 mismatch")
     assert problems[1].startswith("records/part-00001.parquet: sha256 mismatch")
     assert problems[2] == "records/part-00002.parquet: missing"
+    assert problems[3].startswith("records/part-00099.parquet: not in manifest.json")
     assert cli.main(["verify", str(root)]) == 1
     err = capsys.readouterr().err.strip()
-    assert "\n" not in err and "part-00000.parquet" in err and "2 more" in err
+    assert "\n" not in err and "part-00000.parquet" in err and "3 more" in err
+    # info reads the records: a damaged shard is one line, not a traceback
+    assert cli.main(["info", str(root)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "cannot read the records" in err
 
 
 def test_open_dataset_errors_are_one_line(tmp_path):

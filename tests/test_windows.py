@@ -183,7 +183,7 @@ def test_blocks_of_whole_records_add_up_to_load_windows(tmp_path):
     np.testing.assert_array_equal(np.concatenate([b[0] for b in blocks]), X)
     np.testing.assert_array_equal(np.concatenate([b[1] for b in blocks]), y)
     pd.testing.assert_frame_equal(pd.concat([b[2] for b in blocks], ignore_index=True), meta)
-    with pytest.raises(DatasetError, match="at least 1000 samples"):
+    with pytest.raises(DatasetError, match="holds a window of 1000 samples"):
         next(window_blocks(root, "train", length=1000))
 
 
@@ -323,7 +323,7 @@ def test_labels_and_bad_datasets(tmp_path):
     with pytest.raises(DatasetError, match="part-00000.parquet: cannot read"):
         load_windows(bad, "test")
     short = write_records(tmp_path / "short", ramp_rows(2, 100))
-    with pytest.raises(DatasetError, match="at least 2048 samples"):
+    with pytest.raises(DatasetError, match="holds a window of 2048 samples"):
         load_windows(short, "train")
     with pytest.raises(DatasetError, match="no records in split val"):
         load_windows(short, "val")
