@@ -29,12 +29,33 @@ from .windows import NORMALIZATIONS, SPLITS
 
 
 def _check_rundir(rundir: Path, overwrite: bool) -> None:
+    """Refuse a run folder that training may not replace (it replaces it only once
+    the new run is saved, :func:`_save_run`)."""
+    if rundir.exists() and not rundir.is_dir():
+        raise MethodError(f"{rundir}: a file, not a run folder")
     if rundir.exists() and any(rundir.iterdir()):
         if not overwrite:
             raise MethodError(f"{rundir}: not empty; pass --overwrite to replace it")
         if not (rundir / METHOD_FILE).is_file():
             raise MethodError(f"{rundir}: not empty and not a run folder; not overwriting it")
-        shutil.rmtree(rundir)
+
+
+def _save_run(method, rundir: Path, trained_on: dict) -> None:
+    """Save the trained method beside rundir, then swap it in: a run that fails or is
+    killed before this point leaves the old run folder as it was."""
+    staged = rundir.with_name(f".{rundir.name}.new")
+    retired = rundir.with_name(f".{rundir.name}.old")
+    for leftover in (staged, retired):
+        shutil.rmtree(leftover, ignore_errors=True)
+    try:
+        method.save(staged, trained_on)
+    except BaseException:
+        shutil.rmtree(staged, ignore_errors=True)
+        raise
+    if rundir.exists():
+        rundir.rename(retired)
+    staged.rename(rundir)
+    shutil.rmtree(retired, ignore_errors=True)
 
 
 def cmd_train(args: argparse.Namespace) -> None:
@@ -53,8 +74,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
         target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
         highpass_hz=args.highpass_hz)
+    options.require_channels(args.dataset)
     method = make_method(args.method, options, params)
-    # Only once the arguments are known good: --overwrite removes the old run here.
     _check_rundir(rundir, args.overwrite)
     start = time.perf_counter()
     summary = method.fit(args.dataset)
@@ -62,7 +83,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     trained_on = {"dataset": str(Path(args.dataset).resolve()),
                   "dataset_name": manifest.get("config", {}).get("name"),
                   "train_seconds": round(seconds, 2), **summary}
-    method.save(rundir, trained_on)
+    _save_run(method, rundir, trained_on)
     print(f"{args.method}: trained in {seconds:.1f} s; " + json.dumps(summary))
     print(f"run folder: {rundir}")
 

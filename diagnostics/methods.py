@@ -97,10 +97,14 @@ class WindowOptions:
             channels = [c for c in wanted if c in available] if partial else []
             channels = channels or preferred
         else:
-            missing = [c for c in wanted if c not in available]
-            raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
+            _check_channels(root, wanted, available)
         return WindowOptions(list(channels), self.length, self.overlap, self.normalization,
                              self.target_fs, self.samples_per_rev, self.highpass_hz)
+
+    def require_channels(self, root: str | Path) -> None:
+        """For training: every channel asked for is in the dataset (the mapping of
+        :meth:`for_dataset` is for applying a trained method to another machine)."""
+        _check_channels(root, self.channels or [], channel_names(root))
 
     def _spec(self) -> tuple:
         return (self.channels, self.length, self.overlap, self.normalization, self.target_fs,
@@ -114,6 +118,12 @@ class WindowOptions:
                ) -> Iterator[tuple[np.ndarray, np.ndarray, pd.DataFrame]]:
         """The same windows, block by block (windows.window_blocks)."""
         return window_blocks(root, split, *self._spec())
+
+
+def _check_channels(root: str | Path, wanted: list[str], available: list[str]) -> None:
+    missing = [c for c in wanted if c not in available]
+    if missing:
+        raise MethodError(f"{root}: no channel {missing[0]!r}; it has " + ", ".join(available))
 
 
 def _workers() -> int:

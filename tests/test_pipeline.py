@@ -126,6 +126,8 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"],
      "only for the cnn"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], "length = 0"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", "nochan"],
+     "no channel 'nochan'"),
 ])
 def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
@@ -235,6 +237,31 @@ def test_bad_parameters_leave_the_run_to_be_overwritten_in_place(trained, quick,
                  "--config", str(config), "--overwrite"]) == 1
     assert needle in capsys.readouterr().err
     assert sorted(p.name for p in rundir.iterdir()) == before
+
+
+def test_a_retraining_replaces_the_run_only_once_it_is_saved(trained, quick, tmp_path, capsys):
+    rundir = tmp_path / "features-linear"
+    shutil.copytree(trained / "features-linear", rundir)
+    before = {p.relative_to(rundir): p.read_bytes() for p in rundir.rglob("*") if p.is_file()}
+    train = ["train", str(quick), "--method", "features-linear", "--out", str(rundir),
+             "--overwrite"]
+    assert main([*train, "--target-fs", "10"]) == 1             # fails while fitting
+    assert "holds a window of 2048 samples once resampled" in capsys.readouterr().err
+    assert {p.relative_to(rundir): p.read_bytes()
+            for p in rundir.rglob("*") if p.is_file()} == before
+    assert main(train) == 0
+    assert not (rundir / "eval").exists() and (rundir / "method.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["features-linear"]
+
+
+def test_a_shard_missing_from_a_dataset_is_an_error_not_fewer_records(quick, tmp_path, capsys):
+    root = tmp_path / "ds"
+    shutil.copytree(quick, root)
+    sorted((root / "records").glob("*.parquet"))[-1].unlink()
+    assert main(["train", str(root), "--method", "features-linear", "--out",
+                 str(tmp_path / "run")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "listed in manifest.json but missing" in err
 
 
 def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):
