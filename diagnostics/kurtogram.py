@@ -23,7 +23,9 @@ import math
 import numpy as np
 from scipy import fft as sfft, signal
 
-MIN_BAND_SAMPLES = 128  # default depth: the narrowest band keeps this many samples
+# Default depth: the narrowest band keeps this many samples of the record; its
+# kurtosis uses them less _MARGIN at each end (80).
+MIN_BAND_SAMPLES = 128
 _TAPS_HALF = 48  # FIR length of the half-band pair (ripple vs. time spread)
 _TAPS_THIRD = 72  # FIR length of the three-band bank
 # Samples at each end of a band left out of its kurtosis: the cascade of FIR filters
