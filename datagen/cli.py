@@ -17,6 +17,7 @@ from .config import ConfigError, default_config_path, load_config, parse_assignm
 from .dataset import (DatasetError, encode_shard, first_line, records_table, simulated_record,
                       write_atomic)
 from .equilibrium import EquilibriumError
+from .model import CHANNELS
 from .simulate import SimulationDiverged, simulate
 
 
@@ -32,9 +33,26 @@ def _print_frequencies(meta: dict) -> None:
         print(f"  {name.upper():5s} {meta[name + '_hz']:9.3f} Hz  {meta[name + '_order']:8.4f} x")
 
 
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """The output paths and the plotted channel, before a simulation is spent on them."""
+    if Path(args.out).is_dir():
+        raise ConfigError(f"--out {args.out}: a folder; give the record's file name "
+                          "(e.g. run.parquet)")
+    if args.plot:
+        if Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
+            raise ConfigError(f"--plot {args.plot}: expected a file ending in "
+                              + ", ".join(PLOT_SUFFIXES))
+        if args.channel not in CHANNELS:
+            raise ConfigError(f"--channel {args.channel!r}: expected one of " + ", ".join(CHANNELS))
+
+
 def cmd_simulate(args: argparse.Namespace) -> None:
     config = args.config or default_config_path()
     cfg = load_config(config, _overrides(args.set))
+    _check_outputs(args)
     result = simulate(cfg)
     meta = result.metadata
     _print_frequencies(meta)
@@ -48,9 +66,6 @@ def cmd_simulate(args: argparse.Namespace) -> None:
           f"{len(result.channels)} channels)")
     if args.plot:
         from .plot import plot_channel
-        if args.channel not in result.channels:
-            raise ConfigError(f"--channel {args.channel!r}: expected one of "
-                              + ", ".join(result.channels))
         plot_channel(result.channels[args.channel], meta["fs"], meta, args.plot,
                      channel=args.channel)
         print(f"wrote {args.plot}")
@@ -65,8 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                      help="override one key (repeatable)")
     sim.add_argument("--out", required=True, help="output Parquet file (one record)")
-    sim.add_argument("--plot", help="PNG: waveform, spectrum and envelope spectrum")
-    sim.add_argument("--channel", default="acc_bR1_y", help="channel to plot")
+    sim.add_argument("--plot", help="PNG (or PDF, SVG): waveform, spectrum and envelope spectrum")
+    sim.add_argument("--channel", default="acc_bR1_y",
+                     help="channel to plot (default acc_bR1_y)")
     sim.set_defaults(func=cmd_simulate)
     cli_dataset.add_commands(sub)
     cli_import.add_commands(sub)

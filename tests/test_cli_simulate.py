@@ -45,13 +45,23 @@ def test_simulate_writes_one_record_and_a_plot(tmp_path, capsys):
     (["--set", "fault.type=outer", "--set", "fault.width_mm=1.6", "--set", "fault.depth_mm=0.005"],
      "an outer-race defect that releases no contact"),
     (["--set", "fault.type=ball", "--set", "fault.depth_mm=0"], "(its depth is 0)"),
+    # Outputs are checked before the simulation is run.
+    (["--plot", "PLOT.xyz"], "expected a file ending in .png"),
+    (["--plot", "PLOT.png", "--channel", "acc_nope"], "--channel 'acc_nope'"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
     out = tmp_path / "never.parquet"
+    args = [a.replace("PLOT", str(tmp_path / "plot")) for a in args]
     assert main(["simulate", "--out", str(out), *args]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0]
-    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_that_is_a_folder_is_refused_before_simulating(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path)]) == 2
+    assert "a folder" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_bad_input_from_the_shell_has_no_traceback(tmp_path):
