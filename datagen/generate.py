@@ -215,7 +215,9 @@ def _journal_append(root: Path, entry: dict) -> None:
 
 def _start(root: Path, header: dict, done: dict[int, dict]) -> None:
     """(Re)write the journal with its header and the intact shards."""
-    lines = [json.dumps(header, sort_keys=True)] + [
+    # The header keeps the config in its file order: a resume without the config
+    # rebuilds runs.parquet from it, columns in the same order.
+    lines = [json.dumps(header)] + [
         json.dumps(done[i], sort_keys=True) for i in sorted(done)]
     write_atomic(root / JOURNAL, ("\n".join(lines) + "\n").encode())
 

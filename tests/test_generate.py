@@ -58,9 +58,10 @@ seed = 3
 [base]
 simulation.duration_s = 1.0
 simulation.settle_s = 0.02
-[sweep]
-grid = { "operating.hp_speed_hz" = [20.0, 22.0, 24.0, 26.0, 28.0, 30.0, 32.0, 34.0,
-                                    36.0, 38.0, 40.0, 42.0, 44.0, 46.0, 48.0, 50.0] }
+[sweep.grid]
+"operating.hp_speed_hz" = [20.0, 22.0, 24.0, 26.0, 28.0, 30.0, 32.0, 34.0,
+                           36.0, 38.0, 40.0, 42.0, 44.0, 46.0, 48.0, 50.0]
+"fault.width_mm" = [0.3]     # not in name order: runs.parquet keeps the file's order
 [noise]
 kinds = ["white"]
 snr_db = [0.0]
