@@ -21,6 +21,7 @@ import itertools
 import json
 import multiprocessing
 import os
+import socket
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
@@ -138,8 +139,15 @@ def _local_results(fn: Callable, jobs: list, workers: int) -> Iterator:
 def connect_scheduler(address: str, timeout_s: float):
     """A dask.distributed Client on ``address``, or SchedulerError in one line."""
     from distributed import Client
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
 
     try:
+        protocol, location = parse_address(address)
+        if protocol == "tcp":
+            # A plain connection first: a Client that fails half-built complains again
+            # when it is collected.
+            socket.create_connection(parse_host_port(location), timeout=timeout_s).close()
         return Client(address, timeout=timeout_s, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         raise SchedulerError(f"cannot reach the Dask scheduler at {address!r} within "

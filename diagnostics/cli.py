@@ -61,6 +61,8 @@ def _save_run(method, rundir: Path, trained_on: dict) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     manifest = open_dataset(args.dataset).manifest
     rundir = Path(args.out)
+    if not 0 <= args.seed < 2 ** 32:
+        raise MethodError(f"--seed {args.seed}: expected an integer from 0 to 2**32 - 1")
     params = read_toml(args.config) if args.config else {}
     params.setdefault("seed", args.seed)
     if args.epochs is not None:

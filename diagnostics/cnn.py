@@ -425,8 +425,12 @@ def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[WDCNN, 
         raise CheckpointError(f"{paths[0]}: {exc}") from None
     try:
         state = torch.load(paths[1], map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many kinds for a corrupt file
+        raise CheckpointError(f"{paths[1]}: not a readable weights file "
+                              f"({type(exc).__name__})") from None
+    try:
         model.load_state_dict(state)
-    except Exception as exc:  # torch raises many kinds for a corrupt or mismatched file
+    except Exception as exc:  # a state dict of another shape or kind
         raise CheckpointError(f"{paths[1]}: cannot load the weights ({first_line(exc)})") \
             from None
     return model.to(select_device(device)).eval(), info

@@ -592,8 +592,11 @@ def load_method(rundir: str | Path) -> Method:
         raise MethodError(f"{rundir}: no {METHOD_FILE}; not a trained run folder")
     try:
         info = json.loads(path.read_text())
+        missing = [key for key in ("method", "options", "params") if key not in info]
+        if missing:
+            raise MethodError(f"{path}: no " + ", ".join(missing))
         method = make_method(info["method"], WindowOptions(**info["options"]), info["params"])
-    except (json.JSONDecodeError, KeyError, TypeError) as err:
+    except (json.JSONDecodeError, TypeError) as err:
         raise MethodError(f"{path}: unreadable ({err})") from None
     method.load_files(rundir)
     return method

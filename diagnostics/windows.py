@@ -33,6 +33,8 @@ from datagen.dataset import (CHANNEL_PREFIX, FAULT_TYPE_NAMES, MANIFEST, Dataset
                              open_dataset)
 from datagen.spectra import bandpass
 
+# The most a record is upsampled (--target-fs; CWRU's 12 kHz to 25.6 kHz is 2.1 times).
+MAX_UPSAMPLING = 4
 CLASSES = tuple(FAULT_TYPE_NAMES.values())   # normal, inner, outer, rolling_element
 SPLITS = ("train", "val", "test")
 NORMALIZATIONS = ("none", "window", "record")
@@ -188,6 +190,9 @@ def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec,
                             spec.samples_per_rev)
     elif spec.target_fs is not None:
         out_fs = float(spec.target_fs)
+    if out_fs > MAX_UPSAMPLING * fs:
+        raise DatasetError(f"a rate of {out_fs:g} Hz is more than {MAX_UPSAMPLING} times a "
+                           f"record's fs ({fs:g} Hz): upsampling adds nothing but memory")
     if out_fs != fs:
         x = resample(x, fs, out_fs)
     if spec.normalization == "record":

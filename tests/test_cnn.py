@@ -113,7 +113,7 @@ def test_bad_checkpoints(tmp_path):
         save_checkpoint(tmp_path / "c", model, {"classes": ["normal", "inner"], "fs": object()})
     save_checkpoint(tmp_path / "c", model, {"classes": ["normal", "inner"]})
     (tmp_path / "c" / "model.pt").write_bytes(b"garbage")
-    with pytest.raises(CheckpointError, match="cannot load the weights"):
+    with pytest.raises(CheckpointError, match=r"model.pt: not a readable weights file \(\w+\)$"):
         load_checkpoint(tmp_path / "c")
     save_checkpoint(tmp_path / "c", model, {"classes": ["normal", "inner"]})
     info = json.loads((tmp_path / "c" / "model.json").read_text())

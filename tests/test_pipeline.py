@@ -128,6 +128,10 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], "length = 0"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", "nochan"],
      "no channel 'nochan'"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--seed", "-1"],
+     "--seed -1"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--target-fs", "1e9"],
+     "more than 4 times a record's fs"),
 ])
 def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
@@ -146,6 +150,8 @@ def _drop_thresholds(rundir: Path) -> None:
     ("features-rf", lambda d: (d / "pipeline.joblib").write_bytes(b"not a pickle"),
      "evaluate", "pipeline.joblib: unreadable"),
     ("envelope", _drop_thresholds, "evaluate", "no fitted thresholds_db"),
+    ("envelope", lambda d: (d / "method.json").write_text('{"method": "svm"}'), "evaluate",
+     "method.json: no options, params"),
     ("envelope", lambda d: (d / "eval" / "metrics.json").write_text("{"), "report",
      "metrics.json: unreadable"),
     ("envelope", lambda d: (d / "eval" / "metrics.json").write_text('{"method": "envelope"}'),
