@@ -437,6 +437,9 @@ def open_dataset(root: str | Path) -> DatasetInfo:
     """Open a dataset directory (reads and checks manifest.json)."""
     root = Path(root)
     path = root / MANIFEST
+    if not root.is_dir():
+        raise DatasetError(f"{root}: no such folder" if not root.exists()
+                           else f"{root}: a file, not a dataset folder")
     if not path.is_file():
         hint = (" (a generation in progress or interrupted: run datagen generate --resume)"
                 if (root / JOURNAL).is_file() else "")

@@ -159,6 +159,8 @@ def test_verify_names_a_corrupt_truncated_or_missing_shard(measured, tmp_path, c
 
 
 def test_open_dataset_errors_are_one_line(tmp_path):
+    with pytest.raises(DatasetError, match="nothing: no such folder"):
+        open_dataset(tmp_path / "nothing")
     with pytest.raises(DatasetError, match="no manifest.json"):
         open_dataset(tmp_path)
     (tmp_path / "manifest.json").write_text("{not json")

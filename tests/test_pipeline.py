@@ -118,7 +118,7 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], "no manifest.json"),
+    (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], "no such folder"),
     (["evaluate", "/nonexistent/run", "DATASET"], "not a trained run folder"),
     (["report", "/nonexistent/run", "--out", "OUT/r.html"], "no metrics.json"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--target-fs", "12000",
