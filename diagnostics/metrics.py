@@ -19,6 +19,8 @@ from .windows import CLASSES
 
 FACTORS = {"snr": "snr_db", "speed": "hp_speed_hz", "severity": "fault_width_mm",
            "location": "fault_location"}
+HEALTHY_GROUP = "healthy"      # the location group of normal records
+MISSING_GROUP = "n/a"          # the group of rows whose factor is NaN
 RECORD_METHODS = ("vote", "mean")
 POSITIVE_CLASS = "inner"
 
@@ -115,8 +117,14 @@ def _groups(meta: pd.DataFrame, factor: str, bins: int | Sequence[float] | None
         groups = speed_bins(meta[column].to_numpy(), bins)
         return groups, list(dict.fromkeys(sorted(groups, key=speed_group_hz)))
     values = meta[column].reset_index(drop=True)
+    if factor == "location" and "fault_type" in meta:
+        # A healthy record names a bearing only so that it has one; it is no location.
+        healthy = (meta["fault_type"] == "normal").to_numpy()
+        values = values.astype(object).where(~healthy, HEALTHY_GROUP)
     if pd.api.types.is_float_dtype(values):
         values = values.round(6)
+    if values.isna().any():
+        values = values.astype(object).where(values.notna(), MISSING_GROUP)
     return values, sorted(values.unique(), key=lambda v: (isinstance(v, str), v))
 
 
@@ -135,9 +143,10 @@ def breakdown(y_true, y_pred, scores, meta: pd.DataFrame, by: str,
               classes: Sequence[str] = CLASSES, bins: int | Sequence[float] | None = None
               ) -> pd.DataFrame:
     """One row per value of a factor: ``snr`` (snr_db), ``speed`` (hp_speed_hz, grouped
-    by :func:`speed_bins`), ``severity`` (fault_width_mm), ``location`` (fault_location) or any
-    meta column. Columns: group, n, accuracy, macro_f1, recall_<class>,
-    auc_inner_vs_rest."""
+    by :func:`speed_bins`), ``severity`` (fault_width_mm), ``location`` (fault_location;
+    normal records in their own ``healthy`` group) or any meta column; rows whose
+    factor is NaN form an ``n/a`` group. Columns: group, n, accuracy, macro_f1,
+    recall_<class>, auc_inner_vs_rest."""
     y_true, y_pred, scores = _check(y_true, y_pred, scores, classes)
     if len(meta) != len(y_true):
         raise ValueError(f"meta has {len(meta)} rows for {len(y_true)} labels")

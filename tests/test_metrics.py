@@ -69,6 +69,19 @@ def test_breakdown_by_snr_and_location():
         breakdown(Y_TRUE, Y_PRED, SCORES, META, "load_hp")
 
 
+def test_healthy_records_are_no_location_and_a_missing_factor_is_its_own_group():
+    meta = META.assign(fault_type=[["normal", "inner", "outer", "rolling_element"][k]
+                                   for k in Y_TRUE],
+                       fault_depth_mm=[0.0, 0.0, 1.0, 1.0, 1.0, np.nan, np.nan, np.nan])
+    by_location = breakdown(Y_TRUE, Y_PRED, SCORES, meta, "location").set_index("group")
+    # the two normal windows (0 right of 2) leave support_right: outer 1/1, rolling 1/2
+    assert by_location["n"].to_dict() == {"healthy": 2, "support_left": 3, "support_right": 3}
+    assert by_location.loc["support_right", "accuracy"] == pytest.approx(2 / 3)
+    assert by_location.loc["healthy", "accuracy"] == pytest.approx(1 / 2)
+    by_depth = breakdown(Y_TRUE, Y_PRED, SCORES, meta, "fault_depth_mm").set_index("group")
+    assert by_depth["n"].to_dict() == {0.0: 2, 1.0: 3, "n/a": 3}
+
+
 def test_speed_bins():
     speeds = np.array([20.0, 25.0, 30.0, 40.0])
     assert speed_bins(speeds, 2).tolist() == ["[20, 30) Hz"] * 2 + ["[30, 40] Hz"] * 2
