@@ -92,6 +92,10 @@ and the envelope trained on it, and the runs above evaluated on its 60 Hz test r
     .venv/bin/diagnostics evaluate data/bench/runs/cnn data/default_all_speeds \\
        --out data/bench/runs/cnn/eval-all-speeds-test
 
+Only the 60 Hz rows of that last evaluation compare: the other speeds' runs are split
+anew in the sweep without its holdout, so some of its test runs were in the default
+dataset's train and val splits.
+
 configs/bench/cnn.toml trains on one thread without a progress bar;
 configs/bench/ratios.toml keeps only the six ratio statistics (the baselines without
 those that grow with the signal's level).
@@ -110,7 +114,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from datagen.dataset import JOURNAL, MANIFEST, RUNS, read_records, verify
+from datagen.dataset import JOURNAL, MANIFEST, RUNS, DatasetError, read_records, verify
 from datagen.generate import generate
 from datagen.simulate import simulate
 from diagnostics import cli
@@ -181,7 +185,10 @@ def ensure_dataset(config: str, root: Path, regenerate: bool) -> None:
     was interrupted, generated when absent (or with regenerate)."""
     if (root / MANIFEST).is_file() and not regenerate:
         start = time.perf_counter()
-        problems = verify(root)
+        try:
+            problems = verify(root)
+        except DatasetError as err:       # e.g. an older schema
+            problems = [str(err)]
         if problems:
             sys.exit(f"bench: {root} does not verify ({problems[0]}); pass --regenerate")
         print(f"dataset {root}: verified in {time.perf_counter() - start:.0f} s")
