@@ -612,6 +612,9 @@ def main(argv: list[str] | None = None) -> int:
         speeds[method] = compute_speed(method, test_view, out, args.eval_split)
     print(f"\nevaluated on {test_view} ({args.eval_split} split); trained on: "
           + ", ".join(f"{m} {trained[m]['dataset']}" for m in args.methods))
+    if args.eval_split == "val":
+        print("note: the val split chose the envelope's thresholds and the CNN's best epoch; "
+              "its figures compare options of one method, not methods")
     if not holds_out_speeds(dataset):
         print(f"note: {dataset} holds no speed out of training; its 'held-out speeds' are the "
               f"speeds above {HELD_OUT_SPEED_HZ:g} Hz, trained on like the others")
