@@ -22,7 +22,7 @@ from datagen.cli import run
 from datagen.config import read_toml
 from datagen.dataset import DatasetError, open_dataset
 
-from .evaluation import record_predictions, run_evaluation
+from .evaluation import EVALUATION_FILE, record_predictions, run_evaluation
 from .methods import METHODS, METHOD_FILE, MethodError, WindowOptions, load_method, make_method
 from .report import write_report
 from .windows import NORMALIZATIONS, SPLITS
@@ -117,10 +117,28 @@ def _print_headline(report: dict) -> None:
               + ("n/a" if error is None else f"{error:.2f} bins"))
 
 
+def _check_evaluation_dir(out: Path, dataset: str, chosen: bool) -> None:
+    """An evaluation folder that may be written: not a file, and when it is the
+    default one (named after the dataset's folder), not another dataset's."""
+    if out.exists() and not out.is_dir():
+        raise MethodError(f"{out}: a file, not a folder for the evaluation")
+    previous = out / EVALUATION_FILE
+    if chosen or not previous.is_file():
+        return
+    try:
+        evaluated = json.loads(previous.read_text()).get("dataset")
+    except (OSError, ValueError, AttributeError):
+        evaluated = None
+    if evaluated != str(Path(dataset).resolve()):
+        raise MethodError(f"{out}: holds the evaluation of another dataset ({evaluated}); "
+                          "pass --out to choose the folder")
+
+
 def cmd_evaluate(args: argparse.Namespace) -> None:
     method = load_method(args.rundir)
     name = Path(args.dataset).resolve().name
     out = Path(args.out) if args.out else Path(args.rundir) / f"eval-{name}-{args.split}"
+    _check_evaluation_dir(out, args.dataset, chosen=bool(args.out))
     report = run_evaluation(method, Path(args.rundir), Path(args.dataset), args.split, out)
     _print_headline(report)
     print(f"metrics: {out / 'metrics.json'}, {out / 'metrics.csv'}; "
@@ -172,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     train = sub.add_parser("train", help="fit a method on a dataset's train/val splits")
-    train.add_argument("dataset")
+    train.add_argument("dataset", help="dataset folder (datagen generate or import)")
     train.add_argument("--method", required=True, choices=METHODS)
     train.add_argument("--out", required=True, help="run folder")
     train.add_argument("--channels", help="comma-separated channel columns (default: the "
@@ -181,7 +199,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--length", type=int, help="window length in samples (default 2048; "
                                                   "envelope: the longest power of two every "
                                                   "record holds, up to 16384)")
-    train.add_argument("--overlap", type=int, default=0, help="window overlap in samples")
+    train.add_argument("--overlap", type=int, default=0,
+                       help="window overlap in samples (default 0)")
     train.add_argument("--normalization", choices=NORMALIZATIONS,
                        help="default: window for cnn, none otherwise")
     train.add_argument("--target-fs", type=float, help="resample records to this rate (Hz)")
@@ -193,21 +212,23 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--epochs", type=int, help="cnn: at most this many epochs")
     train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
                                         "of diagnostics.cnn.TrainConfig)")
-    train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--overwrite", action="store_true")
+    train.add_argument("--seed", type=int, default=0, help="seed of every random choice "
+                       "(default 0)")
+    train.add_argument("--overwrite", action="store_true",
+                       help="replace an earlier run in --out, once the new one is saved")
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="metrics of a trained method on a split")
-    evaluate.add_argument("rundir")
-    evaluate.add_argument("dataset")
-    evaluate.add_argument("--split", default="test", choices=SPLITS)
+    evaluate.add_argument("rundir", help="run folder (diagnostics train)")
+    evaluate.add_argument("dataset", help="dataset folder")
+    evaluate.add_argument("--split", default="test", choices=SPLITS, help="default test")
     evaluate.add_argument("--out", help="output folder (default RUNDIR/eval-<dataset>-<split>)")
     evaluate.set_defaults(func=cmd_evaluate)
 
     predict = sub.add_parser("predict", help="per-record predictions with scores")
-    predict.add_argument("rundir")
-    predict.add_argument("dataset")
-    predict.add_argument("--split", default="test", choices=SPLITS)
+    predict.add_argument("rundir", help="run folder (diagnostics train)")
+    predict.add_argument("dataset", help="dataset folder")
+    predict.add_argument("--split", default="test", choices=SPLITS, help="default test")
     predict.add_argument("--out", help="CSV file (default RUNDIR/predictions.csv)")
     predict.set_defaults(func=cmd_predict)
 
@@ -220,7 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "method, write the report")
     demo.add_argument("--config", help="sweep TOML (default: the packaged quick sweep)")
     demo.add_argument("--out", default="data/demo", help="output folder (default data/demo)")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=0, help="default 0")
     demo.set_defaults(func=cmd_demo)
     return parser
 

@@ -270,6 +270,21 @@ def test_a_shard_missing_from_a_dataset_is_an_error_not_fewer_records(quick, tmp
     assert "\n" not in err and "listed in manifest.json but missing" in err
 
 
+def test_evaluate_keeps_another_datasets_evaluation_of_the_same_folder_name(trained, quick,
+                                                                           tmp_path, capsys):
+    rundir = tmp_path / "run"
+    shutil.copytree(trained / "features-linear", rundir)
+    other = tmp_path / "elsewhere" / quick.name
+    shutil.copytree(quick, other)
+    assert main(["evaluate", str(rundir), str(quick)]) == 0
+    written = rundir / f"eval-{quick.name}-test" / "metrics.json"
+    before = written.read_bytes()
+    assert main(["evaluate", str(rundir), str(other)]) == 1
+    assert "holds the evaluation of another dataset" in capsys.readouterr().err
+    assert written.read_bytes() == before
+    assert main(["evaluate", str(rundir), str(quick)]) == 0      # the same dataset again
+
+
 def test_train_refuses_a_non_empty_folder(quick, tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("mine")
     assert main(["train", str(quick), "--method", "features-linear", "--out", str(tmp_path)]) == 1
