@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from .dataset import DatasetError, describe, is_empty_dir, verify
+from .dataset import SPLITS, DatasetError, describe, is_empty_dir, verify
 from .generate import generate
 
 
@@ -43,8 +43,16 @@ def _generate(args: argparse.Namespace) -> None:
                         progress=not args.no_progress, connect_timeout_s=args.connect_timeout)
     counts = manifest["counts"]
     size = sum(s["bytes"] for s in manifest["shards"]) / 1e6
-    print(f"{args.out}: {counts['runs']} runs, {counts['records']} records in "
-          f"{counts['shards']} shards ({size:.1f} MB)")
+    print(f"{args.out}: {_count(counts['runs'], 'run')}, {_count(counts['records'], 'record')} "
+          f"in {_count(counts['shards'], 'shard')} ({size:.1f} MB)")
+    empty = [split for split in SPLITS if not counts["split"].get(split)]
+    if empty:
+        print(f"note: no record in split {', '.join(empty)}: methods train on train and fit "
+              "on val (more runs, or the [split] fractions, fill them)", file=sys.stderr)
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _info(args: argparse.Namespace) -> None:

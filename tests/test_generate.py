@@ -250,6 +250,15 @@ def test_an_existing_dataset_needs_resume_or_overwrite(local, tiny_config, tmp_p
     assert _files(fresh) == _files(local)
 
 
+def test_a_sweep_that_leaves_a_split_empty_says_so(tmp_path, capsys):
+    config = tmp_path / "one.toml"
+    config.write_text("seed = 1\n[base]\nsimulation.duration_s = 0.05\n")
+    code, out, err = _cli(["generate", str(config), "--out", str(tmp_path / "one"),
+                           "--no-progress"], capsys)
+    assert code == 0 and "1 run, 1 record in 1 shard" in out
+    assert "no record in split val, test" in err
+
+
 def test_info_and_verify_through_the_subparsers(local, capsys):
     parser = argparse.ArgumentParser()
     cli_dataset.add_commands(parser.add_subparsers())
