@@ -165,6 +165,23 @@ def test_agrees_with_solve_ivp_dop853(dop853_inner):
         assert rel_l2(acc[:, channel], dop853_inner[:, channel]) < 5e-3
 
 
+@pytest.mark.parametrize("fault_type, location, duration_s", [
+    ("ball", "support_right", 0.1), ("outer", "support_left", 0.04),
+    ("inner", "intermediate_right", 0.1), ("outer", "intermediate_left", 0.1)])
+def test_other_defects_and_bearings_agree_with_solve_ivp(fault_type, location, duration_s):
+    """Each defect kind and both kinds of bearing against DOP853, on windows long enough
+    that the defect changes every channel far more than the two integrators differ."""
+    prep = short_window(fault_type, **{"fault.location": location, "fault.width_mm": 0.6,
+                                       "fault.depth_mm": 1.0, "simulation.duration_s": duration_s})
+    reference, _ = solve_ivp_accelerations(prep, method="DOP853", rtol=1e-10, atol=1e-13)
+    acc, _ = integrate_prepared(prep)
+    healthy, _ = integrate_prepared(short_window("none", **{"simulation.duration_s": duration_s}))
+    for channel in range(acc.shape[1]):
+        error = rel_l2(acc[:, channel], reference[:, channel])
+        assert error < 5e-3
+        assert rel_l2(acc[:, channel], healthy[:, channel]) > 20 * error
+
+
 def test_split_steps_keep_fourth_order_and_plain_steps_do_not(dop853_inner):
     ref = dop853_inner[:, 1]
     split = [rel_l2(integrate_prepared(short_window("inner", n))[0][:, 1], ref) for n in (1, 2, 4)]
@@ -230,12 +247,20 @@ def test_divergence_is_reported():
 
 
 def test_recorded_displacement_is_consistent_with_the_acceleration():
+    """Every channel is the acceleration of its own body and direction (MODEL.md 7)."""
+    channels = {"acc_bR1_x": "bR1", "acc_bR1_y": "bR1", "acc_bL1_x": "bL1", "acc_bL1_y": "bL1",
+                "acc_c_x": "c", "acc_c_y": "c"}
+    velocities = [f"v{name[-1]}_{body}" for name, body in channels.items()]
     result = simulate(load_config(overrides={"simulation.duration_s": 0.05, "simulation.settle_s": 0.05,
                                              "simulation.fs_hz": 102400.0}),
-                      states=("y_bR1", "vy_bR1"))
+                      states=("y_bR1", *velocities))
     fs = result.metadata["fs"]
-    y, vy, acc = result.states["y_bR1"], result.states["vy_bR1"], result.channels["acc_bR1_y"]
+    y, vy = result.states["y_bR1"], result.states["vy_bR1"]
     np.testing.assert_allclose(np.gradient(y, 1 / fs)[2:-2], vy[2:-2], rtol=0, atol=2e-3 * np.abs(vy).max())
-    np.testing.assert_allclose(np.gradient(vy, 1 / fs)[2:-2], acc[2:-2], rtol=0, atol=2e-2 * np.abs(acc).max())
+    assert sorted(result.channels) == sorted(channels)
+    for name, velocity in zip(channels, velocities):
+        acc, v = result.channels[name], result.states[velocity]
+        np.testing.assert_allclose(np.gradient(v, 1 / fs)[2:-2], acc[2:-2], rtol=0,
+                                   atol=2e-2 * np.abs(acc).max(), err_msg=name)
     with pytest.raises(Exception, match="state 'z_rp1'"):
         simulate(load_config(overrides={"simulation.duration_s": 0.01}), states=("z_rp1",))
