@@ -10,7 +10,7 @@ from pathlib import Path
 import sys
 
 from .dataset import SPLITS, DatasetError, describe, is_empty_dir, verify
-from .generate import generate
+from .generate import PREVIOUS, generate
 
 
 def _positive_int(text: str) -> int:
@@ -38,9 +38,18 @@ def _generate(args: argparse.Namespace) -> None:
     if args.resume and is_empty_dir(Path(args.out)):
         print(f"{args.out}: nothing to resume (no such folder, or an empty one); starting a new "
               "generation", file=sys.stderr)
-    manifest = generate(args.config, args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, overwrite=args.overwrite, seed=args.seed,
-                        progress=not args.no_progress, connect_timeout_s=args.connect_timeout)
+    try:
+        manifest = generate(args.config, args.out, workers=args.workers,
+                            scheduler=args.scheduler, resume=args.resume,
+                            overwrite=args.overwrite, seed=args.seed,
+                            progress=not args.no_progress,
+                            connect_timeout_s=args.connect_timeout)
+    except BaseException:
+        kept = Path(args.out) / PREVIOUS
+        if kept.is_dir():
+            print(f"note: {kept} keeps the dataset being replaced (--resume completes the "
+                  "new one and then removes it)", file=sys.stderr)
+        raise
     counts = manifest["counts"]
     size = sum(s["bytes"] for s in manifest["shards"]) / 1e6
     print(f"{args.out}: {_count(counts['runs'], 'run')}, {_count(counts['records'], 'record')} "

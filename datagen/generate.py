@@ -21,6 +21,7 @@ import itertools
 import json
 import multiprocessing
 import os
+import shutil
 import socket
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
@@ -30,7 +31,7 @@ import pyarrow as pa
 from . import __version__
 from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION, TMP_SUFFIX,
-                      DatasetError, check_output_dir, clear_output_dir, encode_shard,
+                      DatasetError, check_output_dir, encode_shard,
                       is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
                       simulated_record, table_bytes, write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
@@ -40,6 +41,8 @@ from .simulate import SimulationDiverged, simulate
 from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
 
 CHANNEL_NAMES = list(CHANNELS)
+# An overwritten dataset, kept in its folder until the one replacing it is complete.
+PREVIOUS = ".previous"
 
 
 class GenerationError(DatasetError):
@@ -293,7 +296,7 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     try:
         done = _recover(root, entries) if entries else {}
         if not done:
-            clear_output_dir(root)
+            set_aside(root)
         _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION,
                       "model_digest": model_digest()}, done)
         todo = [job for job in jobs if job.index not in done]
@@ -312,7 +315,29 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
                               channels=CHANNEL_NAMES, shards=list(done.values()), runs=runs_entry,
                               package_version=__version__)
     (root / JOURNAL).unlink()
+    shutil.rmtree(root / PREVIOUS, ignore_errors=True)
     return manifest
+
+
+def set_aside(root: Path) -> None:
+    """Ready root for a new generation. A complete dataset there moves into
+    root/.previous, which stays until the new one is complete (a run that diverges
+    or is killed half-way loses nothing); an unfinished generation is removed."""
+    root.mkdir(parents=True, exist_ok=True)
+    previous = root / PREVIOUS
+    complete = (root / MANIFEST).is_file()
+    if complete:
+        shutil.rmtree(previous, ignore_errors=True)
+        previous.mkdir()
+    for child in list(root.iterdir()):
+        if child == previous:
+            continue
+        if complete:
+            child.rename(previous / child.name)
+        elif child.is_dir():
+            shutil.rmtree(child)
+        else:
+            child.unlink()
 
 
 def _collect(root: Path, results: Iterable, done: dict[int, dict], jobs: list[ShardJob],

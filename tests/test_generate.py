@@ -3,6 +3,7 @@ after SIGKILL, and the CLI's handling of bad input."""
 import argparse
 import json
 import math
+import shutil
 import subprocess
 import sys
 import time
@@ -231,8 +232,6 @@ def test_bad_input_gives_one_line_and_writes_nothing(tiny_config, tmp_path, caps
 
 
 def test_an_existing_dataset_needs_resume_or_overwrite(local, tiny_config, tmp_path, capsys):
-    import shutil
-
     root = tmp_path / "again"
     shutil.copytree(local, root)
     before = _files(root)
@@ -282,6 +281,23 @@ def test_a_diverging_run_is_named_in_one_line(tmp_path, capsys):
     assert code == 1 and "\n" not in err
     assert "run 0 (run_id" in err and "simulation diverged" in err
     assert not (tmp_path / "out" / "manifest.json").exists()
+
+
+def test_an_overwrite_that_fails_keeps_the_dataset_it_replaces(local, tiny_config, tmp_path,
+                                                                capsys):
+    root = tmp_path / "kept"
+    shutil.copytree(local, root)
+    before = _files(root)
+    diverge = tmp_path / "diverge.toml"
+    diverge.write_text("[base]\nsimulation.duration_s = 0.02\nsimulation.settle_s = 0.0\n"
+                       "simulation.fs_hz = 12800.0\nsimulation.max_displacement_m = 1e-6\n")
+    code, _, err = _cli(["generate", str(diverge), "--out", str(root), "--overwrite",
+                         "--workers", "1", "--no-progress"], capsys)
+    assert code == 1 and "simulation diverged" in err and ".previous keeps the dataset" in err
+    assert _files(root / ".previous") == before
+    code, _, _ = _cli(["generate", str(tiny_config), "--out", str(root), "--overwrite",
+                       "--workers", "1", "--no-progress"], capsys)
+    assert code == 0 and _files(root) == before        # same config and seed: same bytes
 
 
 def test_a_dead_worker_process_is_one_error():
