@@ -44,7 +44,7 @@ def _parse(text: str) -> tuple[BearingLines, ...]:
                 raise ValueError(f"{entry.get('position')!r} has a line that is not positive")
             lines.setdefault(key, []).append(str(entry["position"]))
     except (TypeError, ValueError, KeyError, AttributeError) as exc:
-        raise DatasetError(f"{COLUMN} = {text[:60]!r}: not a list of bearings with "
+        raise DatasetError(f"{COLUMN} = {str(text)[:60]!r}: not a list of bearings with "
                            f"{', '.join(_FIELDS)} ({exc})") from None
     if not lines:
         raise DatasetError(f"{COLUMN}: the record lists no bearing")

@@ -154,7 +154,7 @@ def channel_scores(x: np.ndarray, fs: float, row: dict,
     ``band_hz``: the demodulation band (None: the kurtogram's, :func:`line_band`);
     ``envelope``: the squared envelope spectrum of x in that band, (freqs_hz,
     amplitudes), when the caller has it."""
-    bearings = machine_lines(row)
+    bearings = searchable_bearings(machine_lines(row), fs)
     band_hz = line_band(x, fs, bearings) if band_hz is None else band_hz
     envelope = squared_envelope_spectrum(x, fs, band_hz) if envelope is None else envelope
     per_bearing = []
@@ -171,6 +171,19 @@ def channel_scores(x: np.ndarray, fs: float, row: dict,
             for tolerance in tolerances_bins])
     return [strongest([scores[k] for scores in per_bearing])
             for k in range(len(tolerances_bins))]
+
+
+def searchable_bearings(bearings: tuple[BearingLines, ...], fs: float
+                        ) -> tuple[BearingLines, ...]:
+    """The bearings whose BPFI and its sidebands the envelope can look at: shaft speed
+    below BPFI (an inter-shaft bearing at a speed ratio near 1 turns too slowly
+    against its shaft) and BPFI + shaft below fs/2."""
+    usable = tuple(b for b in bearings
+                   if b.shaft_hz < b.bpfi_hz and b.bpfi_hz + b.shaft_hz < fs / 2)
+    if not usable:
+        raise MethodError(f"no bearing of the machine has its BPFI sidebands below fs/2 = "
+                          f"{fs / 2:g} Hz and above its shaft speed")
+    return usable
 
 
 def strongest(scores: list[dict]) -> dict:

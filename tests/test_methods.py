@@ -78,6 +78,16 @@ def test_an_intermediate_bearing_fault_is_located_on_it_untold(healthy_and_inter
     assert abs(scores["estimated_fault_hz"] - meta["bpfi_hz"]) <= scores["bin_hz"]
 
 
+def test_a_bearing_whose_bpfi_is_below_its_shaft_speed_is_passed_over():
+    """At a speed ratio of 1.1 the inter-shaft bearing's BPFI (14.8 Hz) is below its
+    shaft's 27.3 Hz: the envelope looks at the support bearings alone."""
+    result = simulate(overrides={"operating.speed_ratio": 1.1, "simulation.duration_s": 0.7})
+    window = result.channels["acc_bR1_y"][None, :16384]
+    scores = window_scores(window, result.metadata)[0]
+    assert scores["located_at"] == "support_right|support_left"
+    assert abs(scores["estimated_fault_hz"] - result.metadata["bpfi_hz"]) <= scores["bin_hz"]
+
+
 def test_the_line_standing_highest_above_its_threshold_decides():
     scores = pd.DataFrame({"line_db_inner": [20.0, 5.0, 5.0, 5.0, 16.0],
                            "line_db_outer": [5.0, 20.0, 5.0, 5.0, 19.0],
