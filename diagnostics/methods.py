@@ -36,6 +36,10 @@ from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset,
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 METHOD_FILE = "method.json"
+# 2: the envelope and the features look at every bearing (machine_bearings); runs of
+# version 1 read the faulted bearing's columns. The CNN, which reads samples only,
+# loads from either.
+METHOD_VERSION = 2
 # The envelope line that marks each fault class, as (BearingLines field, multiple).
 FAULT_LINES = {"inner": ("bpfi_hz", 1.0), "outer": ("bpfo_hz", 1.0),
                "rolling_element": ("bsf_hz", 2.0)}
@@ -368,8 +372,8 @@ class Method:
         rundir = Path(rundir)
         rundir.mkdir(parents=True, exist_ok=True)
         self.save_files(rundir)
-        info = {"method": self.name, "options": self.options.__dict__, "params": self.params,
-                "classes": list(CLASSES), "trained_on": trained_on}
+        info = {"method": self.name, "version": METHOD_VERSION, "options": self.options.__dict__,
+                "params": self.params, "classes": list(CLASSES), "trained_on": trained_on}
         tmp = rundir / (METHOD_FILE + ".tmp")
         tmp.write_text(json.dumps(info, indent=2, default=_json_default) + "\n")
         tmp.replace(rundir / METHOD_FILE)
@@ -608,6 +612,10 @@ def load_method(rundir: str | Path) -> Method:
         missing = [key for key in ("method", "options", "params") if key not in info]
         if missing:
             raise MethodError(f"{path}: no " + ", ".join(missing))
+        if info.get("version", 1) < METHOD_VERSION and info["method"] != "cnn":
+            raise MethodError(f"{path}: a {info['method']} run of version "
+                              f"{info.get('version', 1)}, which read the faulted bearing's "
+                              "columns; train it again")
         method = make_method(info["method"], WindowOptions(**info["options"]), info["params"])
     except (json.JSONDecodeError, TypeError) as err:
         raise MethodError(f"{path}: unreadable ({err})") from None

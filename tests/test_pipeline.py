@@ -140,6 +140,12 @@ def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
     assert len(err) == 1 and needle in err[0]
 
 
+def _as_version_1(rundir: Path) -> None:
+    info = json.loads((rundir / "method.json").read_text())
+    del info["version"]
+    (rundir / "method.json").write_text(json.dumps(info))
+
+
 def _drop_thresholds(rundir: Path) -> None:
     info = json.loads((rundir / "method.json").read_text())
     del info["params"]["thresholds_db"]
@@ -150,6 +156,7 @@ def _drop_thresholds(rundir: Path) -> None:
     ("features-rf", lambda d: (d / "pipeline.joblib").write_bytes(b"not a pickle"),
      "evaluate", "pipeline.joblib: unreadable"),
     ("envelope", _drop_thresholds, "evaluate", "no fitted thresholds_db"),
+    ("features-rf", _as_version_1, "evaluate", "version 1, which read the faulted bearing's"),
     ("envelope", lambda d: (d / "method.json").write_text('{"method": "svm"}'), "evaluate",
      "method.json: no options, params"),
     ("envelope", lambda d: (d / "eval" / "metrics.json").write_text("{"), "report",
