@@ -28,9 +28,23 @@ from .report import write_report
 from .windows import NORMALIZATIONS, SPLITS
 
 
+def _swap_names(rundir: Path) -> tuple[Path, Path]:
+    """Where :func:`_save_run` stages a new run and retires the old one."""
+    return rundir.with_name(f".{rundir.name}.new"), rundir.with_name(f".{rundir.name}.old")
+
+
 def _check_rundir(rundir: Path, overwrite: bool) -> None:
     """Refuse a run folder that training may not replace (it replaces it only once
-    the new run is saved, :func:`_save_run`)."""
+    the new run is saved, :func:`_save_run`). A run retired by a swap that was killed
+    half-way is put back first."""
+    if Path.cwd().resolve().is_relative_to(rundir.resolve()):
+        raise MethodError(f"--out {rundir}: the current folder or one above it; train into "
+                          "another folder")
+    retired = _swap_names(rundir)[1]
+    if retired.is_dir() and not rundir.exists():
+        retired.rename(rundir)
+        print(f"{rundir}: restored from {retired.name}, left by an interrupted training",
+              file=sys.stderr)
     if rundir.exists() and not rundir.is_dir():
         raise MethodError(f"{rundir}: a file, not a run folder")
     if rundir.exists() and any(rundir.iterdir()):
@@ -43,8 +57,7 @@ def _check_rundir(rundir: Path, overwrite: bool) -> None:
 def _save_run(method, rundir: Path, trained_on: dict) -> None:
     """Save the trained method beside rundir, then swap it in: a run that fails or is
     killed before this point leaves the old run folder as it was."""
-    staged = rundir.with_name(f".{rundir.name}.new")
-    retired = rundir.with_name(f".{rundir.name}.old")
+    staged, retired = _swap_names(rundir)
     for leftover in (staged, retired):
         shutil.rmtree(leftover, ignore_errors=True)
     try:

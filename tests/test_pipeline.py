@@ -267,6 +267,19 @@ def test_a_retraining_replaces_the_run_only_once_it_is_saved(trained, quick, tmp
     assert sorted(p.name for p in tmp_path.iterdir()) == ["features-linear"]
 
 
+def test_a_run_retired_by_an_interrupted_swap_is_put_back(trained, quick, tmp_path, capsys,
+                                                          monkeypatch):
+    shutil.copytree(trained / "features-linear", tmp_path / ".run.old")
+    train = ["train", str(quick), "--method", "features-linear", "--out"]
+    assert main([*train, str(tmp_path / "run")]) == 1
+    err = capsys.readouterr().err
+    assert "restored from .run.old" in err and "not empty; pass --overwrite" in err
+    assert (tmp_path / "run" / "method.json").is_file() and not (tmp_path / ".run.old").exists()
+    monkeypatch.chdir(tmp_path / "run")
+    assert main([*train, ".", "--overwrite"]) == 1
+    assert "the current folder" in capsys.readouterr().err
+
+
 def test_a_shard_missing_from_a_dataset_is_an_error_not_fewer_records(quick, tmp_path, capsys):
     root = tmp_path / "ds"
     shutil.copytree(quick, root)
