@@ -9,8 +9,8 @@ import argparse
 from pathlib import Path
 import sys
 
-from .dataset import SPLITS, DatasetError, describe, is_empty_dir, verify
-from .generate import PREVIOUS, generate
+from .dataset import PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
+from .generate import generate
 
 
 def _positive_int(text: str) -> int:

@@ -70,6 +70,8 @@ CHANNEL_PREFIX = "acc_"
 MANIFEST = "manifest.json"
 RUNS = "runs.parquet"
 JOURNAL = "journal.jsonl"
+# An overwritten dataset, kept in its folder until the one replacing it is complete.
+PREVIOUS = ".previous"
 RECORDS_DIR = "records"
 TMP_SUFFIX = ".tmp"
 FAULT_TYPE_NAMES = {"none": "normal", "inner": "inner", "outer": "outer", "ball": "rolling_element"}
@@ -236,8 +238,10 @@ def is_empty_dir(root: Path) -> bool:
 
 
 def is_dataset_dir(root: Path) -> bool:
-    """Whether ``root`` holds a dataset or a generation in progress."""
-    return (root / MANIFEST).is_file() or (root / JOURNAL).is_file()
+    """Whether ``root`` holds a dataset, a generation in progress, or the dataset an
+    overwrite set aside (PREVIOUS)."""
+    return any(path.is_file() for path in (root / MANIFEST, root / JOURNAL,
+                                           root / PREVIOUS / MANIFEST))
 
 
 def check_output_dir(root: Path, overwrite: bool, hint: str = "--overwrite to replace the dataset"

@@ -30,10 +30,10 @@ import pyarrow as pa
 
 from . import __version__
 from .config import ConfigError, config_dir, load_config
-from .dataset import (JOURNAL, MANIFEST, RECORDS_DIR, RUNS, SCHEMA_VERSION, TMP_SUFFIX,
-                      DatasetError, check_output_dir, encode_shard,
-                      is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
-                      simulated_record, table_bytes, write_atomic, write_manifest)
+from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VERSION,
+                      TMP_SUFFIX, DatasetError, check_output_dir, encode_shard, is_dataset_dir,
+                      is_empty_dir, records_table, sha256_file, shard_entry, simulated_record,
+                      table_bytes, write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
 from .model import CHANNELS
 from .noise import noisy_channels
@@ -41,8 +41,6 @@ from .simulate import SimulationDiverged, simulate
 from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
 
 CHANNEL_NAMES = list(CHANNELS)
-# An overwritten dataset, kept in its folder until the one replacing it is complete.
-PREVIOUS = ".previous"
 
 
 class GenerationError(DatasetError):

@@ -295,6 +295,9 @@ def test_an_overwrite_that_fails_keeps_the_dataset_it_replaces(local, tiny_confi
                          "--workers", "1", "--no-progress"], capsys)
     assert code == 1 and "simulation diverged" in err and ".previous keeps the dataset" in err
     assert _files(root / ".previous") == before
+    for path in root.iterdir():                 # as if killed before its journal was written
+        if path.name != ".previous":
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
     code, _, _ = _cli(["generate", str(tiny_config), "--out", str(root), "--overwrite",
                        "--workers", "1", "--no-progress"], capsys)
     assert code == 0 and _files(root) == before        # same config and seed: same bytes
