@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 from pathlib import Path
 import shutil
@@ -115,6 +116,13 @@ def test_import_labels_rates_speeds_and_lengths(imported, manifest_rows):
         assert row["fault_width_mm"] == pytest.approx(float(expected["fault_diameter_in"]) * 25.4)
         assert row["snr_db"] == math.inf and row["noise_kind"] == "none"
         assert math.isnan(row["lp_speed_hz"]) and math.isnan(row["speed_ratio"])
+        # what a method may read: both of the motor's bearings, whatever the fault
+        machine = json.loads(row["machine_bearings"])
+        assert [(b["position"], b["bearing_model"]) for b in machine] == \
+            [("drive_end", "6205-2RS"), ("fan_end", "6203-2RS")]
+        assert all(b["shaft_hz"] == row["hp_speed_hz"] for b in machine)
+        assert machine[0]["bpfi_hz"] == pytest.approx(BPFI_ORDER * row["hp_speed_hz"], rel=1e-3)
+        assert machine[1]["bpfi_hz"] == pytest.approx(4.9469 * row["hp_speed_hz"], rel=1e-3)
         assert (row["fault_phase_deg"] == -90.0) if label == "outer" else math.isnan(row["fault_phase_deg"])
     assert meta.loc["cwru-105", "hp_speed_rpm"] == 1797.0
     assert meta.loc["cwru-97", "fault_depth_mm"] == 0.0 and meta.loc["cwru-97", "fault_width_mm"] == 0.0

@@ -24,7 +24,10 @@ def measured_record(run, split, fault="inner", fs=12000.0, n=600, snr=math.inf, 
     record.update(record_id=f"{run}-{kind}{snr}", run_id=run, split=split, fault_type=fault,
                   fault_location="drive_end", bearing_model="6205-2RS", fs=fs, n_samples=n,
                   snr_db=snr, noise_kind=kind, noise_seed=seed, hp_speed_hz=29.9,
-                  fault_width_mm=0.1778 if fault != "normal" else 0.0, machine_bearings="[]")
+                  fault_width_mm=0.1778 if fault != "normal" else 0.0,
+                  machine_bearings='[{"position": "drive_end", "bearing_model": "6205-2RS", '
+                                   '"shaft_hz": 29.9, "bpfi_hz": 162.0, "bpfo_hz": 107.0, '
+                                   '"bsf_hz": 70.4, "ftf_hz": 11.9}]')
     record.update({ch: rng.standard_normal(n) for ch in ("acc_DE", "acc_FE", "acc_BA")})
     return record
 

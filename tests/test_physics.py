@@ -76,8 +76,8 @@ def test_paper_case_spectrum_has_a_resonance_band_with_bpfi_and_shaft_sidebands(
     harmonic = np.round(freqs[strongest] / bpfi)
     sideband = np.round((freqs[strongest] - harmonic * bpfi) / f_r)
     off_grid = np.abs(freqs[strongest] - harmonic * bpfi - sideband * f_r)
-    assert np.all(np.abs(sideband) <= 2) and np.all(off_grid <= df), freqs[strongest]
-    assert len(set(harmonic)) >= 2
+    assert np.all(off_grid <= df), freqs[strongest]
+    assert len(set(harmonic)) >= 2 and {0, 1} <= set(np.abs(sideband))
 
 
 def test_healthy_bearing_shows_varying_compliance():
