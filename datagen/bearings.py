@@ -85,6 +85,11 @@ def characteristic_frequencies(bearing: Bearing, f_inner_hz: float, f_outer_hz: 
     return freqs
 
 
+# The lines (Hz) of each entry of a record's machine_bearings, after its position
+# and bearing_model: the inner ring's speed, then BPFI, BPFO, BSF and FTF.
+MACHINE_LINE_FIELDS = ("shaft_hz", "bpfi_hz", "bpfo_hz", "bsf_hz", "ftf_hz")
+
+
 def machine_bearings(positions: list[tuple[str, Bearing, float, float]]) -> str:
     """The ``machine_bearings`` record column: every bearing a detector may look at,
     whatever the fault, as a JSON list of {position, bearing_model, shaft_hz (the
@@ -92,7 +97,8 @@ def machine_bearings(positions: list[tuple[str, Bearing, float, float]]) -> str:
     ftf_hz}. positions: (name, bearing, inner ring Hz, outer ring Hz) each."""
     out = []
     for name, bearing, f_inner_hz, f_outer_hz in positions:
-        freqs = characteristic_frequencies(bearing, f_inner_hz, f_outer_hz)
-        out.append({"position": name, "bearing_model": bearing.name, "shaft_hz": f_inner_hz,
-                    **{f"{k}_hz": freqs[k] for k in ("bpfi", "bpfo", "bsf", "ftf")}})
+        freqs = {"shaft": f_inner_hz,
+                 **characteristic_frequencies(bearing, f_inner_hz, f_outer_hz)}
+        out.append({"position": name, "bearing_model": bearing.name,
+                    **{field: freqs[field.removesuffix("_hz")] for field in MACHINE_LINE_FIELDS}})
     return json.dumps(out)

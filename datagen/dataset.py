@@ -258,11 +258,13 @@ def check_output_dir(root: Path, overwrite: bool, hint: str = "--overwrite to re
         raise DatasetError(f"{root}: not empty and not a dataset; refusing to overwrite it")
 
 
-def clear_output_dir(root: Path) -> None:
-    """Empty a directory that :func:`check_output_dir` accepted, then create it."""
+def clear_output_dir(root: Path, keep: tuple[str, ...] = ()) -> None:
+    """Empty a directory that :func:`check_output_dir` accepted, but for the entries
+    named in ``keep``, then create it."""
     if root.exists():
         for child in root.iterdir():
-            shutil.rmtree(child) if child.is_dir() else child.unlink()
+            if child.name not in keep:
+                shutil.rmtree(child) if child.is_dir() else child.unlink()
     root.mkdir(parents=True, exist_ok=True)
 
 

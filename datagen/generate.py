@@ -31,9 +31,9 @@ import pyarrow as pa
 from . import __version__
 from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VERSION,
-                      TMP_SUFFIX, DatasetError, check_output_dir, encode_shard, is_dataset_dir,
-                      is_empty_dir, records_table, sha256_file, shard_entry, simulated_record,
-                      table_bytes, write_atomic, write_manifest)
+                      TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
+                      is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
+                      simulated_record, table_bytes, write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
 from .model import CHANNELS
 from .noise import noisy_channels
@@ -321,21 +321,14 @@ def set_aside(root: Path) -> None:
     """Ready root for a new generation. A complete dataset there moves into
     root/.previous, which stays until the new one is complete (a run that diverges
     or is killed half-way loses nothing); an unfinished generation is removed."""
-    root.mkdir(parents=True, exist_ok=True)
     previous = root / PREVIOUS
-    complete = (root / MANIFEST).is_file()
-    if complete:
+    if (root / MANIFEST).is_file():
         shutil.rmtree(previous, ignore_errors=True)
         previous.mkdir()
-    for child in list(root.iterdir()):
-        if child == previous:
-            continue
-        if complete:
-            child.rename(previous / child.name)
-        elif child.is_dir():
-            shutil.rmtree(child)
-        else:
-            child.unlink()
+        for child in list(root.iterdir()):
+            if child != previous:
+                child.rename(previous / child.name)
+    clear_output_dir(root, keep=(PREVIOUS,))
 
 
 def _collect(root: Path, results: Iterable, done: dict[int, dict], jobs: list[ShardJob],

@@ -19,7 +19,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import FeatureUnion, Pipeline
 from sklearn.preprocessing import StandardScaler
 
-from .machine import COLUMN as MACHINE_COLUMN, BearingLines, machine_lines
+from .machine import COLUMN as MACHINE_COLUMN, BearingLines, parse_bearings
 
 TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak", "skewness", "kurtosis",
                  "crest_factor", "shape_factor", "impulse_factor", "clearance_factor")
@@ -204,13 +204,15 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
         fs = frame["fs"].to_numpy(dtype=float)
         n_lines = len(self._line_terms())
         out = np.zeros((len(windows), self.n_channels_, n_lines))
-        for i, (window, row) in enumerate(zip(windows, frame.to_dict("records"))):
-            bearings = machine_lines(row)
-            line_hz = self._line_hz(bearings)
+        lines: dict[str, tuple[float, np.ndarray]] = {}    # per machine: shaft, line_hz
+        for i, (window, machine) in enumerate(zip(windows, frame[MACHINE_COLUMN])):
+            if machine not in lines:
+                bearings = parse_bearings(machine)
+                lines[machine] = bearings[0].shaft_hz, self._line_hz(bearings)
             # One lookup for every bearing's lines, as orders of the first one's shaft;
             # it reaches a line's frequency x (1 + tolerance): keep a 5 % margin below
             # Nyquist.
-            shaft = bearings[0].shaft_hz
+            shaft, line_hz = lines[machine]
             usable = (line_hz > 0) & (line_hz * 1.05 < fs[i] / 2)
             if usable.any():
                 for c, x in enumerate(window):

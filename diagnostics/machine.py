@@ -13,10 +13,10 @@ from functools import lru_cache
 import json
 from typing import Mapping
 
+from datagen.bearings import MACHINE_LINE_FIELDS
 from datagen.dataset import DatasetError
 
 COLUMN = "machine_bearings"
-_FIELDS = ("shaft_hz", "bpfi_hz", "bpfo_hz", "bsf_hz", "ftf_hz")
 
 
 @dataclass(frozen=True)
@@ -34,26 +34,26 @@ class BearingLines:
 
 
 @lru_cache(maxsize=1024)
-def _parse(text: str) -> tuple[BearingLines, ...]:
+def parse_bearings(text: str) -> tuple[BearingLines, ...]:
+    """The distinct bearings of a machine_bearings value, in the order it lists them."""
     try:
         entries = json.loads(text)
         lines: dict[tuple[float, ...], list[str]] = {}
         for entry in entries:
-            key = tuple(float(entry[name]) for name in _FIELDS)
+            key = tuple(float(entry[name]) for name in MACHINE_LINE_FIELDS)
             if not all(v > 0 for v in key):
                 raise ValueError(f"{entry.get('position')!r} has a line that is not positive")
             lines.setdefault(key, []).append(str(entry["position"]))
     except (TypeError, ValueError, KeyError, AttributeError) as exc:
         raise DatasetError(f"{COLUMN} = {str(text)[:60]!r}: not a list of bearings with "
-                           f"{', '.join(_FIELDS)} ({exc})") from None
+                           f"{', '.join(MACHINE_LINE_FIELDS)} ({exc})") from None
     if not lines:
         raise DatasetError(f"{COLUMN}: the record lists no bearing")
     return tuple(BearingLines(*key, positions=tuple(pos)) for key, pos in lines.items())
 
 
 def machine_lines(row: Mapping) -> tuple[BearingLines, ...]:
-    """The distinct bearings of a record's machine (``row``: its metadata), in the
-    order the record lists them."""
+    """:func:`parse_bearings` of a record's machine (``row``: its metadata)."""
     if COLUMN not in row:
         raise DatasetError(f"record {row.get('record_id')!r}: no {COLUMN} column")
-    return _parse(row[COLUMN])
+    return parse_bearings(row[COLUMN])

@@ -612,10 +612,10 @@ def load_method(rundir: str | Path) -> Method:
         missing = [key for key in ("method", "options", "params") if key not in info]
         if missing:
             raise MethodError(f"{path}: no " + ", ".join(missing))
-        if info.get("version", 1) < METHOD_VERSION and info["method"] != "cnn":
-            raise MethodError(f"{path}: a {info['method']} run of version "
-                              f"{info.get('version', 1)}, which read the faulted bearing's "
-                              "columns; train it again")
+        version = info.get("version", 1)
+        if version < METHOD_VERSION and info["method"] != "cnn":
+            raise MethodError(f"{path}: a {info['method']} run of version {version}, which "
+                              "read the faulted bearing's columns; train it again")
         method = make_method(info["method"], WindowOptions(**info["options"]), info["params"])
     except (json.JSONDecodeError, TypeError) as err:
         raise MethodError(f"{path}: unreadable ({err})") from None

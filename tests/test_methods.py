@@ -1,7 +1,5 @@
 """The envelope method's pieces and the channel mapping that lets methods carry
 across machines."""
-import json
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -11,13 +9,12 @@ from diagnostics.evaluation import bpfi_found
 from diagnostics.features import EnvelopeOrderFeatures, window_frame
 from diagnostics.methods import (CLASSES, MethodError, WindowOptions, classify_lines,
                                  envelope_scores, fit_thresholds, make_method, window_scores)
+from test_windows import machine_json
 
 
 def bearing_row(shaft_hz, bpfi_hz, bpfo_hz, bsf_hz, ftf_hz=10.0):
     """Record metadata of a machine with one bearing of these lines (Hz)."""
-    return {"machine_bearings": json.dumps([{
-        "position": "p", "bearing_model": "b", "shaft_hz": shaft_hz, "bpfi_hz": bpfi_hz,
-        "bpfo_hz": bpfo_hz, "bsf_hz": bsf_hz, "ftf_hz": ftf_hz}])}
+    return {"machine_bearings": machine_json(shaft_hz, bpfi_hz, bpfo_hz, bsf_hz, ftf_hz)}
 
 
 def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():

@@ -37,11 +37,18 @@ SIM_CHANNELS = ("acc_bR1_x", "acc_bR1_y", "acc_bL1_x", "acc_bL1_y", "acc_c_x", "
 JIS6306_ORDERS = {"bpfi": 4.9154, "bpfo": 3.0846, "bsf": 2.0705, "ftf": 0.3856, "fvc": 3.0846}
 
 
+def machine_json(shaft_hz: float, bpfi_hz: float, bpfo_hz: float, bsf_hz: float,
+                 ftf_hz: float) -> str:
+    """machine_bearings of a machine with one bearing of these lines (Hz)."""
+    return json.dumps([{"position": "support_right", "bearing_model": "JIS6306",
+                        "shaft_hz": shaft_hz, "bpfi_hz": bpfi_hz, "bpfo_hz": bpfo_hz,
+                        "bsf_hz": bsf_hz, "ftf_hz": ftf_hz}])
+
+
 def one_bearing_machine(shaft_hz: float) -> str:
     """machine_bearings of a machine with one JIS6306, its inner ring at shaft_hz."""
-    return json.dumps([{"position": "support_right", "bearing_model": "JIS6306",
-                        "shaft_hz": shaft_hz, **{f"{name}_hz": JIS6306_ORDERS[name] * shaft_hz
-                                                 for name in ("bpfi", "bpfo", "bsf", "ftf")}}])
+    return machine_json(shaft_hz, *(JIS6306_ORDERS[name] * shaft_hz
+                                    for name in ("bpfi", "bpfo", "bsf", "ftf")))
 
 
 def synthetic_row(record_id: str, split: str, fault_type: str, channels: dict[str, np.ndarray],
