@@ -7,7 +7,8 @@
     diagnostics demo [--config SWEEP.toml] [--out data/demo]
 
 A bad argument, a missing or corrupt dataset or run folder ends in one line on
-stderr and a non-zero exit (2 for bad arguments, 1 for the rest).
+stderr and a non-zero exit: 2 for a bad argument (checked before any work starts), 1
+for the rest.
 """
 from __future__ import annotations
 
@@ -19,8 +20,8 @@ import sys
 import time
 
 from datagen.cli import run
-from datagen.config import read_toml
-from datagen.dataset import DatasetError, open_dataset
+from datagen.config import ConfigError, read_toml
+from datagen.dataset import DatasetError, first_line, open_dataset
 
 from .evaluation import EVALUATION_FILE, record_predictions, run_evaluation
 from .methods import METHODS, METHOD_FILE, MethodError, WindowOptions, load_method, make_method
@@ -38,7 +39,7 @@ def _check_rundir(rundir: Path, overwrite: bool) -> None:
     the new run is saved, :func:`_save_run`). A run retired by a swap that was killed
     half-way is put back first."""
     if Path.cwd().resolve().is_relative_to(rundir.resolve()):
-        raise MethodError(f"--out {rundir}: the current folder or one above it; train into "
+        raise ConfigError(f"--out {rundir}: the current folder or one above it; train into "
                           "another folder")
     retired = _swap_names(rundir)[1]
     if retired.is_dir() and not rundir.exists():
@@ -71,16 +72,17 @@ def _save_run(method, rundir: Path, trained_on: dict) -> None:
     shutil.rmtree(retired, ignore_errors=True)
 
 
-def cmd_train(args: argparse.Namespace) -> None:
-    manifest = open_dataset(args.dataset).manifest
-    rundir = Path(args.out)
-    if not 0 <= args.seed < 2 ** 32:
-        raise MethodError(f"--seed {args.seed}: expected an integer from 0 to 2**32 - 1")
+def _train_arguments(args: argparse.Namespace) -> tuple[dict, WindowOptions]:
+    """The method parameters and window options of ``train``'s command line, checked
+    before any work starts: a bad one is a ConfigError (exit 2) that names it."""
     params = read_toml(args.config) if args.config else {}
-    params.setdefault("seed", args.seed)
+    where = f"{args.config}: seed =" if "seed" in params else "--seed"
+    seed = params.setdefault("seed", args.seed)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
+        raise ConfigError(f"{where} {seed!r}: expected an integer from 0 to 2**32 - 1")
     if args.epochs is not None:
         if args.method != "cnn":
-            raise MethodError(f"--epochs: only for the cnn, not {args.method}")
+            raise ConfigError(f"--epochs: only for the cnn, not {args.method}")
         params.setdefault("train", {})["epochs"] = args.epochs
     default = make_method(args.method).options
     options = WindowOptions(
@@ -89,7 +91,18 @@ def cmd_train(args: argparse.Namespace) -> None:
         normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
         target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
         highpass_hz=args.highpass_hz)
-    options.require_channels(args.dataset)
+    try:
+        options.check()
+        options.require_channels(args.dataset)
+    except (MethodError, DatasetError) as err:
+        raise ConfigError(first_line(err)) from None
+    return params, options
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    manifest = open_dataset(args.dataset).manifest
+    rundir = Path(args.out)
+    params, options = _train_arguments(args)
     method = make_method(args.method, options, params)
     _check_rundir(rundir, args.overwrite)
     start = time.perf_counter()

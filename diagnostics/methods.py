@@ -31,7 +31,7 @@ from datagen.dataset import DatasetError, channel_names, first_line, read_record
 from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_line,
                        squared_envelope_spectrum)
 from .machine import BearingLines, machine_lines
-from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset,
+from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset, WindowSpec,
                       load_windows, window_blocks)
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
@@ -109,6 +109,12 @@ class WindowOptions:
         """For training: every channel asked for is in the dataset (the mapping of
         :meth:`for_dataset` is for applying a trained method to another machine)."""
         _check_channels(root, self.channels or [], channel_names(root))
+
+    def check(self) -> None:
+        """DatasetError in one line for an option out of range (windows.WindowSpec);
+        a length still to be chosen is checked once it is."""
+        length = max(2, self.overlap + 1) if self.length is None else self.length
+        WindowSpec(self.channels, length, *self._spec()[2:])
 
     def _spec(self) -> tuple:
         return (self.channels, self.length, self.overlap, self.normalization, self.target_fs,

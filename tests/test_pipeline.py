@@ -117,27 +117,35 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     assert "src='http" not in page and "src=\"http" not in page
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], "no such folder"),
-    (["evaluate", "/nonexistent/run", "DATASET"], "not a trained run folder"),
-    (["report", "/nonexistent/run", "--out", "OUT/r.html"], "no metrics.json"),
+@pytest.mark.parametrize("argv, code, needle", [
+    (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], 1, "no such folder"),
+    (["evaluate", "/nonexistent/run", "DATASET"], 1, "not a trained run folder"),
+    (["report", "/nonexistent/run", "--out", "OUT/r.html"], 1, "no metrics.json"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--target-fs", "12000",
-      "--samples-per-rev", "256"], "not both"),
-    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"],
+      "--samples-per-rev", "256"], 2, "not both"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"], 2,
      "only for the cnn"),
-    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], "length = 0"),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], 2,
+     "length = 0"),
+    (["train", "DATASET", "--method", "envelope", "--out", "OUT/env", "--overlap", "-1"], 2,
+     "overlap = -1"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", "nochan"],
-     "no channel 'nochan'"),
-    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--seed", "-1"],
+     2, "channel 'nochan'"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--seed", "-1"], 2,
      "--seed -1"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--config",
+      "OUT/seed.toml"], 2, "seed.toml: seed = -3"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--target-fs", "1e9"],
-     "more than 4 times a record's fs"),
+     1, "more than 4 times a record's fs"),
 ])
-def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, needle):
+def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, code, needle):
+    """One line on stderr; exit 2 for a bad argument, 1 for what is found while running."""
+    (tmp_path / "seed.toml").write_text("seed = -3\n")
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
-    assert main(argv) == 1
+    assert main(argv) == code
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+    assert not (tmp_path / "rf").exists() and not (tmp_path / "cnn").exists()
 
 
 def _as_version_1(rundir: Path) -> None:
@@ -276,7 +284,7 @@ def test_a_run_retired_by_an_interrupted_swap_is_put_back(trained, quick, tmp_pa
     assert "restored from .run.old" in err and "not empty; pass --overwrite" in err
     assert (tmp_path / "run" / "method.json").is_file() and not (tmp_path / ".run.old").exists()
     monkeypatch.chdir(tmp_path / "run")
-    assert main([*train, ".", "--overwrite"]) == 1
+    assert main([*train, ".", "--overwrite"]) == 2
     assert "the current folder" in capsys.readouterr().err
 
 
