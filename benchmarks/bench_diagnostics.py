@@ -25,7 +25,7 @@ on val), evaluates each with ``diagnostics evaluate`` on the test split, and pri
   (clean included) in which BPFI is found (evaluation.bpfi_found: the inner-race
   score and the line located near BPFI, searched within 2 % of it whatever the
   decision's window, both reach the fitted inner threshold, method.json
-  params.thresholds_db.inner), and the share of those whose estimated fault
+  params.thresholds_db.inner, and the fault is located on the faulted bearing), and the share of those whose estimated fault
   frequency is within one spectral bin of the record's BPFI;
 - PASS/FAIL against the targets, on the trained speeds with and without the
   narrow faults: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB (windows); the
@@ -372,7 +372,7 @@ def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
     if "line_db_bpfi" not in inner:
         sys.exit("envelope predictions.csv without line_db_bpfi (an older evaluation): "
                  "run the bench again without --reuse")
-    inner["found"] = bpfi_found(inner, threshold_db)
+    inner["found"] = bpfi_found(inner, threshold_db, inner["fault_location"])
     error_hz = (inner["estimated_fault_hz"] - inner["bpfi_hz"]).abs()
     inner["in_bin"] = inner["found"] & (error_hz <= inner["bin_hz"])
     per_record = inner.groupby("record_id")[["found", "in_bin"]].mean()

@@ -80,7 +80,7 @@ def main() -> None:
             windows = pd.read_csv(evaluation / "predictions.csv")
             for record_id, group in windows[windows["true"] == "inner"].groupby("record_id"):
                 error_bins = (group["estimated_fault_hz"] - group["bpfi_hz"]).abs() / group["bin_hz"]
-                found = bpfi_found(group, threshold)
+                found = bpfi_found(group, threshold, group["fault_location"])
                 bpfi_rows.append({"record": record_id, "BPFI (Hz)": group["bpfi_hz"].iloc[0],
                                   "windows found": f"{found.sum()}/{len(group)}",
                                   "median error (bins)": error_bins[found].median(),

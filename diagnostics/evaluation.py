@@ -17,24 +17,31 @@ from .windows import CLASSES
 EVALUATION_FILE = "metrics.json"
 
 
-def bpfi_found(scores: pd.DataFrame, threshold_db: float) -> np.ndarray:
+def bpfi_found(scores: pd.DataFrame, threshold_db: float,
+               fault_locations: pd.Series | None = None) -> np.ndarray:
     """Windows (n,) in which the envelope method finds BPFI: its inner-race score
-    reaches ``threshold_db`` and the line it locates near BPFI is itself a spectral
-    peak standing that far above its background (sidebands alone do not count)."""
-    return ((scores["line_db_inner"] >= threshold_db)
-            & (scores["line_db_bpfi"] >= threshold_db)).to_numpy()
+    reaches ``threshold_db``, the line it locates near BPFI is itself a spectral peak
+    standing that far above its background (sidebands alone do not count) and, given
+    the true ``fault_locations`` (n,), it puts the fault on that bearing (one of the
+    positions in ``located_at``)."""
+    found = ((scores["line_db_inner"] >= threshold_db)
+             & (scores["line_db_bpfi"] >= threshold_db)).to_numpy()
+    if fault_locations is not None:
+        found = found & np.array([str(true) in str(located).split("|") for true, located
+                           in zip(fault_locations, scores["located_at"])], dtype=bool)
+    return found
 
 
 def bpfi_findings(pred: Predictions, threshold_db: float) -> dict:
-    """For the inner-race windows: the share in which BPFI was found
-    (:func:`bpfi_found`), overall and by severity, and the error of the estimated
+    """For the inner-race windows: the share in which BPFI was found on the faulted
+    bearing (:func:`bpfi_found`), overall and by severity, and the error of the estimated
     fault frequency against the record's BPFI (Hz and bins) where it was found."""
     inner = pred.y_true == CLASSES.index("inner")
     if not inner.any():
         return {"n_inner_windows": 0}
     scores, meta = pred.extra[inner], pred.meta[inner]
     error_hz = np.abs(scores["estimated_fault_hz"].to_numpy() - meta["bpfi_hz"].to_numpy())
-    found = bpfi_found(scores, threshold_db)
+    found = bpfi_found(scores, threshold_db, meta["fault_location"])
     error_bins = (error_hz / scores["bin_hz"].to_numpy())[found]
     by_width = (pd.DataFrame({"width": meta["fault_width_mm"].to_numpy(), "found": found})
                 .groupby("width")["found"].agg(["mean", "size"]).reset_index())

@@ -133,6 +133,13 @@ def test_bpfi_is_found_only_where_its_own_line_stands_out():
     assert bpfi_found(scores, 10.0).tolist() == [True, False, False]
 
 
+def test_bpfi_found_on_another_bearing_is_not_found():
+    scores = pd.DataFrame({"line_db_inner": [20.0, 20.0], "line_db_bpfi": [18.0, 18.0],
+                           "located_at": ["support_right|support_left", "intermediate_right"]})
+    truth = pd.Series(["support_left", "support_left"])
+    assert bpfi_found(scores, 10.0, truth).tolist() == [True, False]
+
+
 def test_a_line_narrower_than_half_a_bin_still_has_a_bin_to_look_at():
     """0.6 bins at BPFI scale to 0.24 at BPFO = 0.4 BPFI, which may hold no bin; the
     search keeps at least half a bin on each side, so the bin nearest BPFO is seen."""
