@@ -223,8 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
                                           "dataset's first preferred channel; envelope: "
                                           "both seats' vertical channels)")
     train.add_argument("--length", type=int, help="window length in samples (default 2048; "
-                                                  "envelope: the longest power of two every "
-                                                  "record holds, up to 16384)")
+                                                  "envelope: the shortest train or val "
+                                                  "record, up to 65536)")
     train.add_argument("--overlap", type=int, default=0,
                        help="window overlap in samples (default 0)")
     train.add_argument("--normalization", choices=NORMALIZATIONS,

@@ -44,6 +44,9 @@ METHOD_VERSION = 2
 FAULT_LINES = {"inner": ("bpfi_hz", 1.0), "outer": ("bpfo_hz", 1.0),
                "rolling_element": ("bsf_hz", 2.0)}
 THRESHOLD_GRID_DB = np.arange(0.0, 40.5, 0.5)
+# The envelope's window when it chooses one: the shortest train or val record, up to
+# this many samples (2.56 s at 25.6 kHz).
+ENVELOPE_MAX_SAMPLES = 65536
 # Half-widths (spectral bins) of the envelope's search window at BPFI that its fit
 # tries on val; None is detect_bpfi's default, 2 % of BPFI and at least 2 bins (room
 # for slip). A narrow window passes over the healthy lines a few bins off BPFI.
@@ -435,13 +438,14 @@ class EnvelopeMethod(Method):
             seats = [c for c in self.SEATS if c in channel_names(root)]
             self.options.channels = seats or None
         if self.options.length is None:
-            # Fine frequency resolution: the longest power of two that every train and
-            # val record holds once resampled, up to 16384 samples (0.64 s at 25.6 kHz).
+            # The whole record where every train and val record holds it: a longer
+            # window narrows the bins, so a fault's line stands higher above the
+            # background spread over them.
             shortest = self._shortest_record(root)
             if shortest < 16:
                 raise MethodError(f"{root}: the train and val records hold {shortest} samples "
                                   "at the windows' rate; the envelope needs at least 16")
-            self.options.length = min(16384, 1 << (shortest.bit_length() - 1))
+            self.options.length = min(ENVELOPE_MAX_SAMPLES, shortest)
         X, y, meta = self.options.for_dataset(root, partial=True).load(root, "val")
         candidates = ((self.params["tolerance_bins"],) if "tolerance_bins" in self.params
                       else TOLERANCE_GRID_BINS)

@@ -53,7 +53,7 @@ def test_every_method_reports_metrics_on_the_test_split(trained, quick):
         assert report["records"]["overall"]["accuracy"] > 0.6
 
 
-def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained):
+def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained, quick):
     info = json.loads((trained / "envelope" / "method.json").read_text())
     assert info["trained_on"]["fitted_on"] == "val"
     assert set(info["params"]["thresholds_db"]) == {"inner", "outer", "rolling_element"}
@@ -62,6 +62,9 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained):
     assert list(tried) == ["default", "0.6", "1", "1.5"]
     chosen = info["params"]["tolerance_bins"]
     assert tried["default" if chosen is None else f"{chosen:g}"] == max(tried.values())
+    # Its window is the whole record (every record of the quick sweep is as long).
+    fitted_on = read_records(quick, columns=["split", "n_samples"])
+    assert info["options"]["length"] == fitted_on["n_samples"].min() == 12800
     bpfi = json.loads((trained / "envelope" / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["n_inner_windows"] > 0
     assert bpfi["found_rate"] >= 0.8
