@@ -23,7 +23,6 @@ import multiprocessing
 import os
 import shutil
 import socket
-import time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
@@ -144,16 +143,13 @@ def connect_scheduler(address: str, timeout_s: float):
     from distributed.comm import parse_address
     from distributed.comm.addressing import parse_host_port
 
-    deadline = time.monotonic() + timeout_s
     try:
         protocol, location = parse_address(address)
         if protocol == "tcp":
             # A plain connection first: a Client that fails half-built complains again
             # when it is collected.
             socket.create_connection(parse_host_port(location), timeout=timeout_s).close()
-        # What is left of the timeout, so that the two together keep to it.
-        return Client(address, timeout=max(deadline - time.monotonic(), 0.1),
-                      set_as_default=False)
+        return Client(address, timeout=timeout_s, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         raise SchedulerError(f"cannot reach the Dask scheduler at {address!r} within "
                              f"{timeout_s:g} s ({type(err).__name__}: {err})") from None
