@@ -32,7 +32,7 @@ from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_lin
                        squared_envelope_spectrum)
 from .machine import BearingLines, machine_lines
 from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset, WindowSpec,
-                      load_windows, window_blocks)
+                      load_windows, resampled_length, window_blocks, window_rate)
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 METHOD_FILE = "method.json"
@@ -116,7 +116,9 @@ class WindowOptions:
     def check(self) -> None:
         """DatasetError in one line for an option out of range (windows.WindowSpec);
         a length still to be chosen is checked once it is."""
-        length = max(2, self.overlap + 1) if self.length is None else self.length
+        if self.length is None and not (isinstance(self.overlap, int) and self.overlap >= 0):
+            raise DatasetError(f"overlap = {self.overlap!r}: expected an integer >= 0 (samples)")
+        length = self.overlap + 2 if self.length is None else self.length
         WindowSpec(self.channels, length, *self._spec()[2:])
 
     def _spec(self) -> tuple:
@@ -422,10 +424,9 @@ class EnvelopeMethod(Method):
         records = records[records["split"].isin(("train", "val"))]
         if records.empty:
             raise MethodError(f"{root}: no train or val records to fit on")
-        rate = records["fs"] if o.target_fs is None and o.samples_per_rev is None \
-            else o.target_fs if o.samples_per_rev is None \
-            else o.samples_per_rev * records[SPEED_COLUMN]
-        return int(np.floor(records["n_samples"] * rate / records["fs"]).min())
+        kinds = records.drop_duplicates(["n_samples", "fs", SPEED_COLUMN])
+        return min(resampled_length(n, fs, window_rate(fs, o.target_fs, o.samples_per_rev, speed))
+                   for n, fs, speed in zip(kinds["n_samples"], kinds["fs"], kinds[SPEED_COLUMN]))
 
     def load_files(self, rundir):
         thresholds = self.params.get("thresholds_db")

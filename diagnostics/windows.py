@@ -131,12 +131,34 @@ def resample(signal: np.ndarray, fs: float, target_fs: float) -> np.ndarray:
     (polyphase, scipy.signal.resample_poly); the length becomes ceil(n * up / down)."""
     if fs == target_fs:
         return signal
+    frac = _resample_ratio(fs, target_fs)
+    return resample_poly(signal, frac.numerator, frac.denominator, axis=-1)
+
+
+def resampled_length(n_samples: int, fs: float, target_fs: float) -> int:
+    """Samples of a record of n_samples at fs Hz once :func:`resample`d to target_fs."""
+    if fs == target_fs:
+        return int(n_samples)
+    frac = _resample_ratio(fs, target_fs)
+    return -(-int(n_samples) * frac.numerator // frac.denominator)
+
+
+def _resample_ratio(fs: float, target_fs: float) -> Fraction:
     ratio = target_fs / fs
     frac = Fraction(ratio).limit_denominator(MAX_RESAMPLE_DENOMINATOR)
     if abs(float(frac) - ratio) > 1e-9 * ratio:
         raise DatasetError(f"cannot resample {fs:g} Hz to {target_fs:g} Hz: the ratio is not a "
                            f"fraction with a denominator <= {MAX_RESAMPLE_DENOMINATOR}")
-    return resample_poly(signal, frac.numerator, frac.denominator, axis=-1)
+    return frac
+
+
+def window_rate(fs: float, target_fs: float | None, samples_per_rev: float | None,
+                speed_hz: float | None = None) -> float:
+    """The rate (Hz) that :func:`record_windows` cuts a record at fs Hz at: fs,
+    target_fs, or with samples_per_rev the :func:`order_rate` at the shaft's speed_hz."""
+    if samples_per_rev is not None:
+        return order_rate(fs, float(np.nan if speed_hz is None else speed_hz), samples_per_rev)
+    return float(fs if target_fs is None else target_fs)
 
 
 def order_rate(fs: float, speed_hz: float, samples_per_rev: float) -> float:
@@ -184,12 +206,7 @@ def record_windows(signal: np.ndarray, fs: float, spec: WindowSpec,
             raise DatasetError(f"highpass_hz = {spec.highpass_hz:g}: at or above fs/2 = "
                                f"{fs / 2:g} Hz of a record")
         x = bandpass(x, fs, spec.highpass_hz, fs / 2)
-    out_fs = float(fs)
-    if spec.samples_per_rev is not None:
-        out_fs = order_rate(fs, float(np.nan if speed_hz is None else speed_hz),
-                            spec.samples_per_rev)
-    elif spec.target_fs is not None:
-        out_fs = float(spec.target_fs)
+    out_fs = window_rate(fs, spec.target_fs, spec.samples_per_rev, speed_hz)
     if out_fs > MAX_UPSAMPLING * fs:
         raise DatasetError(f"a rate of {out_fs:g} Hz is more than {MAX_UPSAMPLING} times a "
                            f"record's fs ({fs:g} Hz): upsampling adds nothing but memory")

@@ -21,7 +21,7 @@ from torch.utils.data import DataLoader
 from datagen import simulate
 from diagnostics.windows import (CLASSES, DatasetError, WindowDataset, WindowSpec, encode_labels,
                                  load_windows, order_rate, record_table, record_windows,
-                                 resample, window_blocks)
+                                 resample, resampled_length, window_blocks, window_rate)
 
 FAULT_NAMES = {"none": "normal", "inner": "inner", "outer": "outer", "ball": "rolling_element"}
 STRING_COLUMNS = ("record_id", "run_id", "split", "fault_type", "fault_location", "bearing_model",
@@ -275,6 +275,24 @@ def test_order_tracking_puts_an_order_on_one_bin_at_every_speed(tmp_path):
         order_rate(48000.0, 3.3, 4.0)          # 13.2 Hz: no fraction q <= 1000 near it
     with pytest.raises(DatasetError, match="not both"):
         WindowSpec(target_fs=12000.0, samples_per_rev=256.0)
+
+
+@pytest.mark.parametrize("fs, target_fs, samples_per_rev, speed_hz", [
+    (25600.0, None, None, 30.0), (25600.0, 12000.0, None, 30.0), (12000.0, 48000.0, None, 30.0),
+    (25600.0, None, 256.0, 23.7),
+    # 261 x 49.06 Hz over 0.5 s is 6402.2 samples nominally; the rounded rate gives 6400
+    (25600.0, None, 261.0, 49.06353373539049)])
+def test_resampled_length_is_the_length_a_record_is_cut_from(fs, target_fs, samples_per_rev,
+                                                              speed_hz):
+    """What a method that sizes its window to the shortest record is told (the
+    record's length at the windows' rate) is the length it is cut from."""
+    n = int(fs / 2)
+    rate = window_rate(fs, target_fs, samples_per_rev, speed_hz)
+    spec = WindowSpec(length=resampled_length(n, fs, rate), target_fs=target_fs,
+                      samples_per_rev=samples_per_rev)
+    windows, starts, out_fs = record_windows(np.zeros((1, n)), fs, spec, speed_hz)
+    assert out_fs == rate and len(windows) == 1
+    assert len(record_windows(np.zeros((1, n - 4)), fs, spec, speed_hz)[0]) == 0
 
 
 def test_highpass_drops_the_shaft_lines_and_keeps_the_band_above():
