@@ -25,8 +25,9 @@ on val), evaluates each with ``diagnostics evaluate`` on the test split, and pri
   (clean included) in which BPFI is found (evaluation.bpfi_found: the inner-race
   score and the line located near BPFI, searched within 2 % of it whatever the
   decision's window, both reach the fitted inner threshold, method.json
-  params.thresholds_db.inner, and the fault is located on the faulted bearing), and the share of those whose estimated fault
-  frequency is within one spectral bin of the record's BPFI;
+  params.thresholds_db.inner, and the fault is located on the faulted bearing), and
+  the share of those whose estimated fault frequency is within one spectral bin of
+  the record's BPFI;
 - PASS/FAIL against the targets, on the trained speeds with and without the
   narrow faults: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB (windows); the
   CNN ahead of every baseline at every SNR below 0 dB; then the envelope finding
@@ -369,8 +370,9 @@ def bpfi_figures(pred: pd.DataFrame, threshold_db: float) -> dict:
     and, of those, the share within one bin (|error| <= bin in those windows)."""
     inner = pred[(pred["true"] == "inner") & (pred["fault_width_mm"] >= BPFI_MIN_WIDTH_MM)
                  & (pred["snr_db"] >= 0)].copy()
-    if "line_db_bpfi" not in inner:
-        sys.exit("envelope predictions.csv without line_db_bpfi (an older evaluation): "
+    missing = [c for c in ("line_db_bpfi", "located_at", "fault_location") if c not in inner]
+    if missing:
+        sys.exit(f"envelope predictions.csv without {missing[0]} (an older evaluation): "
                  "run the bench again without --reuse")
     inner["found"] = bpfi_found(inner, threshold_db, inner["fault_location"])
     error_hz = (inner["estimated_fault_hz"] - inner["bpfi_hz"]).abs()

@@ -23,8 +23,10 @@ from datagen.cli import run
 from datagen.config import ConfigError, read_toml
 from datagen.dataset import DatasetError, first_line, open_dataset
 
-from .evaluation import EVALUATION_FILE, record_predictions, run_evaluation
-from .methods import METHODS, METHOD_FILE, MethodError, WindowOptions, load_method, make_method
+from .evaluation import (EVALUATION_FILE, record_predictions, records_without_window,
+                         run_evaluation)
+from .methods import (METHODS, METHOD_FILE, Method, MethodError, WindowOptions, load_method,
+                      make_method)
 from .report import write_report
 from .windows import NORMALIZATIONS, SPLITS
 
@@ -72,38 +74,50 @@ def _save_run(method, rundir: Path, trained_on: dict) -> None:
     shutil.rmtree(retired, ignore_errors=True)
 
 
-def _train_arguments(args: argparse.Namespace) -> tuple[dict, WindowOptions]:
-    """The method parameters and window options of ``train``'s command line, checked
-    before any work starts: a bad one is a ConfigError (exit 2) that names it."""
-    params = read_toml(args.config) if args.config else {}
-    where = f"{args.config}: seed =" if "seed" in params else "--seed"
-    seed = params.setdefault("seed", args.seed)
+def _check_seed(seed, where: str) -> None:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
         raise ConfigError(f"{where} {seed!r}: expected an integer from 0 to 2**32 - 1")
+
+
+def _train_method(args: argparse.Namespace) -> Method:
+    """The untrained method that ``train``'s command line asks for, its parameters and
+    window options checked before any work starts: a bad one is a ConfigError (exit 2)
+    that names it."""
+    params = read_toml(args.config) if args.config else {}
+    if args.seed is not None:
+        _check_seed(args.seed, "--seed")
+        if params.get("seed", args.seed) != args.seed:
+            raise ConfigError(f"--seed {args.seed} and {args.config}: seed = "
+                              f"{params['seed']!r}: give one of them")
+    _check_seed(params.setdefault("seed", 0 if args.seed is None else args.seed),
+                f"{args.config}: seed =")
     if args.epochs is not None:
         if args.method != "cnn":
             raise ConfigError(f"--epochs: only for the cnn, not {args.method}")
-        params.setdefault("train", {})["epochs"] = args.epochs
-    default = make_method(args.method).options
-    options = WindowOptions(
-        channels=args.channels.split(",") if args.channels else None,
-        length=default.length if args.length is None else args.length, overlap=args.overlap,
-        normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
-        target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
-        highpass_hz=args.highpass_hz)
+        train = params.setdefault("train", {})
+        if not isinstance(train, dict):
+            raise ConfigError(f"{args.config}: train = {train!r}: expected a table")
+        train["epochs"] = args.epochs
     try:
+        default = make_method(args.method).options
+        options = WindowOptions(
+            channels=args.channels.split(",") if args.channels else None,
+            length=default.length if args.length is None else args.length,
+            overlap=args.overlap,
+            normalization=args.normalization or ("window" if args.method == "cnn" else "none"),
+            target_fs=args.target_fs, samples_per_rev=args.samples_per_rev,
+            highpass_hz=args.highpass_hz)
         options.check()
         options.require_channels(args.dataset)
-    except (MethodError, DatasetError) as err:
+        return make_method(args.method, options, params)
+    except (DatasetError, ValueError) as err:       # MethodError, CheckpointError among them
         raise ConfigError(first_line(err)) from None
-    return params, options
 
 
 def cmd_train(args: argparse.Namespace) -> None:
     manifest = open_dataset(args.dataset).manifest
     rundir = Path(args.out)
-    params, options = _train_arguments(args)
-    method = make_method(args.method, options, params)
+    method = _train_method(args)
     _check_rundir(rundir, args.overwrite)
     start = time.perf_counter()
     summary = method.fit(args.dataset)
@@ -114,6 +128,12 @@ def cmd_train(args: argparse.Namespace) -> None:
     _save_run(method, rundir, trained_on)
     print(f"{args.method}: trained in {seconds:.1f} s; " + json.dumps(summary))
     print(f"run folder: {rundir}")
+
+
+def _warn_short_records(n_short: int, split: str, length: int) -> None:
+    if n_short:
+        print(f"warning: {n_short} {split} record(s) shorter than one window ({length} samples "
+              "at the windows' rate) are left out", file=sys.stderr)
 
 
 def _print_headline(report: dict) -> None:
@@ -167,13 +187,17 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     _check_evaluation_dir(out, args.dataset, chosen=bool(args.out))
     report = run_evaluation(method, Path(args.rundir), Path(args.dataset), args.split, out)
     _print_headline(report)
+    _warn_short_records(report["records_without_window"], args.split, method.options.length)
     print(f"metrics: {out / 'metrics.json'}, {out / 'metrics.csv'}; "
           f"per window: {out / 'predictions.csv'}")
 
 
 def cmd_predict(args: argparse.Namespace) -> None:
     method = load_method(args.rundir)
-    frame = record_predictions(method.predict(args.dataset, args.split))
+    pred = method.predict(args.dataset, args.split)
+    frame = record_predictions(pred)
+    _warn_short_records(records_without_window(pred, Path(args.dataset), args.split),
+                        args.split, method.options.length)
     out = Path(args.out) if args.out else Path(args.rundir) / "predictions.csv"
     out.parent.mkdir(parents=True, exist_ok=True)
     frame.to_csv(out, index=False)
@@ -190,6 +214,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
     each on the test split, write one report."""
     from datagen.generate import generate
 
+    _check_seed(args.seed, "--seed")
     out = Path(args.out)
     dataset = out / "dataset"
     start = time.perf_counter()
@@ -238,8 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--epochs", type=int, help="cnn: at most this many epochs")
     train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
                                         "of diagnostics.cnn.TrainConfig)")
-    train.add_argument("--seed", type=int, default=0, help="seed of every random choice "
-                       "(default 0)")
+    train.add_argument("--seed", type=int, help="seed of every random choice (default "
+                       "the --config's seed, or 0)")
     train.add_argument("--overwrite", action="store_true",
                        help="replace an earlier run in --out, once the new one is saved")
     train.set_defaults(func=cmd_train)

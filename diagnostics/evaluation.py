@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from datagen.dataset import open_dataset
+from datagen.dataset import open_dataset, read_records
 
 from .methods import Method, Predictions
 from .metrics import aggregate_records, evaluate, evaluation_table, jsonable
@@ -27,8 +27,10 @@ def bpfi_found(scores: pd.DataFrame, threshold_db: float,
     found = ((scores["line_db_inner"] >= threshold_db)
              & (scores["line_db_bpfi"] >= threshold_db)).to_numpy()
     if fault_locations is not None:
-        found = found & np.array([str(true) in str(located).split("|") for true, located
-                           in zip(fault_locations, scores["located_at"])], dtype=bool)
+        found = found & np.array([isinstance(true, str) and isinstance(located, str)
+                                  and true in located.split("|")
+                                  for true, located in zip(fault_locations, scores["located_at"])],
+                                 dtype=bool)
     return found
 
 
@@ -99,6 +101,13 @@ def record_predictions(pred: Predictions) -> pd.DataFrame:
     return frame
 
 
+def records_without_window(pred: Predictions, dataset: Path, split: str) -> int:
+    """How many records of the split are too short (at the windows' rate) to hold one
+    of the method's windows, and so are in none of its figures."""
+    records = read_records(dataset, split=split, columns=["record_id"])
+    return int(len(records) - pred.meta["record_id"].nunique())
+
+
 def run_evaluation(method: Method, rundir: Path, dataset: Path, split: str, out: Path) -> dict:
     """Predict ``split`` of ``dataset`` with ``method`` and write into ``out``:
     metrics.json (every figure, with the method, dataset and split that produced it),
@@ -110,7 +119,8 @@ def run_evaluation(method: Method, rundir: Path, dataset: Path, split: str, out:
                    "dataset": str(Path(dataset).resolve()),
                    "dataset_name": manifest.get("config", {}).get("name", Path(dataset).name),
                    "split": split, "options": method.options.__dict__,
-                   "channels": pred.channels})
+                   "channels": pred.channels,
+                   "records_without_window": records_without_window(pred, dataset, split)})
     records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
     report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
                         "records": alarm_rates(records[0], records[1])}

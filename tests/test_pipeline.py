@@ -12,7 +12,8 @@ from datagen.config import config_dir
 from datagen.dataset import read_records
 from datagen.generate import generate
 from diagnostics.cli import main
-from diagnostics.methods import METHODS, load_method
+from diagnostics.evaluation import records_without_window
+from diagnostics.methods import METHODS, Method, Predictions, load_method
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +64,20 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained, quick):
     chosen = info["params"]["tolerance_bins"]
     assert tried["default" if chosen is None else f"{chosen:g}"] == max(tried.values())
     # Its window is the whole record (every record of the quick sweep is as long).
-    fitted_on = read_records(quick, columns=["split", "n_samples"])
-    assert info["options"]["length"] == fitted_on["n_samples"].min() == 12800
+    records = read_records(quick, columns=["n_samples"])
+    assert info["options"]["length"] == records["n_samples"].min() == 12800
     bpfi = json.loads((trained / "envelope" / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["n_inner_windows"] > 0
     assert bpfi["found_rate"] >= 0.8
     assert bpfi["median_error_bins"] <= 1.0
+
+
+def test_records_too_short_for_a_window_are_counted_not_dropped_silently(quick):
+    ids = read_records(quick, split="test", columns=["record_id"])["record_id"].to_numpy()
+    meta = pd.DataFrame({"record_id": np.repeat(ids[2:], 3)})   # two without a window
+    n = len(meta)
+    pred = Predictions(np.zeros(n, int), np.zeros(n, int), np.zeros((n, 4)), meta, [])
+    assert records_without_window(pred, quick, "test") == 2
 
 
 def test_evaluate_reports_by_speed_even_when_no_bpfi_is_found(trained, quick, tmp_path, capsys):
@@ -128,27 +137,39 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
       "--samples-per-rev", "256"], 2, "not both"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"], 2,
      "only for the cnn"),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--epochs", "0"], 2,
+     "epochs = 0"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], 2,
      "length = 0"),
     (["train", "DATASET", "--method", "envelope", "--out", "OUT/env", "--overlap", "-1"], 2,
-     "overlap = -1"),
+     "overlap = -1: expected an integer >= 0"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", "nochan"],
      2, "channel 'nochan'"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels",
+      "acc_nochan"], 2, "no channel 'acc_nochan'"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--seed", "-1"], 2,
      "--seed -1"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--config",
       "OUT/seed.toml"], 2, "seed.toml: seed = -3"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--config",
+      "OUT/seed.toml", "--seed", "4"], 2, "--seed 4 and"),
+    (["train", "DATASET", "--method", "envelope", "--out", "OUT/env", "--config",
+      "OUT/typo.toml"], 2, "tolerance_bin"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--target-fs", "1e9"],
      1, "more than 4 times a record's fs"),
 ])
-def test_bad_input_is_one_line(quick, tmp_path, capsys, argv, code, needle):
-    """One line on stderr; exit 2 for a bad argument, 1 for what is found while running."""
+def test_bad_input_is_one_line(quick, tmp_path, capsys, monkeypatch, argv, code, needle):
+    """One line on stderr; exit 2 for a bad argument, found before any training starts,
+    1 for what is found while running."""
+    if code == 2:
+        for kind in Method.__subclasses__():
+            monkeypatch.setattr(kind, "fit", lambda self, root: pytest.fail("it trained"))
     (tmp_path / "seed.toml").write_text("seed = -3\n")
+    (tmp_path / "typo.toml").write_text("tolerance_bin = 1.0\n")
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
     assert main(argv) == code
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
-    assert not (tmp_path / "rf").exists() and not (tmp_path / "cnn").exists()
 
 
 def _as_version_1(rundir: Path) -> None:
@@ -237,7 +258,7 @@ def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, need
     config = tmp_path / "bad.toml"
     config.write_text(toml + "\n")
     assert main(["train", str(quick), "--method", "features-rf", "--out", str(tmp_path / "rf"),
-                 "--config", str(config)]) == 1
+                 "--config", str(config)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
     assert not (tmp_path / "rf").exists()
@@ -258,7 +279,7 @@ def test_bad_parameters_leave_the_run_to_be_overwritten_in_place(trained, quick,
     config = tmp_path / "bad.toml"
     config.write_text(toml + "\n")
     assert main(["train", str(quick), "--method", name, "--out", str(rundir),
-                 "--config", str(config), "--overwrite"]) == 1
+                 "--config", str(config), "--overwrite"]) == 2
     assert needle in capsys.readouterr().err
     assert sorted(p.name for p in rundir.iterdir()) == before
 
