@@ -7,8 +7,9 @@
     diagnostics demo [--config SWEEP.toml] [--out data/demo]
 
 A bad argument, a missing or corrupt dataset or run folder ends in one line on
-stderr and a non-zero exit: 2 for a bad argument (checked before any work starts), 1
-for the rest.
+stderr and a non-zero exit: 2 for a bad argument or method parameter (checked before
+any work starts), 1 for the rest (among them an option that the dataset's records
+cannot meet, such as a window longer than every record).
 """
 from __future__ import annotations
 
@@ -89,8 +90,12 @@ def _train_method(args: argparse.Namespace) -> Method:
         if params.get("seed", args.seed) != args.seed:
             raise ConfigError(f"--seed {args.seed} and {args.config}: seed = "
                               f"{params['seed']!r}: give one of them")
-    _check_seed(params.setdefault("seed", 0 if args.seed is None else args.seed),
-                f"{args.config}: seed =")
+    seed = params.setdefault("seed", 0 if args.seed is None else args.seed)
+    _check_seed(seed, f"{args.config}: seed =")
+    train = params.get("train")
+    if isinstance(train, dict) and train.get("seed", seed) != seed:
+        raise ConfigError(f"{args.config}: [train] seed = {train['seed']!r} and seed = {seed!r}: "
+                          "give the seed once, at the top level")
     if args.epochs is not None:
         if args.method != "cnn":
             raise ConfigError(f"--epochs: only for the cnn, not {args.method}")
@@ -98,7 +103,7 @@ def _train_method(args: argparse.Namespace) -> Method:
         if not isinstance(train, dict):
             raise ConfigError(f"{args.config}: train = {train!r}: expected a table")
         train["epochs"] = args.epochs
-    try:
+    try:        # nothing here reads records: only the manifest's list of channels
         default = make_method(args.method).options
         options = WindowOptions(
             channels=args.channels.split(",") if args.channels else None,

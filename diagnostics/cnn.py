@@ -169,7 +169,10 @@ def _from_dict(kind, tree: dict[str, Any], prefix: str):
         if key not in known:
             where = f"{prefix}.{key}" if prefix else key
             raise ValueError(f"unknown key {where!r}; expected one of " + ", ".join(sorted(known)))
-    return kind(**tree)
+    try:
+        return kind(**tree)
+    except TypeError as exc:    # a value of the wrong type, e.g. lr = "x"
+        raise ValueError(f"{prefix or 'train'}: {first_line(exc)}") from None
 
 
 class WDCNN(nn.Module):

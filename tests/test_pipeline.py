@@ -155,6 +155,11 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
       "OUT/seed.toml", "--seed", "4"], 2, "--seed 4 and"),
     (["train", "DATASET", "--method", "envelope", "--out", "OUT/env", "--config",
       "OUT/typo.toml"], 2, "tolerance_bin"),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--config", "OUT/lr.toml"], 2,
+     "train: "),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--config",
+      "OUT/train_seed.toml"], 2, "give the seed once"),
+    (["demo", "--out", "OUT/demo", "--seed", "-1"], 2, "--seed -1"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--target-fs", "1e9"],
      1, "more than 4 times a record's fs"),
 ])
@@ -164,12 +169,14 @@ def test_bad_input_is_one_line(quick, tmp_path, capsys, monkeypatch, argv, code,
     if code == 2:
         for kind in Method.__subclasses__():
             monkeypatch.setattr(kind, "fit", lambda self, root: pytest.fail("it trained"))
-    (tmp_path / "seed.toml").write_text("seed = -3\n")
-    (tmp_path / "typo.toml").write_text("tolerance_bin = 1.0\n")
+    for name, text in (("seed", "seed = -3"), ("typo", "tolerance_bin = 1.0"),
+                       ("lr", '[train]\nlr = "x"'), ("train_seed", "[train]\nseed = 5")):
+        (tmp_path / f"{name}.toml").write_text(text + "\n")
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
     assert main(argv) == code
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+    assert not (tmp_path / "demo").exists()
 
 
 def _as_version_1(rundir: Path) -> None:
