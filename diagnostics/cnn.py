@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 import copy
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 import json
 import math
 import os
@@ -172,7 +172,9 @@ def _from_dict(kind, tree: dict[str, Any], prefix: str):
     try:
         return kind(**tree)
     except TypeError as exc:    # a value of the wrong type, e.g. lr = "x"
-        raise ValueError(f"{prefix or 'train'}: {first_line(exc)}") from None
+        given = ", ".join(f"{key} = {value!r}" for key, value in tree.items()
+                          if value is not None and not is_dataclass(value))
+        raise ValueError(f"{prefix or 'train'}: {first_line(exc)} (given {given})") from None
 
 
 class WDCNN(nn.Module):
