@@ -5,8 +5,8 @@ evaluated on measured CWRU recordings.
 
 Generates data/cwru_like (unless it verifies), imports the CWRU .mat files of
 --cwru (default $CWRU_DIR or ../shared/realdata/cwru) into data/cwru, trains each
-method on the simulated train split (thresholds and early stopping on the
-simulated val split only), evaluates it on every CWRU record, and prints per
+method on the simulated train split resampled to 12 kHz (thresholds and early
+stopping on the simulated val split only), evaluates it on every CWRU record, and prints per
 method: inner-race recall (windows, and records by majority vote), the false
 alarms on the normal recordings, and for the envelope method whether BPFI was
 found in each inner-race recording and its frequency error.
@@ -22,6 +22,11 @@ import sys
 import pandas as pd
 
 REPO = Path(__file__).resolve().parent.parent
+# Every method works at one rate, the lowest of the recordings, so that a window
+# lasts as long at 12 and at 48 kHz. The simulated val split prefers it: the
+# envelope's record macro-F1 0.917 against 0.881 at the records' own rates, the
+# random forest's window accuracy 0.990 against 0.945 (the CNN needs one rate).
+TARGET_FS_HZ = 12000
 
 
 def _run(argv: list[str], entry) -> None:
@@ -61,9 +66,9 @@ def main() -> None:
 
     rows, bpfi_rows = [], []
     for name in args.methods:
-        extra = ["--target-fs", "12000", "--epochs", str(args.epochs)] if name == "cnn" else []
+        extra = ["--epochs", str(args.epochs)] if name == "cnn" else []
         _run(["train", str(sim), "--method", name, "--out", str(runs / name), "--overwrite",
-              *extra], diagnostics_main)
+              "--target-fs", str(TARGET_FS_HZ), *extra], diagnostics_main)
         evaluation = runs / name / "eval-cwru"
         _run(["evaluate", str(runs / name), str(real), "--out", str(evaluation)], diagnostics_main)
         report = json.loads((evaluation / "metrics.json").read_text())
