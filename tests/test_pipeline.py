@@ -12,8 +12,7 @@ from datagen.config import config_dir
 from datagen.dataset import read_records
 from datagen.generate import generate
 from diagnostics.cli import main
-from diagnostics.evaluation import records_without_window
-from diagnostics.methods import METHODS, Method, Predictions, load_method
+from diagnostics.methods import METHODS, Method, load_method
 
 
 @pytest.fixture(scope="module")
@@ -72,12 +71,26 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained, quick):
     assert bpfi["median_error_bins"] <= 1.0
 
 
-def test_records_too_short_for_a_window_are_counted_not_dropped_silently(quick):
-    ids = read_records(quick, split="test", columns=["record_id"])["record_id"].to_numpy()
-    meta = pd.DataFrame({"record_id": np.repeat(ids[2:], 3)})   # two without a window
-    n = len(meta)
-    pred = Predictions(np.zeros(n, int), np.zeros(n, int), np.zeros((n, 4)), meta, [])
-    assert records_without_window(pred, quick, "test") == 2
+def test_records_too_short_for_a_window_are_counted_not_dropped_silently(trained, tmp_path,
+                                                                          capsys):
+    """The envelope's window is a whole quick record (0.5 s); on a dataset that also
+    holds 0.3 s records, evaluate and predict say how many they leave out."""
+    sweep = tmp_path / "mixed.toml"
+    sweep.write_text(
+        'seed = 3\n[base]\nsimulation.settle_s = 0.1\noperating.hp_speed_hz = 30.0\n'
+        '[sweep.grid]\n"simulation.duration_s" = [0.3, 0.5]\n'
+        '[[sweep.group]]\nname = "normal"\ngrid = { "fault.type" = "none" }\n'
+        '[noise]\nclean = true\n[split]\ntrain = 0.0\nval = 0.0\ntest = 1.0\n')
+    mixed = tmp_path / "mixed"
+    generate(sweep, mixed, workers=1, progress=False)
+    assert sorted(read_records(mixed, columns=["n_samples"])["n_samples"]) == [7680, 12800]
+    rundir = trained / "envelope"
+    assert main(["evaluate", str(rundir), str(mixed), "--out", str(tmp_path / "eval")]) == 0
+    assert "1 test record(s) shorter than one window (12800 samples" in capsys.readouterr().err
+    report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
+    assert report["records_without_window"] == 1 and report["records"]["overall"]["n"] == 1
+    assert main(["predict", str(rundir), str(mixed), "--out", str(tmp_path / "p.csv")]) == 0
+    assert "1 test record(s) shorter" in capsys.readouterr().err
 
 
 def test_evaluate_reports_by_speed_even_when_no_bpfi_is_found(trained, quick, tmp_path, capsys):
