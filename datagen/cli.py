@@ -10,7 +10,9 @@ import argparse
 import hashlib
 import json
 from pathlib import Path
+import signal
 import sys
+import threading
 
 from . import cli_dataset, cli_import
 from .config import ConfigError, default_config_path, load_config, parse_assignment
@@ -89,11 +91,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that the work stops as on Ctrl-C: the
+    worker processes are shut down and what is written stays consistent."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
+
+
 def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
         failures: tuple[type[BaseException], ...]) -> int:
     """Parse ``argv``, run the chosen command, and turn an expected failure into one
-    line on stderr: exit 2 for a ConfigError, 1 for ``failures`` and OSError."""
+    line on stderr: exit 2 for a ConfigError, 1 for ``failures`` and OSError, 130 for
+    Ctrl-C and 143 for SIGTERM."""
     args = parser.parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         args.func(args)
     except ConfigError as err:
@@ -111,6 +125,12 @@ def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return 143
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -291,9 +291,11 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     if entries is None:
         return json.loads((root / MANIFEST).read_text())
     client = connect_scheduler(scheduler, connect_timeout_s) if scheduler else None
+    fresh = False
     try:
         done = _recover(root, entries) if entries else {}
-        if not done:
+        fresh = not done
+        if fresh:
             set_aside(root)
         _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION,
                       "model_digest": model_digest()}, done)
@@ -304,6 +306,13 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
             workers = workers or len(os.sched_getaffinity(0))
             results = _local_results(build_shard, todo, max(1, min(workers, len(todo))))
         _collect(root, results, done, jobs, len(runs), progress)
+    except Exception:
+        # A run that fails (diverges, a worker dies) would fail again on --resume:
+        # put the dataset it was to replace back. An interrupt keeps the new one
+        # half-made, for --resume.
+        if fresh:
+            restore_previous(root)
+        raise
     finally:
         if client is not None:
             client.close()
@@ -329,6 +338,18 @@ def set_aside(root: Path) -> None:
             if child != previous:
                 child.rename(previous / child.name)
     clear_output_dir(root, keep=(PREVIOUS,))
+
+
+def restore_previous(root: Path) -> None:
+    """Undo :func:`set_aside`: the unfinished generation goes, the dataset set aside
+    in root/.previous (if any) comes back."""
+    previous = root / PREVIOUS
+    if not previous.is_dir():
+        return
+    clear_output_dir(root, keep=(PREVIOUS,))
+    for child in list(previous.iterdir()):
+        child.rename(root / child.name)
+    previous.rmdir()
 
 
 def _collect(root: Path, results: Iterable, done: dict[int, dict], jobs: list[ShardJob],

@@ -60,6 +60,13 @@ def test_malformed_toml_is_one_line(tmp_path):
         load_config(path)
 
 
+def test_a_file_that_is_not_text_is_one_line(tmp_path):
+    path = tmp_path / "binary.toml"
+    path.write_bytes(b"\xff\xfe garbage")
+    with pytest.raises(ConfigError, match="binary.toml: not UTF-8 text"):
+        load_config(path)
+
+
 def test_user_config_overrides_and_adds_a_bearing(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text('[operating]\nhp_speed_hz = 45\n[bearings]\nsupport = "MY1"\n'

@@ -283,8 +283,7 @@ def test_a_diverging_run_is_named_in_one_line(tmp_path, capsys):
     assert not (tmp_path / "out" / "manifest.json").exists()
 
 
-def test_an_overwrite_that_fails_keeps_the_dataset_it_replaces(local, tiny_config, tmp_path,
-                                                                capsys):
+def test_an_overwrite_that_fails_puts_back_the_dataset_it_replaces(local, tmp_path, capsys):
     root = tmp_path / "kept"
     shutil.copytree(local, root)
     before = _files(root)
@@ -293,14 +292,35 @@ def test_an_overwrite_that_fails_keeps_the_dataset_it_replaces(local, tiny_confi
                        "simulation.fs_hz = 12800.0\nsimulation.max_displacement_m = 1e-6\n")
     code, _, err = _cli(["generate", str(diverge), "--out", str(root), "--overwrite",
                          "--workers", "1", "--no-progress"], capsys)
-    assert code == 1 and "simulation diverged" in err and ".previous keeps the dataset" in err
-    assert _files(root / ".previous") == before
-    for path in root.iterdir():                 # as if killed before its journal was written
-        if path.name != ".previous":
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
-    code, _, _ = _cli(["generate", str(tiny_config), "--out", str(root), "--overwrite",
-                       "--workers", "1", "--no-progress"], capsys)
-    assert code == 0 and _files(root) == before        # same config and seed: same bytes
+    assert code == 1 and "simulation diverged" in err and "\n" not in err
+    assert _files(root) == before and not (root / ".previous").exists()
+
+
+def test_a_terminated_overwrite_keeps_the_dataset_aside_for_resume(local, tiny_config,
+                                                                    tmp_path, monkeypatch,
+                                                                    capsys):
+    """SIGTERM stops the work as Ctrl-C does (exit 143): the dataset being replaced
+    waits in .previous and the journal stays for --resume."""
+    import os
+    import signal
+    import time
+
+    import datagen.generate as generate_module
+
+    root = tmp_path / "kept"
+    shutil.copytree(local, root)
+    before = _files(root)
+
+    def terminate(*args):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(10)
+        pytest.fail("SIGTERM did not stop the generation")
+    monkeypatch.setattr(generate_module, "_collect", terminate)
+    code, _, err = _cli(["generate", str(tiny_config), "--out", str(root), "--overwrite",
+                         "--workers", "1", "--no-progress"], capsys)
+    assert code == 143 and err.endswith("datagen: terminated")
+    assert _files(root / ".previous") == before and (root / "journal.jsonl").is_file()
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
 def test_a_dead_worker_process_is_one_error():
