@@ -168,6 +168,12 @@ def records_table(records: list[dict], channels: list[str]) -> pa.Table:
     return pa.Table.from_arrays(columns, schema=schema)
 
 
+# Shards carry a CRC per page, checked wherever records are read: a damaged page is
+# an error, not changed samples (datagen verify checks the whole file's sha256).
+PARQUET_FORMAT = ds.ParquetFileFormat(
+    default_fragment_scan_options=ds.ParquetFragmentScanOptions(page_checksum_verification=True))
+
+
 def encode_shard(table: pa.Table) -> bytes:
     """Parquet bytes of a records table: zstd, byte-stream-split float signals,
     dictionary-encoded strings. The same table gives the same bytes."""
@@ -175,7 +181,8 @@ def encode_shard(table: pa.Table) -> bytes:
     floats = [f.name for f in table.schema if pa.types.is_list(f.type)]
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd", use_dictionary=strings,
-                   use_byte_stream_split=floats, write_statistics=METADATA_NAMES)
+                   use_byte_stream_split=floats, write_statistics=METADATA_NAMES,
+                   write_page_checksum=True)
     return sink.getvalue().to_pybytes()
 
 
@@ -228,7 +235,7 @@ def write_json_atomic(path: Path, value: Any) -> None:
 def table_bytes(table: pa.Table) -> bytes:
     """Parquet bytes of a small metadata table (runs.parquet)."""
     sink = pa.BufferOutputStream()
-    pq.write_table(table, sink, compression="zstd")
+    pq.write_table(table, sink, compression="zstd", write_page_checksum=True)
     return sink.getvalue().to_pybytes()
 
 
@@ -402,7 +409,8 @@ class DatasetInfo:
 
     def arrow(self) -> ds.Dataset:
         """The records as a pyarrow.dataset.Dataset (the manifest's shards only)."""
-        return ds.dataset([str(p) for p in self.shard_paths], schema=self.schema, format="parquet")
+        return ds.dataset([str(p) for p in self.shard_paths], schema=self.schema,
+                          format=PARQUET_FORMAT)
 
     def records(self, columns: list[str] | None = None, filters: Any = None,
                 split: str | None = None, batch_size: int = 64) -> Iterator[pa.RecordBatch]:
@@ -458,7 +466,42 @@ def open_dataset(root: str | Path) -> DatasetInfo:
     if version != SCHEMA_VERSION:
         raise DatasetError(f"{path}: schema_version = {version!r}: this reader knows "
                            f"{SCHEMA_VERSION} (generate or import it again)")
+    _check_manifest(path, manifest)
     return DatasetInfo(root=root, manifest=manifest)
+
+
+# The manifest's fields that readers rely on, and those of each file entry in it.
+_MANIFEST_FIELDS = {"config": dict, "channels": list, "counts": dict, "runs": dict,
+                    "shards": list}
+_FILE_FIELDS = {"path": str, "rows": int, "bytes": int, "sha256": str}
+_KIND_NAMES = {dict: "a table", list: "a list", str: "a string", int: "an integer"}
+
+
+def _check_manifest(path: Path, manifest: dict) -> None:
+    """DatasetError naming the first field of a damaged manifest."""
+    def bad(what: str, value: Any, expected: str) -> DatasetError:
+        return DatasetError(f"{path}: {what} = {str(value)[:60]}: expected {expected} "
+                            "(a damaged manifest: generate or import the dataset again)")
+
+    for key, kind in _MANIFEST_FIELDS.items():
+        if not isinstance(manifest.get(key), kind):
+            raise bad(key, manifest.get(key), _KIND_NAMES[kind])
+    if not all(isinstance(c, str) for c in manifest["channels"]):
+        raise bad("channels", manifest["channels"], "a list of column names")
+    if not manifest["shards"]:
+        raise bad("shards", [], "at least one shard")
+    entries = [("runs", manifest["runs"])] + [(f"shards[{i}]", e)
+                                              for i, e in enumerate(manifest["shards"])]
+    for where, entry in entries:
+        if not isinstance(entry, dict):
+            raise bad(where, entry, "a table of " + ", ".join(_FILE_FIELDS))
+        for key, kind in _FILE_FIELDS.items():
+            value = entry.get(key)
+            if not isinstance(value, kind) or isinstance(value, bool):
+                raise bad(f"{where}.{key}", value, _KIND_NAMES[kind])
+        file = Path(entry["path"])
+        if file.is_absolute() or ".." in file.parts:
+            raise bad(f"{where}.path", entry["path"], "a path inside the dataset folder")
 
 
 def read_records(root: str | Path, split: str | None = None, columns: list[str] | None = None,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from fractions import Fraction
+import math
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
@@ -29,8 +30,8 @@ from scipy.signal import resample_poly
 import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
-from datagen.dataset import (CHANNEL_PREFIX, FAULT_TYPE_NAMES, MANIFEST, DatasetError, first_line,
-                             open_dataset)
+from datagen.dataset import (CHANNEL_PREFIX, FAULT_TYPE_NAMES, MANIFEST, PARQUET_FORMAT,
+                             DatasetError, first_line, open_dataset)
 from datagen.spectra import bandpass
 
 # The most a record is upsampled (--target-fs; CWRU's 12 kHz to 25.6 kHz is 2.1 times).
@@ -48,6 +49,12 @@ MAX_RESAMPLE_DENOMINATOR = 10_000
 ORDER_DENOMINATOR = 1000
 ORDER_RATE_TOLERANCE = 1e-3
 _TINY = 1e-30
+
+
+def _finite(value) -> bool:
+    """A real, finite number (not a bool, not a string)."""
+    return (isinstance(value, (int, float, np.integer, np.floating))
+            and not isinstance(value, bool) and math.isfinite(value))
 
 
 @dataclass(frozen=True)
@@ -95,15 +102,15 @@ class WindowSpec:
         if self.normalization not in NORMALIZATIONS:
             raise DatasetError(f"normalization = {self.normalization!r}: expected one of "
                                + ", ".join(NORMALIZATIONS))
-        if self.target_fs is not None and not (np.isfinite(self.target_fs) and self.target_fs > 0):
+        if self.target_fs is not None and not (_finite(self.target_fs) and self.target_fs > 0):
             raise DatasetError(f"target_fs = {self.target_fs!r}: expected a positive rate in Hz")
         if self.samples_per_rev is not None:
-            if not (np.isfinite(self.samples_per_rev) and self.samples_per_rev >= 4):
+            if not (_finite(self.samples_per_rev) and self.samples_per_rev >= 4):
                 raise DatasetError(f"samples_per_rev = {self.samples_per_rev!r}: expected a "
                                    "number >= 4 (samples per shaft revolution)")
             if self.target_fs is not None:
                 raise DatasetError("target_fs and samples_per_rev: give one of them, not both")
-        if self.highpass_hz is not None and not (np.isfinite(self.highpass_hz)
+        if self.highpass_hz is not None and not (_finite(self.highpass_hz)
                                                  and self.highpass_hz > 0):
             raise DatasetError(f"highpass_hz = {self.highpass_hz!r}: expected a positive "
                                "frequency in Hz")
@@ -266,10 +273,13 @@ class _Records:
         total = 0
         for path in paths:
             try:
-                dataset = ds.dataset(str(path), format="parquet")
+                dataset = ds.dataset(str(path), format=PARQUET_FORMAT)
                 if path == paths[0]:
                     self.schema = dataset.schema
                     self._check_schema(path)
+                elif not dataset.schema.equals(self.schema):
+                    raise DatasetError(f"{path}: its columns differ from those of "
+                                       f"{paths[0].name} (run datagen verify)")
                 for fragment in next(iter(dataset.get_fragments())).split_by_row_group():
                     count = fragment.count_rows(filter=self.filter)
                     if count:
@@ -288,6 +298,9 @@ class _Records:
             raise DatasetError(f"{path}: missing column(s) " + ", ".join(missing))
         if not self.channel_names:
             raise DatasetError(f"{path}: no channel columns (named {CHANNEL_PREFIX}*)")
+        if not pa.types.is_floating(self.schema.field("fs").type):
+            raise DatasetError(f"{path}: column fs holds {self.schema.field('fs').type}, "
+                               "not sampling rates (run datagen verify)")
 
     @property
     def channel_names(self) -> list[str]:

@@ -161,6 +161,27 @@ def test_verify_names_a_corrupt_truncated_or_missing_shard(measured, tmp_path, c
     assert "\n" not in err and "cannot read the records" in err
 
 
+def test_a_damaged_page_is_an_error_on_read_not_changed_samples(measured, tmp_path):
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    from diagnostics.windows import load_windows
+
+    root = tmp_path / "copy"
+    shutil.copytree(measured[0], root)
+    shard = open_dataset(root).shard_paths[0]
+    chunk = pq.read_metadata(shard).row_group(0).column(
+        pq.read_schema(shard).get_field_index("acc_DE"))
+    raw = bytearray(shard.read_bytes())
+    raw[chunk.data_page_offset + chunk.total_compressed_size // 2] ^= 0x10
+    shard.write_bytes(bytes(raw))
+    with pytest.raises(DatasetError, match="CRC checksum verification failed"):
+        read_records(root, columns=["acc_DE"])
+    with pytest.raises(DatasetError, match="CRC checksum verification failed"):
+        load_windows(root, None, ["acc_DE"], 100, 0, "none", None, None, None)
+
+
 def test_open_dataset_errors_are_one_line(tmp_path):
     with pytest.raises(DatasetError, match="nothing: no such folder"):
         open_dataset(tmp_path / "nothing")
@@ -172,6 +193,31 @@ def test_open_dataset_errors_are_one_line(tmp_path):
     (tmp_path / "manifest.json").write_text('{"schema_version": 99}')
     with pytest.raises(DatasetError, match="schema_version = 99"):
         open_dataset(tmp_path)
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda m: m.pop("channels"), "channels = None: expected a list"),
+    (lambda m: m.update(shards=None), "shards = None: expected a list"),
+    (lambda m: m.update(shards=[]), "shards = []: expected at least one shard"),
+    (lambda m: m["shards"][1].pop("path"), "shards[1].path = None: expected a string"),
+    (lambda m: m["shards"][0].update(rows="x"), "shards[0].rows = x: expected an integer"),
+    (lambda m: m["shards"][0].update(path="../../elsewhere.parquet"),
+     "a path inside the dataset folder"),
+    (lambda m: m.update(counts="x"), "counts = x: expected a table"),
+    (lambda m: m.pop("runs"), "runs = None: expected a table"),
+])
+def test_a_damaged_manifest_is_named_in_one_line(measured, tmp_path, capsys, edit, needle):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(measured[0], root)
+    manifest = json.loads((root / "manifest.json").read_text())
+    edit(manifest)
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    for command in ("info", "verify"):
+        assert cli.main([command, str(root)]) == 1
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and needle in err and "a damaged manifest" in err
 
 
 def test_describe_counts_the_records(measured):
