@@ -197,19 +197,30 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
           f"per window: {out / 'predictions.csv'}")
 
 
+def _check_output_file(out: Path, suffix: str) -> None:
+    """Refuse, before any work, an output that is a folder or not a ``suffix`` file:
+    a mistyped --out must not replace a dataset's or a run's own files."""
+    if out.suffix.lower() != suffix:
+        raise ConfigError(f"--out {out}: expected a {suffix} file")
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: a folder, not a {suffix} file")
+
+
 def cmd_predict(args: argparse.Namespace) -> None:
+    out = Path(args.out) if args.out else Path(args.rundir) / "predictions.csv"
+    _check_output_file(out, ".csv")
     method = load_method(args.rundir)
     pred = method.predict(args.dataset, args.split)
     frame = record_predictions(pred)
     _warn_short_records(records_without_window(pred, Path(args.dataset), args.split),
                         args.split, method.options.length)
-    out = Path(args.out) if args.out else Path(args.rundir) / "predictions.csv"
     out.parent.mkdir(parents=True, exist_ok=True)
     frame.to_csv(out, index=False)
     print(f"{len(frame)} record predictions written to {out}")
 
 
 def cmd_report(args: argparse.Namespace) -> None:
+    _check_output_file(Path(args.out), ".html")
     out = write_report(args.rundirs, args.out)
     print(f"report: {out}")
 
@@ -222,6 +233,9 @@ def cmd_demo(args: argparse.Namespace) -> None:
     _check_seed(args.seed, "--seed")
     out = Path(args.out)
     dataset = out / "dataset"
+    if out.exists() and not (out.is_dir() and (not any(out.iterdir()) or dataset.is_dir())):
+        raise ConfigError(f"--out {out}: not empty and not a demo's folder (no dataset/ in it); "
+                          "the demo replaces what it holds, so give it a folder of its own")
     start = time.perf_counter()
     generate(args.config, dataset, overwrite=True)
     print(f"dataset: {dataset} ({time.perf_counter() - start:.1f} s)")

@@ -153,6 +153,8 @@ class TrainConfig:
     def from_dict(cls, tree: dict[str, Any]) -> "TrainConfig":
         """From a plain dict (e.g. a TOML table) with optional ``model`` and ``augment``
         sub-tables; an unknown key raises ValueError naming it."""
+        if not isinstance(tree, dict):
+            raise ValueError(f"train = {tree!r}: expected a table")
         tree = dict(tree)
         model = _from_dict(CNNConfig, tree.pop("model", {}), "model")
         augment = tree.pop("augment", None)

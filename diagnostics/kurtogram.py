@@ -32,6 +32,7 @@ _TAPS_THIRD = 72  # FIR length of the three-band bank
 # down to any level spans less than this many output samples on either side.
 _MARGIN = _TAPS_HALF // 2
 _MIN_ROW = 2 * _MARGIN + 16  # shortest band a caller may ask for (samples)
+MIN_SIGNAL_SAMPLES = 2 * _MIN_ROW  # shortest signal with one level below the whole band
 
 
 class SignalError(ValueError):

@@ -30,6 +30,7 @@ from datagen.dataset import DatasetError, channel_names, first_line, read_record
 
 from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_line,
                        squared_envelope_spectrum)
+from .kurtogram import MIN_SIGNAL_SAMPLES
 from .machine import BearingLines, machine_lines
 from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset, WindowSpec,
                       load_windows, resampled_length, window_blocks, window_rate)
@@ -416,6 +417,9 @@ class EnvelopeMethod(Method):
                                           and math.isfinite(tolerance) and tolerance > 0):
             raise MethodError(f"envelope: tolerance_bins = {tolerance!r}: expected a positive "
                               "number of spectral bins")
+        if options.length is not None and options.length < MIN_SIGNAL_SAMPLES:
+            raise MethodError(f"envelope: length = {options.length}: the kurtogram needs "
+                              f"windows of at least {MIN_SIGNAL_SAMPLES} samples")
 
     def _shortest_record(self, root) -> int:
         """Samples of the shortest train or val record at the rate its windows are cut."""
@@ -430,9 +434,11 @@ class EnvelopeMethod(Method):
 
     def load_files(self, rundir):
         thresholds = self.params.get("thresholds_db")
-        if not (isinstance(thresholds, dict) and set(thresholds) == set(FAULT_LINES)):
-            raise MethodError(f"{Path(rundir) / METHOD_FILE}: no fitted thresholds_db for "
-                              + ", ".join(FAULT_LINES))
+        if not (isinstance(thresholds, dict) and set(thresholds) == set(FAULT_LINES)
+                and all(isinstance(t, (int, float)) and not isinstance(t, bool)
+                        and math.isfinite(t) for t in thresholds.values())):
+            raise MethodError(f"{Path(rundir) / METHOD_FILE}: no fitted thresholds_db (a number "
+                              "of dB) for " + ", ".join(FAULT_LINES))
 
     def fit(self, root):
         if self.options.channels is None:
@@ -443,9 +449,10 @@ class EnvelopeMethod(Method):
             # window narrows the bins, so a fault's line stands higher above the
             # background spread over them.
             shortest = self._shortest_record(root)
-            if shortest < 16:
+            if shortest < MIN_SIGNAL_SAMPLES:
                 raise MethodError(f"{root}: the train and val records hold {shortest} samples "
-                                  "at the windows' rate; the envelope needs at least 16")
+                                  "at the windows' rate; the envelope needs at least "
+                                  f"{MIN_SIGNAL_SAMPLES}")
             self.options.length = min(ENVELOPE_MAX_SAMPLES, shortest)
         X, y, meta = self.options.for_dataset(root, partial=True).load(root, "val")
         candidates = ((self.params["tolerance_bins"],) if "tolerance_bins" in self.params
@@ -564,6 +571,8 @@ class CNNMethod(Method):
             self.options.channels = [c for c in CHANNEL_PREFERENCE if c in channel_names(root)][:1]
         if self.options.target_fs is None and self.options.samples_per_rev is None:
             rates = read_records(root, split="train", columns=["fs"])["fs"].unique()
+            if len(rates) == 0:
+                raise MethodError(f"{root}: no records in split train")
             if len(rates) != 1:
                 raise MethodError(f"{root}: training records at several rates "
                                   f"({', '.join(f'{r:g}' for r in rates)} Hz); set target_fs "
@@ -595,7 +604,10 @@ class CNNMethod(Method):
 
     def load_files(self, rundir):
         from .cnn import load_checkpoint
-        self.model, _ = load_checkpoint(rundir)
+        self.model, info = load_checkpoint(rundir)
+        if info.get("window") != self.options.__dict__:
+            raise MethodError(f"{rundir}: {METHOD_FILE} and model.json give different window "
+                              "options; the network reads the windows it was trained on")
 
 
 def make_method(name: str, options: WindowOptions | None = None, params: dict | None = None) -> Method:
@@ -627,8 +639,12 @@ def load_method(rundir: str | Path) -> Method:
         if version < METHOD_VERSION and info["method"] != "cnn":
             raise MethodError(f"{path}: a {info['method']} run of version {version}, which "
                               "read the faulted bearing's columns; train it again")
-        method = make_method(info["method"], WindowOptions(**info["options"]), info["params"])
+        options = WindowOptions(**info["options"])
+        options.check()
+        method = make_method(info["method"], options, info["params"])
     except (json.JSONDecodeError, TypeError) as err:
         raise MethodError(f"{path}: unreadable ({err})") from None
+    except DatasetError as err:
+        raise MethodError(f"{path}: {err}") from None
     method.load_files(rundir)
     return method

@@ -28,6 +28,8 @@ def find_evaluations(paths: list[str | Path]) -> list[dict]:
     """The metrics.json of each evaluation folder given, or found below a run folder."""
     found = []
     for path in map(Path, paths):
+        if not path.is_dir():
+            raise MethodError(f"{path}: no such folder")
         files = [path / EVALUATION_FILE] if (path / EVALUATION_FILE).is_file() \
             else sorted(path.rglob(EVALUATION_FILE))
         if not files:

@@ -145,7 +145,17 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
 @pytest.mark.parametrize("argv, code, needle", [
     (["train", "/nonexistent/ds", "--method", "envelope", "--out", "OUT"], 1, "no such folder"),
     (["evaluate", "/nonexistent/run", "DATASET"], 1, "not a trained run folder"),
-    (["report", "/nonexistent/run", "--out", "OUT/r.html"], 1, "no metrics.json"),
+    (["report", "/nonexistent/run", "--out", "OUT/r.html"], 1, "/nonexistent/run: no such folder"),
+    (["report", "/nonexistent/run", "--out", "DATASET/manifest.json"], 2,
+     "manifest.json: expected a .html file"),
+    (["predict", "/nonexistent/run", "DATASET", "--out", "DATASET/manifest.json"], 2,
+     "manifest.json: expected a .csv file"),
+    (["predict", "/nonexistent/run", "DATASET", "--out", "OUT/made.csv"], 2,
+     "made.csv: a folder, not a .csv file"),
+    (["train", "DATASET", "--method", "envelope", "--out", "OUT/env", "--length", "100"], 2,
+     "length = 100: the kurtogram needs windows of at least 128 samples"),
+    (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--config", "OUT/table.toml"],
+     2, "train = 3: expected a table"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--target-fs", "12000",
       "--samples-per-rev", "256"], 2, "not both"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"], 2,
@@ -173,6 +183,7 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--config",
       "OUT/train_seed.toml"], 2, "give the seed once"),
     (["demo", "--out", "OUT/demo", "--seed", "-1"], 2, "--seed -1"),
+    (["demo", "--out", "OUT"], 2, "not empty and not a demo's folder"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--target-fs", "1e9"],
      1, "more than 4 times a record's fs"),
 ])
@@ -183,13 +194,17 @@ def test_bad_input_is_one_line(quick, tmp_path, capsys, monkeypatch, argv, code,
         for kind in Method.__subclasses__():
             monkeypatch.setattr(kind, "fit", lambda self, root: pytest.fail("it trained"))
     for name, text in (("seed", "seed = -3"), ("typo", "tolerance_bin = 1.0"),
-                       ("lr", '[train]\nlr = "x"'), ("train_seed", "[train]\nseed = 5")):
+                       ("lr", '[train]\nlr = "x"'), ("train_seed", "[train]\nseed = 5"),
+                       ("table", "train = 3")):
         (tmp_path / f"{name}.toml").write_text(text + "\n")
+    (tmp_path / "made.csv").mkdir()
+    manifest = (quick / "manifest.json").read_bytes()
     argv = [a.replace("OUT", str(tmp_path)).replace("DATASET", str(quick)) for a in argv]
     assert main(argv) == code
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
     assert not (tmp_path / "demo").exists()
+    assert (quick / "manifest.json").read_bytes() == manifest
 
 
 def _as_version_1(rundir: Path) -> None:
@@ -198,16 +213,26 @@ def _as_version_1(rundir: Path) -> None:
     (rundir / "method.json").write_text(json.dumps(info))
 
 
-def _drop_thresholds(rundir: Path) -> None:
-    info = json.loads((rundir / "method.json").read_text())
-    del info["params"]["thresholds_db"]
-    (rundir / "method.json").write_text(json.dumps(info))
+def _edit_method_json(edit):
+    """A damage that edits method.json's dict in place."""
+    def damage(rundir: Path) -> None:
+        info = json.loads((rundir / "method.json").read_text())
+        edit(info)
+        (rundir / "method.json").write_text(json.dumps(info))
+    return damage
 
 
 @pytest.mark.parametrize("name, damage, command, needle", [
     ("features-rf", lambda d: (d / "pipeline.joblib").write_bytes(b"not a pickle"),
      "evaluate", "pipeline.joblib: unreadable"),
-    ("envelope", _drop_thresholds, "evaluate", "no fitted thresholds_db"),
+    ("envelope", _edit_method_json(lambda i: i["params"].pop("thresholds_db")), "evaluate",
+     "no fitted thresholds_db"),
+    ("envelope", _edit_method_json(lambda i: i["params"]["thresholds_db"].update(inner="a")),
+     "evaluate", "no fitted thresholds_db (a number of dB)"),
+    ("features-rf", _edit_method_json(lambda i: i["options"].update(target_fs="x")), "evaluate",
+     "method.json: target_fs = 'x': expected a positive rate"),
+    ("cnn", _edit_method_json(lambda i: i["options"].update(length=1000)), "evaluate",
+     "method.json and model.json give different window options"),
     ("features-rf", _as_version_1, "evaluate", "version 1, which read the faulted bearing's"),
     ("envelope", lambda d: (d / "method.json").write_text('{"method": "svm"}'), "evaluate",
      "method.json: no options, params"),
