@@ -47,6 +47,11 @@ class GenerationError(DatasetError):
     """A run failed, or the output directory cannot be used or resumed."""
 
 
+class RunFailed(GenerationError):
+    """A run of the sweep cannot be simulated (it diverges, it has no equilibrium, a
+    value is out of range): the same config fails again, so nothing is to resume."""
+
+
 class SchedulerError(DatasetError):
     """The Dask scheduler cannot be reached."""
 
@@ -65,7 +70,7 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
     try:
         result = simulate(None, run.overrides)
     except (ConfigError, SimulationDiverged, EquilibriumError) as err:
-        raise GenerationError(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
+        raise RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
                               f"{err}") from None
     records = []
     for level, seed in zip(noise, run.noise_seeds):
@@ -306,9 +311,9 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
             workers = workers or len(os.sched_getaffinity(0))
             results = _local_results(build_shard, todo, max(1, min(workers, len(todo))))
         _collect(root, results, done, jobs, len(runs), progress)
-    except Exception:
-        # A run that fails (diverges, a worker dies) would fail again on --resume:
-        # put the dataset it was to replace back. An interrupt keeps the new one
+    except RunFailed:
+        # It would fail again on --resume: put back the dataset it was to replace.
+        # Anything else (an interrupt, a worker that died) keeps the new one
         # half-made, for --resume.
         if fresh:
             restore_previous(root)
