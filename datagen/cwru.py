@@ -237,15 +237,23 @@ def _choose_set(path: Path, number: int, sets: dict) -> int:
 
 def _signal(path: Path, name: str, value) -> np.ndarray:
     array = np.asarray(value)
-    if array.ndim != 2 or min(array.shape) != 1 or not np.issubdtype(array.dtype, np.number):
-        raise CwruError(f"{path}: {name} is not a numeric vector (shape {array.shape})")
-    return array.astype(np.float64).ravel() * G
+    if (array.ndim != 2 or min(array.shape) != 1 or not np.issubdtype(array.dtype, np.number)
+            or np.iscomplexobj(array)):
+        raise CwruError(f"{path}: {name} is not a real numeric vector (shape {array.shape}, "
+                        f"{array.dtype})")
+    signal = array.astype(np.float64).ravel() * G
+    bad = np.count_nonzero(~np.isfinite(signal))
+    if bad:
+        raise CwruError(f"{path}: {name} holds {bad} NaN or infinite sample(s)")
+    return signal
 
 
 def _rpm(path: Path, mat: dict, names: dict, info: CwruFile) -> tuple[float, str]:
     if "RPM" not in names:
         return info.nominal_rpm, "nominal"
-    values = np.asarray(mat[names["RPM"]], dtype=float).ravel()
+    values = np.asarray(mat[names["RPM"]]).ravel()
+    if values.dtype.kind not in "iuf":
+        raise CwruError(f"{path}: {names['RPM']} holds {values.dtype} values, not a speed")
     if values.size != 1 or not math.isfinite(values[0]) or values[0] <= 0:
         raise CwruError(f"{path}: {names['RPM']} = {values.tolist()}: expected one speed > 0")
     return float(values[0]), "file"

@@ -106,7 +106,7 @@ def _train_method(args: argparse.Namespace) -> Method:
     try:        # nothing here reads records: only the manifest's list of channels
         default = make_method(args.method).options
         options = WindowOptions(
-            channels=args.channels.split(",") if args.channels else None,
+            channels=None if args.channels is None else args.channels.split(","),
             length=default.length if args.length is None else args.length,
             overlap=args.overlap,
             normalization=args.normalization or ("window" if args.method == "cnn" else "none"),

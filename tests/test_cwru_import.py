@@ -9,6 +9,7 @@ import csv
 import json
 import math
 from pathlib import Path
+import re
 import shutil
 
 import numpy as np
@@ -211,6 +212,18 @@ def test_missing_path(tmp_path):
 def test_missing_drive_end_signal(tmp_path):
     path = _save_mat(tmp_path / "105.mat", X105_FE_time=None, X105RPM=np.array([[1797]]))
     with pytest.raises(cwru.CwruError, match="105.mat: no drive-end signal X105_DE_time"):
+        cwru.read_cwru_mat(path)
+
+
+@pytest.mark.parametrize("variables, needle", [
+    ({"X105_DE_time": np.array([[0.1], [np.nan], [np.inf]])},
+     "X105_DE_time holds 2 NaN or infinite sample(s)"),
+    ({"X105_DE_time": np.ones((4, 1)) * (1 + 1j)}, "X105_DE_time is not a real numeric vector"),
+    ({"X105_DE_time": None, "X105RPM": np.array(["abc"])}, "X105RPM holds <U3 values"),
+])
+def test_a_signal_or_speed_that_is_no_measurement_is_named(tmp_path, variables, needle):
+    path = _save_mat(tmp_path / "105.mat", **variables)
+    with pytest.raises(cwru.CwruError, match=re.escape(needle)):
         cwru.read_cwru_mat(path)
 
 

@@ -170,6 +170,8 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
      2, "channel 'nochan'"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels",
       "acc_nochan"], 2, "no channel 'acc_nochan'"),
+    (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", ""], 2,
+     "channel ''"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--seed", "-1"], 2,
      "--seed -1"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--config",
