@@ -299,11 +299,16 @@ def classify_lines(scores: pd.DataFrame, thresholds: dict[str, float]) -> tuple[
 
 
 def macro_f1(scores: pd.DataFrame, y: np.ndarray, thresholds: dict[str, float]) -> float:
-    """Macro-F1 over CLASSES of classify_lines on windows with true labels y (n,)."""
-    from sklearn.metrics import f1_score
+    """Macro-F1 over CLASSES of classify_lines on windows with true labels y (n,):
+    sklearn's f1_score(labels=CLASSES, average="macro", zero_division=0), counted
+    with numpy, since the threshold search calls it thousands of times."""
     pred, _ = classify_lines(scores, thresholds)
-    return float(f1_score(y, pred, labels=list(range(len(CLASSES))), average="macro",
-                          zero_division=0))
+    k = len(CLASSES)
+    confusion = np.bincount(np.asarray(y) * k + pred, minlength=k * k).reshape(k, k)
+    tp = np.diag(confusion)
+    denominator = confusion.sum(axis=0) + confusion.sum(axis=1)   # 2 tp + fp + fn
+    f1 = np.divide(2 * tp, denominator, out=np.zeros(k), where=denominator > 0)
+    return float(f1.mean())
 
 
 def fit_thresholds(scores: pd.DataFrame, y: np.ndarray, sweeps: int = 3) -> dict[str, float]:

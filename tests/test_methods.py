@@ -160,6 +160,23 @@ def test_bad_envelope_parameters_are_one_clear_error(params, needle):
         make_method("envelope", params=params)
 
 
+def test_macro_f1_counts_as_sklearn_does_with_absent_classes():
+    from sklearn.metrics import f1_score
+
+    from diagnostics.methods import macro_f1
+
+    rng = np.random.default_rng(3)
+    for n, labels in ((50, 4), (40, 2), (1, 1)):     # some classes absent from y, or from both
+        scores = pd.DataFrame({f"line_db_{name}": rng.normal(10, 8, n)
+                               for name in ("inner", "outer", "rolling_element")})
+        y = rng.integers(0, labels, n)
+        thresholds = {"inner": 12.0, "outer": 9.0, "rolling_element": 15.0}
+        pred, _ = classify_lines(scores, thresholds)
+        expected = f1_score(y, pred, labels=list(range(len(CLASSES))), average="macro",
+                            zero_division=0)
+        assert macro_f1(scores, y, thresholds) == pytest.approx(expected, abs=1e-12)
+
+
 def test_thresholds_are_fitted_to_the_data_given():
     rng = np.random.default_rng(0)
     n = 200
