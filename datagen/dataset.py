@@ -419,8 +419,12 @@ class DatasetInfo:
         filters: a pyarrow.compute Expression or a dict {column: value or list}.
         """
         self._check_columns(columns)
-        yield from self.arrow().to_batches(columns=columns, batch_size=batch_size,
-                                           filter=_filter_expression(filters, split))
+        try:
+            yield from self.arrow().to_batches(columns=columns, batch_size=batch_size,
+                                               filter=_filter_expression(filters, split))
+        except (pa.ArrowException, OSError) as exc:
+            raise DatasetError(f"{self.root}: cannot read the records ({first_line(exc)}); "
+                               "run datagen verify") from None
 
     def read(self, columns: list[str] | None = None, filters: Any = None,
              split: str | None = None) -> pd.DataFrame:
@@ -490,6 +494,15 @@ def _check_manifest(path: Path, manifest: dict) -> None:
         raise bad("channels", manifest["channels"], "a list of column names")
     if not manifest["shards"]:
         raise bad("shards", [], "at least one shard")
+    for key in ("runs", "records", "shards"):
+        value = manifest["counts"].get(key)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise bad(f"counts.{key}", value, "an integer")
+    if not isinstance(manifest["counts"].get("split"), dict):
+        raise bad("counts.split", manifest["counts"].get("split"), "a table")
+    for key in ("source", "package_version"):
+        if not isinstance(manifest.get(key), str):
+            raise bad(key, manifest.get(key), "a string")
     entries = [("runs", manifest["runs"])] + [(f"shards[{i}]", e)
                                               for i, e in enumerate(manifest["shards"])]
     for where, entry in entries:

@@ -296,11 +296,9 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     if entries is None:
         return json.loads((root / MANIFEST).read_text())
     client = connect_scheduler(scheduler, connect_timeout_s) if scheduler else None
-    fresh = False
     try:
         done = _recover(root, entries) if entries else {}
-        fresh = not done
-        if fresh:
+        if not done:
             set_aside(root)
         _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION,
                       "model_digest": model_digest()}, done)
@@ -312,11 +310,10 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
             results = _local_results(build_shard, todo, max(1, min(workers, len(todo))))
         _collect(root, results, done, jobs, len(runs), progress)
     except RunFailed:
-        # It would fail again on --resume: put back the dataset it was to replace.
-        # Anything else (an interrupt, a worker that died) keeps the new one
-        # half-made, for --resume.
-        if fresh:
-            restore_previous(root)
+        # It would fail again on --resume: put back the dataset it was to replace
+        # (set aside by this --overwrite, or by the one this run resumes). Anything
+        # else (an interrupt, a worker that died) keeps the new one, for --resume.
+        restore_previous(root)
         raise
     finally:
         if client is not None:

@@ -303,7 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     predict.set_defaults(func=cmd_predict)
 
     report = sub.add_parser("report", help="one HTML report over evaluations")
-    report.add_argument("rundirs", nargs="+", help="run or evaluation folders")
+    report.add_argument("rundirs", nargs="+",
+                        help="run or evaluation folders, or metrics.json files")
     report.add_argument("--out", required=True, help="HTML file")
     report.set_defaults(func=cmd_report)
 

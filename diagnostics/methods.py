@@ -610,7 +610,11 @@ class CNNMethod(Method):
     def load_files(self, rundir):
         from .cnn import load_checkpoint
         self.model, info = load_checkpoint(rundir)
-        if info.get("window") != self.options.__dict__:
+        try:        # a run saved before an option existed has its default
+            window = WindowOptions(**info.get("window", {})).__dict__
+        except TypeError:
+            window = None
+        if window != self.options.__dict__:
             raise MethodError(f"{rundir}: {METHOD_FILE} and model.json give different window "
                               "options; the network reads the windows it was trained on")
 
@@ -649,6 +653,8 @@ def load_method(rundir: str | Path) -> Method:
         method = make_method(info["method"], options, info["params"])
     except (json.JSONDecodeError, TypeError) as err:
         raise MethodError(f"{path}: unreadable ({err})") from None
+    except MethodError:
+        raise
     except DatasetError as err:
         raise MethodError(f"{path}: {err}") from None
     method.load_files(rundir)

@@ -25,13 +25,18 @@ REPORT_KEYS = ("method", "dataset", "dataset_name", "split", "windows")
 
 
 def find_evaluations(paths: list[str | Path]) -> list[dict]:
-    """The metrics.json of each evaluation folder given, or found below a run folder."""
+    """The metrics.json of each evaluation folder given, or found below a run folder,
+    or each metrics.json given itself."""
     found = []
     for path in map(Path, paths):
-        if not path.is_dir():
+        if not path.exists():
             raise MethodError(f"{path}: no such folder")
-        files = [path / EVALUATION_FILE] if (path / EVALUATION_FILE).is_file() \
-            else sorted(path.rglob(EVALUATION_FILE))
+        if path.is_file():
+            files = [path] if path.name == EVALUATION_FILE else []
+        elif (path / EVALUATION_FILE).is_file():
+            files = [path / EVALUATION_FILE]
+        else:
+            files = sorted(path.rglob(EVALUATION_FILE))
         if not files:
             raise MethodError(f"{path}: no {EVALUATION_FILE} (run diagnostics evaluate first)")
         for file in files:

@@ -51,6 +51,11 @@ ORDER_RATE_TOLERANCE = 1e-3
 _TINY = 1e-30
 
 
+def _columns(schema: pa.Schema) -> dict[str, pa.DataType]:
+    """A shard's columns by name (their order does not matter)."""
+    return {field.name: field.type for field in schema}
+
+
 def _finite(value) -> bool:
     """A real, finite number (not a bool, not a string)."""
     return (isinstance(value, (int, float, np.integer, np.floating))
@@ -277,9 +282,9 @@ class _Records:
                 if path == paths[0]:
                     self.schema = dataset.schema
                     self._check_schema(path)
-                elif not dataset.schema.equals(self.schema):
+                elif _columns(dataset.schema) != _columns(self.schema):
                     raise DatasetError(f"{path}: its columns differ from those of "
-                                       f"{paths[0].name} (run datagen verify)")
+                                       f"{paths[0].name}")
                 for fragment in next(iter(dataset.get_fragments())).split_by_row_group():
                     count = fragment.count_rows(filter=self.filter)
                     if count:
@@ -298,9 +303,9 @@ class _Records:
             raise DatasetError(f"{path}: missing column(s) " + ", ".join(missing))
         if not self.channel_names:
             raise DatasetError(f"{path}: no channel columns (named {CHANNEL_PREFIX}*)")
-        if not pa.types.is_floating(self.schema.field("fs").type):
-            raise DatasetError(f"{path}: column fs holds {self.schema.field('fs').type}, "
-                               "not sampling rates (run datagen verify)")
+        fs_type = self.schema.field("fs").type
+        if not (pa.types.is_floating(fs_type) or pa.types.is_integer(fs_type)):
+            raise DatasetError(f"{path}: column fs holds {fs_type}, not sampling rates")
 
     @property
     def channel_names(self) -> list[str]:

@@ -205,6 +205,8 @@ def test_open_dataset_errors_are_one_line(tmp_path):
      "a path inside the dataset folder"),
     (lambda m: m.update(counts="x"), "counts = x: expected a table"),
     (lambda m: m.pop("runs"), "runs = None: expected a table"),
+    (lambda m: m["counts"].pop("records"), "counts.records = None: expected an integer"),
+    (lambda m: m.pop("source"), "source = None: expected a string"),
 ])
 def test_a_damaged_manifest_is_named_in_one_line(measured, tmp_path, capsys, edit, needle):
     import shutil

@@ -296,6 +296,34 @@ def test_an_overwrite_that_fails_puts_back_the_dataset_it_replaces(local, tmp_pa
     assert _files(root) == before and not (root / ".previous").exists()
 
 
+def test_a_resumed_overwrite_that_fails_puts_back_the_dataset_it_replaces(local, tmp_path,
+                                                                          monkeypatch):
+    """--overwrite, interrupted after its first shard, then --resume with a run that
+    cannot be simulated: the dataset set aside by the overwrite comes back."""
+    import datagen.generate as generate_module
+
+    root = tmp_path / "kept"
+    shutil.copytree(local, root)
+    before = _files(root)
+    config = json.loads((local / "manifest.json").read_text())["config"]
+    collect = generate_module._collect
+
+    def first_shard_then_interrupt(root_, results, *args):
+        collect(root_, [next(iter(results))], *args)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(generate_module, "_collect", first_shard_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        generate(config, root, workers=1, overwrite=True, progress=False)
+    monkeypatch.setattr(generate_module, "_collect", collect)
+
+    def diverge(job):
+        raise generate_module.RunFailed(f"run {job.runs[0].index}: simulation diverged")
+    monkeypatch.setattr(generate_module, "build_shard", diverge)
+    with pytest.raises(generate_module.RunFailed):
+        generate(None, root, workers=1, resume=True, progress=False)
+    assert _files(root) == before and not (root / ".previous").exists()
+
+
 def test_a_terminated_overwrite_keeps_the_dataset_aside_for_resume(local, tiny_config,
                                                                     tmp_path, monkeypatch,
                                                                     capsys):

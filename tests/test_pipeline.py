@@ -235,6 +235,8 @@ def _edit_method_json(edit):
      "method.json: target_fs = 'x': expected a positive rate"),
     ("cnn", _edit_method_json(lambda i: i["options"].update(length=1000)), "evaluate",
      "method.json and model.json give different window options"),
+    ("envelope", _edit_method_json(lambda i: i.pop("params")), "evaluate",
+     "method.json: no params"),
     ("features-rf", _as_version_1, "evaluate", "version 1, which read the faulted bearing's"),
     ("envelope", lambda d: (d / "method.json").write_text('{"method": "svm"}'), "evaluate",
      "method.json: no options, params"),
@@ -253,6 +255,17 @@ def test_a_damaged_run_folder_is_one_line(trained, quick, tmp_path, capsys, name
     assert main(argv) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+    assert err[0].count("method.json") <= 1
+
+
+def test_a_cnn_saved_before_an_option_existed_loads_with_its_default(trained, tmp_path):
+    rundir = tmp_path / "cnn"
+    shutil.copytree(trained / "cnn", rundir)
+    for name in ("method.json", "model.json"):
+        info = json.loads((rundir / name).read_text())
+        (info["options"] if name == "method.json" else info["window"]).pop("highpass_hz")
+        (rundir / name).write_text(json.dumps(info))
+    assert load_method(rundir).options.highpass_hz is None
 
 
 def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):

@@ -141,6 +141,18 @@ def test_windows_never_cross_records(tmp_path):
     assert set(meta["record_index"]) == set(range(5))
 
 
+def test_shards_of_another_tool_may_order_their_columns_freely_but_not_change_them(tmp_path):
+    root = write_records(tmp_path, ramp_rows(4, 600), n_shards=2)
+    second = root / "records" / "part-00001.parquet"
+    table = pq.read_table(second)
+    pq.write_table(table.select(table.schema.names[::-1]), second)      # reordered: the same
+    X, _, _ = load_windows(root, "train", channels=["acc_bR1_y"], length=256)
+    assert len(X) == 4 * 2
+    pq.write_table(table.drop(["noise_seed"]), second)                  # a column fewer
+    with pytest.raises(DatasetError, match="part-00001.parquet: its columns differ"):
+        load_windows(root, "train", channels=["acc_bR1_y"], length=256)
+
+
 def test_split_filtering(tmp_path):
     root = write_records(tmp_path, ramp_rows(6, 600, splits=("train", "val", "test")))
     _, _, val = load_windows(root, "val", length=200)
