@@ -481,6 +481,11 @@ _FILE_FIELDS = {"path": str, "rows": int, "bytes": int, "sha256": str}
 _KIND_NAMES = {dict: "a table", list: "a list", str: "a string", int: "an integer"}
 
 
+def _is_a(value: Any, kind: type) -> bool:
+    """isinstance, but a bool is no integer."""
+    return isinstance(value, kind) and not isinstance(value, bool)
+
+
 def _check_manifest(path: Path, manifest: dict) -> None:
     """DatasetError naming the first field of a damaged manifest."""
     def bad(what: str, value: Any, expected: str) -> DatasetError:
@@ -488,30 +493,26 @@ def _check_manifest(path: Path, manifest: dict) -> None:
                             "(a damaged manifest: generate or import the dataset again)")
 
     for key, kind in _MANIFEST_FIELDS.items():
-        if not isinstance(manifest.get(key), kind):
+        if not _is_a(manifest.get(key), kind):
             raise bad(key, manifest.get(key), _KIND_NAMES[kind])
     if not all(isinstance(c, str) for c in manifest["channels"]):
         raise bad("channels", manifest["channels"], "a list of column names")
     if not manifest["shards"]:
         raise bad("shards", [], "at least one shard")
-    for key in ("runs", "records", "shards"):
-        value = manifest["counts"].get(key)
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise bad(f"counts.{key}", value, "an integer")
-    if not isinstance(manifest["counts"].get("split"), dict):
-        raise bad("counts.split", manifest["counts"].get("split"), "a table")
+    for key, kind in (("runs", int), ("records", int), ("shards", int), ("split", dict)):
+        if not _is_a(manifest["counts"].get(key), kind):
+            raise bad(f"counts.{key}", manifest["counts"].get(key), _KIND_NAMES[kind])
     for key in ("source", "package_version"):
-        if not isinstance(manifest.get(key), str):
-            raise bad(key, manifest.get(key), "a string")
+        if not _is_a(manifest.get(key), str):
+            raise bad(key, manifest.get(key), _KIND_NAMES[str])
     entries = [("runs", manifest["runs"])] + [(f"shards[{i}]", e)
                                               for i, e in enumerate(manifest["shards"])]
     for where, entry in entries:
         if not isinstance(entry, dict):
             raise bad(where, entry, "a table of " + ", ".join(_FILE_FIELDS))
         for key, kind in _FILE_FIELDS.items():
-            value = entry.get(key)
-            if not isinstance(value, kind) or isinstance(value, bool):
-                raise bad(f"{where}.{key}", value, _KIND_NAMES[kind])
+            if not _is_a(entry.get(key), kind):
+                raise bad(f"{where}.{key}", entry.get(key), _KIND_NAMES[kind])
         file = Path(entry["path"])
         if file.is_absolute() or ".." in file.parts:
             raise bad(f"{where}.path", entry["path"], "a path inside the dataset folder")

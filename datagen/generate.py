@@ -71,7 +71,7 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
         result = simulate(None, run.overrides)
     except (ConfigError, SimulationDiverged, EquilibriumError) as err:
         raise RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
-                              f"{err}") from None
+                        f"{err}") from None
     records = []
     for level, seed in zip(noise, run.noise_seeds):
         channels = (result.channels if level.kind == "none"
@@ -330,8 +330,8 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
 
 def set_aside(root: Path) -> None:
     """Ready root for a new generation. A complete dataset there moves into
-    root/.previous, which stays until the new one is complete (a run that diverges
-    or is killed half-way loses nothing); an unfinished generation is removed."""
+    root/.previous, which stays until the new one is complete or
+    :func:`restore_previous` puts it back; an unfinished generation is removed."""
     previous = root / PREVIOUS
     if (root / MANIFEST).is_file():
         shutil.rmtree(previous, ignore_errors=True)

@@ -33,7 +33,8 @@ from .envelope import (BpfiDetection, demodulation_band, detect_bpfi, detect_lin
 from .kurtogram import MIN_SIGNAL_SAMPLES
 from .machine import BearingLines, machine_lines
 from .windows import (CHANNEL_PREFERENCE, CLASSES, SPEED_COLUMN, WindowDataset, WindowSpec,
-                      load_windows, resampled_length, window_blocks, window_rate)
+                      is_finite_number, load_windows, resampled_length, window_blocks,
+                      window_rate)
 
 METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 METHOD_FILE = "method.json"
@@ -417,9 +418,7 @@ class EnvelopeMethod(Method):
         super().__init__(options, params)
         self._reject_unknown(self.name, self.PARAMS, fitted=("thresholds_db",))
         tolerance = self.params.get("tolerance_bins")
-        if tolerance is not None and not (isinstance(tolerance, (int, float))
-                                          and not isinstance(tolerance, bool)
-                                          and math.isfinite(tolerance) and tolerance > 0):
+        if tolerance is not None and not (is_finite_number(tolerance) and tolerance > 0):
             raise MethodError(f"envelope: tolerance_bins = {tolerance!r}: expected a positive "
                               "number of spectral bins")
         if options.length is not None and options.length < MIN_SIGNAL_SAMPLES:
@@ -440,8 +439,7 @@ class EnvelopeMethod(Method):
     def load_files(self, rundir):
         thresholds = self.params.get("thresholds_db")
         if not (isinstance(thresholds, dict) and set(thresholds) == set(FAULT_LINES)
-                and all(isinstance(t, (int, float)) and not isinstance(t, bool)
-                        and math.isfinite(t) for t in thresholds.values())):
+                and all(map(is_finite_number, thresholds.values()))):
             raise MethodError(f"{Path(rundir) / METHOD_FILE}: no fitted thresholds_db (a number "
                               "of dB) for " + ", ".join(FAULT_LINES))
 
@@ -649,13 +647,12 @@ def load_method(rundir: str | Path) -> Method:
             raise MethodError(f"{path}: a {info['method']} run of version {version}, which "
                               "read the faulted bearing's columns; train it again")
         options = WindowOptions(**info["options"])
-        options.check()
+        try:
+            options.check()
+        except DatasetError as err:
+            raise MethodError(f"{path}: {err}") from None
         method = make_method(info["method"], options, info["params"])
     except (json.JSONDecodeError, TypeError) as err:
         raise MethodError(f"{path}: unreadable ({err})") from None
-    except MethodError:
-        raise
-    except DatasetError as err:
-        raise MethodError(f"{path}: {err}") from None
     method.load_files(rundir)
     return method

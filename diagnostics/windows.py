@@ -56,7 +56,7 @@ def _columns(schema: pa.Schema) -> dict[str, pa.DataType]:
     return {field.name: field.type for field in schema}
 
 
-def _finite(value) -> bool:
+def is_finite_number(value) -> bool:
     """A real, finite number (not a bool, not a string)."""
     return (isinstance(value, (int, float, np.integer, np.floating))
             and not isinstance(value, bool) and math.isfinite(value))
@@ -107,15 +107,15 @@ class WindowSpec:
         if self.normalization not in NORMALIZATIONS:
             raise DatasetError(f"normalization = {self.normalization!r}: expected one of "
                                + ", ".join(NORMALIZATIONS))
-        if self.target_fs is not None and not (_finite(self.target_fs) and self.target_fs > 0):
+        if self.target_fs is not None and not (is_finite_number(self.target_fs) and self.target_fs > 0):
             raise DatasetError(f"target_fs = {self.target_fs!r}: expected a positive rate in Hz")
         if self.samples_per_rev is not None:
-            if not (_finite(self.samples_per_rev) and self.samples_per_rev >= 4):
+            if not (is_finite_number(self.samples_per_rev) and self.samples_per_rev >= 4):
                 raise DatasetError(f"samples_per_rev = {self.samples_per_rev!r}: expected a "
                                    "number >= 4 (samples per shaft revolution)")
             if self.target_fs is not None:
                 raise DatasetError("target_fs and samples_per_rev: give one of them, not both")
-        if self.highpass_hz is not None and not (_finite(self.highpass_hz)
+        if self.highpass_hz is not None and not (is_finite_number(self.highpass_hz)
                                                  and self.highpass_hz > 0):
             raise DatasetError(f"highpass_hz = {self.highpass_hz!r}: expected a positive "
                                "frequency in Hz")
