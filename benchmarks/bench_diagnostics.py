@@ -116,8 +116,8 @@ import pandas as pd
 import torch
 
 from datagen.dataset import JOURNAL, MANIFEST, RUNS, DatasetError, read_records, verify
-from datagen.generate import generate
-from datagen.simulate import simulate
+from datagen.generation import generate
+from datagen.simulation import simulate
 from diagnostics import cli
 from diagnostics.cnn import predict_proba
 from diagnostics.evaluation import bpfi_found

@@ -78,7 +78,7 @@ def _watch(root_pid: int, peaks: dict[int, int], stop: threading.Event) -> None:
 
 def child(config: str, out: str, workers: int) -> None:
     """Time one generation in this process; print its figures as JSON."""
-    from datagen.generate import generate
+    from datagen.generation import generate
 
     start = time.perf_counter()
     manifest = generate(config, out, workers=workers, progress=False)

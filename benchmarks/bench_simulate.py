@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 
 from datagen.config import load_config  # noqa: E402
 from datagen.reference import solve_ivp_accelerations  # noqa: E402
-from datagen.simulate import integrate_prepared, prepare, simulate  # noqa: E402
+from datagen.simulation import integrate_prepared, prepare, simulate  # noqa: E402
 
 CHANNEL = 1     # acc_bR1_y
 

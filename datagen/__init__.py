@@ -1,13 +1,31 @@
-"""datagen: a dual rotor - ball bearing - casing simulator and dataset generator."""
-from importlib.metadata import PackageNotFoundError, version
+"""datagen: a dual rotor - ball bearing - casing simulator and dataset generator.
 
-from .config import ConfigError, load_config
-from .simulate import SimResult, SimulationDiverged, simulate
+The public API is loaded on first use, so that ``import datagen.dataset`` (the
+records layer) or ``datagen.dsp`` does not compile the simulator's numba kernels:
+
+- :func:`simulate`, :class:`SimResult`, :class:`SimulationDiverged` (one scenario);
+- :func:`load_config`, :class:`ConfigError` (scenario configs);
+- :func:`generate` (a sweep into a dataset), :func:`load_sweep`;
+- :func:`run_command` (the command-line runner both packages' CLIs use).
+"""
+from importlib import import_module
+from importlib.metadata import PackageNotFoundError, version
 
 try:
     __version__ = version("rotorbench")
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0"
 
-__all__ = ["ConfigError", "SimResult", "SimulationDiverged", "load_config", "simulate",
-           "__version__"]
+_EXPORTS = {
+    "ConfigError": "config", "load_config": "config",
+    "SimResult": "simulation", "SimulationDiverged": "simulation", "simulate": "simulation",
+    "generate": "generation", "load_sweep": "sweep", "run_command": "cli_runner",
+}
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'datagen' has no attribute {name!r}")

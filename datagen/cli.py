@@ -10,17 +10,16 @@ import argparse
 import hashlib
 import json
 from pathlib import Path
-import signal
 import sys
-import threading
 
 from . import cli_dataset, cli_import
+from .bearings import machine_position
+from .cli_runner import run_command
 from .config import ConfigError, default_config_path, load_config, parse_assignment
-from .dataset import (DatasetError, encode_shard, first_line, records_table, simulated_record,
-                      write_atomic)
+from .dataset import DatasetError, encode_shard, records_table, simulated_record, write_atomic
 from .equilibrium import EquilibriumError
 from .model import CHANNELS
-from .simulate import SimulationDiverged, simulate
+from .simulation import SimulationDiverged, simulate
 
 
 def _overrides(assignments: list[str]) -> dict:
@@ -28,9 +27,10 @@ def _overrides(assignments: list[str]) -> dict:
 
 
 def _print_frequencies(meta: dict) -> None:
+    faulted = machine_position(meta["machine_bearings"], meta["fault_location"])
     print(f"{meta['fault_type']} fault on {meta['fault_location']} ({meta['bearing_model']}), "
           f"HP {meta['hp_speed_hz']:g} Hz, LP {meta['lp_speed_hz']:g} Hz; "
-          f"orders of the inner ring's {meta['order_reference_hz']:g} Hz:")
+          f"orders of the inner ring's {faulted.inner_ring_hz(meta['hp_speed_hz']):g} Hz:")
     for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc"):
         print(f"  {name.upper():5s} {meta[name + '_hz']:9.3f} Hz  {meta[name + '_order']:8.4f} x")
 
@@ -91,52 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class Terminated(BaseException):
-    """SIGTERM, raised in the main thread so that the work stops as on Ctrl-C: the
-    worker processes are shut down and what is written stays consistent."""
-
-
-def _terminate(signum, frame):
-    raise Terminated
-
-
-def run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
-        failures: tuple[type[BaseException], ...]) -> int:
-    """Parse ``argv``, run the chosen command, and turn an expected failure into one
-    line on stderr: exit 2 for a ConfigError, 1 for ``failures`` and OSError, 130 for
-    Ctrl-C and 143 for SIGTERM."""
-    args = parser.parse_args(argv)
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
-    try:
-        args.func(args)
-    except ConfigError as err:
-        print(f"{prog}: error: {err}", file=sys.stderr)
-        return 2
-    except failures as err:
-        print(f"{prog}: error: {first_line(err)}", file=sys.stderr)
-        return 1
-    except OSError as err:
-        where = err.filename or (str(err).splitlines()[0] if str(err) else "")
-        why = err.strerror or ("no such file" if isinstance(err, FileNotFoundError)
-                               else type(err).__name__)
-        print(f"{prog}: error: {where}: {why}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
-    except Terminated:
-        print(f"{prog}: terminated", file=sys.stderr)
-        return 143
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
-    return 0
-
-
 def main(argv: list[str] | None = None) -> int:
-    return run("datagen", build_parser(), argv,
-               (SimulationDiverged, EquilibriumError, DatasetError))
+    return run_command("datagen", build_parser(), argv, (ConfigError,),
+                       (SimulationDiverged, EquilibriumError, DatasetError))
 
 
 if __name__ == "__main__":

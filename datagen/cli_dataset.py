@@ -10,7 +10,7 @@ from pathlib import Path
 import sys
 
 from .dataset import PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
-from .generate import generate
+from .generation import generate
 
 
 def _positive_int(text: str) -> int:

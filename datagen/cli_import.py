@@ -25,7 +25,7 @@ def _import(args: argparse.Namespace) -> None:
         if entry["variables"] != own:
             note += f" (holds {entry['variables']}_* instead of {own}_*)"
         print(f"{entry['number']:>5} {row['fault_type']:<15} {row['fault_location']:<9} "
-              f"fs {row['fs']:g} Hz, {row['hp_speed_rpm']:g} rpm, "
+              f"fs {row['fs']:g} Hz, {60 * row['hp_speed_hz']:g} rpm, "
               f"BPFI {row['bpfi_hz']:.2f} Hz{note}")
     dropped = data.manifest["config"]["dropped_channels"]
     if dropped:

@@ -13,10 +13,10 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
-FAULT_TYPES = ("none", "inner", "outer", "ball")
-FAULT_LOCATIONS = ("support_right", "support_left", "intermediate_right", "intermediate_left")
+from .faults import FAULT_TYPES, canonical_fault_type
+from .model import BEARING_LOCATIONS
 
 
 class ConfigError(ValueError):
@@ -25,12 +25,14 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class Field:
-    """One key: its Python type, an inclusive numeric range or a set of choices."""
+    """One key: its Python type, an inclusive numeric range or a set of choices;
+    ``canonical`` maps another accepted spelling of a choice to the choice."""
 
     kind: type
     low: float | None = None
     high: float | None = None
     choices: tuple[str, ...] | None = None
+    canonical: Callable[[str], str] | None = None
 
     def allowed(self) -> str:
         if self.choices is not None:
@@ -82,8 +84,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "bearings": {"support": Field(str), "intermediate": Field(str)},
     "fault": {
-        "type": Field(str, choices=FAULT_TYPES),
-        "location": Field(str, choices=FAULT_LOCATIONS),
+        "type": Field(str, choices=FAULT_TYPES, canonical=canonical_fault_type),
+        "location": Field(str, choices=BEARING_LOCATIONS),
         "width_mm": Field(float, 0.0, 20.0),
         "depth_mm": Field(float, 0.0, 20.0),
         "phase_deg": _PHASE,
@@ -116,6 +118,8 @@ def _check_value(key: str, value: Any, field: Field) -> Any:
         raise ConfigError(f"{key} = {value!r}: expected {field.allowed()}")
     if field.kind is float and not math.isfinite(value):
         raise ConfigError(f"{key} = {value!r}: expected {field.allowed()}")
+    if field.canonical is not None:
+        value = field.canonical(value)
     if field.choices is not None and value not in field.choices:
         raise ConfigError(f"{key} = {value!r}: expected {field.allowed()}")
     if (field.low is not None and value < field.low) or (field.high is not None and value > field.high):

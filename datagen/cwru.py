@@ -20,7 +20,7 @@ import numpy as np
 import scipy.io
 from scipy.io.matlab import MatReadError
 
-from .bearings import Bearing, characteristic_frequencies, machine_bearings
+from .bearings import Bearing, MachineBearing, characteristic_frequencies
 from .config import load_config
 from .dataset import DatasetError, sha256_file, write_records
 
@@ -296,16 +296,15 @@ def cwru_record(recording: CwruRecording, channels: list[str]) -> dict:
         "record_id": f"cwru-{info.number}", "run_id": f"cwru-{info.number}", "split": "test",
         "fault_type": info.fault_type, "fault_location": info.location,
         "bearing_model": info.bearing_model, "fs": info.fs, "n_samples": recording.n_samples,
-        "hp_speed_hz": shaft_hz, "lp_speed_hz": math.nan, "hp_speed_rpm": recording.rpm,
-        "lp_speed_rpm": math.nan, "speed_ratio": math.nan, "order_reference_hz": shaft_hz,
+        "hp_speed_hz": shaft_hz, "lp_speed_hz": math.nan,
         "fault_width_mm": info.diameter_mm,
         "fault_depth_mm": 0.0 if normal else math.nan,   # EDM depth not confirmed
         "fault_phase_deg": info.phase_deg,
         **{f"{k}_hz": freqs[k] for k in ("bpfi", "bpfo", "bsf", "ftf", "fvc")},
         **{f"{k}_order": freqs[f"{k}_order"] for k in ("bpfi", "bpfo", "bsf", "ftf", "fvc")},
         "snr_db": math.inf, "noise_kind": "none", "noise_seed": 0,
-        "machine_bearings": machine_bearings(
-            [(LOCATIONS[sensor], bearing_at(sensor), shaft_hz, 0.0) for sensor in LOCATIONS]),
+        "machine_bearings": [MachineBearing.of(LOCATIONS[sensor], bearing_at(sensor), 1.0, 0.0)
+                             for sensor in LOCATIONS],
     }
     record.update({name: recording.channels[name] for name in channels})
     return record

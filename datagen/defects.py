@@ -1,4 +1,5 @@
-"""Localized defects as kinematic windows (MODEL.md §4).
+"""Localized defects as kinematic windows (MODEL.md §4); the kinds that make them
+are in :mod:`datagen.faults`.
 
 A defect is described by *windows*: a ball j of the faulted bearing releases its
 contact by ``depth_m`` while the angle ``rate * t + offset`` lies within
@@ -12,8 +13,6 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-
-from .bearings import Bearing, ball_spin_speed, cage_speed
 
 TWO_PI = 2 * math.pi
 
@@ -34,81 +33,6 @@ class Windows:
     def empty(cls) -> "Windows":
         z = np.zeros(0)
         return cls(np.zeros(0, dtype=np.int64), z, z, z, 0.0)
-
-
-def _sag(radius: float, width: float) -> float:
-    """Height of the circular segment of a chord ``width`` in a circle of ``radius``."""
-    return radius - math.sqrt(radius ** 2 - (width / 2) ** 2)
-
-
-def release_depth(kind: str, bearing: Bearing, width_m: float, depth_m: float) -> float:
-    """delta_Dmax (m) for a defect of width L_D and depth h0 (MODEL.md §4)."""
-    c_dr = _sag(bearing.ball_m / 2, width_m)
-    if kind == "inner":
-        return min(depth_m, c_dr) + _sag(bearing.inner_race_m / 2, width_m)
-    if kind == "outer":
-        return max(min(depth_m, c_dr) - _sag(bearing.outer_race_m / 2, width_m), 0.0)
-    if kind == "ball":
-        return min(depth_m, c_dr)
-    raise ValueError(f"unknown defect kind {kind!r}")
-
-
-def check_fault(fault: dict, bearing: Bearing) -> str | None:
-    """Why the ``fault`` table of a config cannot be simulated as labelled on
-    ``bearing``, in one line naming its keys, or None when it can.
-
-    A fault's width must be positive and a chord of both the surface it lies on and
-    the ball (C_dr), and the defect must release the contact: one that releases
-    nothing would write a healthy signal under a fault's label.
-    """
-    kind = fault["type"]
-    if kind == "none":
-        return None
-    width_m, depth_m = fault["width_mm"] * 1e-3, fault["depth_mm"] * 1e-3
-    where = f"fault.width_mm = {fault['width_mm']!r}"
-    name = {"inner": "an inner-race", "outer": "an outer-race", "ball": "a ball"}[kind]
-    if width_m <= 0:
-        return f"{where}: {name} fault needs a width > 0 (fault.type = 'none' is healthy)"
-    surface = {"inner": bearing.inner_race_m, "outer": bearing.outer_race_m,
-               "ball": bearing.ball_m}[kind]
-    limit = min(surface, bearing.ball_m)
-    if width_m >= limit:
-        return (f"{where}: not less than the {bearing.name} "
-                f"{'ball' if limit == bearing.ball_m else 'raceway'} diameter ({limit * 1e3:g} mm)")
-    if release_depth(kind, bearing, width_m, depth_m) <= 0:
-        why = ("the depth the ball can drop into it, min(depth, C_dr), is no more than the "
-               "race's own sag over the width, C_do" if kind == "outer" else "its depth is 0")
-        return (f"{where}, fault.depth_mm = {fault['depth_mm']!r}: {name} defect that "
-                f"releases no contact ({why})")
-    return None
-
-
-def defect_windows(kind: str, bearing: Bearing, inner_hz: float, outer_hz: float,
-                   cage_phase: float, defect_phase: float, width_m: float,
-                   depth_m: float) -> Windows:
-    """Windows of an inner, outer or ball defect on ``bearing`` with ring speeds in Hz.
-
-    cage_phase: theta_0 (rad); defect_phase: phi_d for a race defect, psi_0 for a
-    ball defect (rad); width_m, depth_m: L_D, h0 (m).
-    """
-    if kind == "none" or width_m == 0.0:
-        return Windows.empty()
-    depth = release_depth(kind, bearing, width_m, depth_m)
-    z = bearing.n_balls
-    omega_cage = TWO_PI * cage_speed(bearing, inner_hz, outer_hz)
-    balls = np.arange(z)
-    if kind in ("inner", "outer"):
-        ring = inner_hz if kind == "inner" else outer_hz
-        diameter = bearing.inner_race_m if kind == "inner" else bearing.outer_race_m
-        half = math.asin(width_m / diameter)
-        rate = np.full(z, omega_cage - TWO_PI * ring)
-        offset = cage_phase + TWO_PI * balls / z - defect_phase
-        return Windows(balls, rate, offset, np.full(z, half), depth)
-    # Ball 0 carries the defect: it meets the outer race at psi = 0, the inner at psi = pi.
-    half = math.asin(width_m / bearing.ball_m)
-    omega_spin = TWO_PI * ball_spin_speed(bearing, inner_hz, outer_hz)
-    return Windows(np.zeros(2, dtype=np.int64), np.full(2, omega_spin),
-                   np.array([defect_phase, defect_phase - math.pi]), np.full(2, half), depth)
 
 
 def wrap(angle: np.ndarray) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Numba kernels: the right-hand side of the 22-DOF model and its RK4 integrator.
 
 Plain functions on flat arrays (shapes in the docstrings, SI units); the Python
-layer (:mod:`datagen.simulate`) does the bookkeeping. ``MODEL`` below is the
+layer (:mod:`datagen.simulation`) does the bookkeeping. ``MODEL`` below is the
 tuple of arrays returned by :meth:`datagen.model.Model.kernel_args`.
 """
 from __future__ import annotations

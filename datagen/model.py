@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .bearings import Bearing, cage_speed
+from .bearings import Bearing, MachineBearing, cage_speed
 
 BODIES = ("rp1", "rR1", "rL1", "wR1", "wL1", "bR1", "bL1", "rp2", "rR2", "rL2", "c")
 BODY = {name: i for i, name in enumerate(BODIES)}
@@ -58,6 +58,12 @@ class Model:
     angle_phase: np.ndarray
     bearings: tuple[Bearing, ...]
     ring_speeds_hz: tuple[tuple[float, float], ...]   # (inner, outer) per bearing
+    ring_orders: tuple[tuple[float, float], ...]      # the same as orders of the HP speed
+
+    def machine_bearings(self) -> list[MachineBearing]:
+        """Every bearing position, in BEARING_LOCATIONS order (a record's machine)."""
+        return [MachineBearing.of(name, self.bearings[i], *self.ring_orders[i])
+                for i, name in enumerate(BEARING_LOCATIONS)]
 
     def kernel_args(self) -> tuple:
         """The arrays in the order the numba kernels take them."""
@@ -147,4 +153,6 @@ def build_model(cfg: dict) -> Model:
                                                  math.radians(loads["lp_unbalance_phase_deg"])]),
         bearings=bearings,
         ring_speeds_hz=ring_speeds,
+        ring_orders=((1.0, 0.0), (1.0, 0.0), (1 / op["speed_ratio"], 1.0),
+                     (1 / op["speed_ratio"], 1.0)),
     )

@@ -6,21 +6,25 @@ from pathlib import Path
 
 import numpy as np
 
-from .spectra import amplitude_spectrum, envelope_spectrum
+from .bearings import machine_position
+from .dsp import amplitude_spectrum, demodulation_band, envelope_spectrum
 
 
 def plot_channel(x: np.ndarray, fs: float, metadata: dict, path: str | Path,
                  channel: str = "acc_bR1_y", band: tuple[float, float] | None = None,
                  n_harmonics: int = 4) -> None:
     """Write a PNG of x (n,) m/s^2 at fs Hz. ``band`` is the demodulation band (Hz):
-    None takes 1 kHz to 0.45 fs."""
+    None takes the kurtogram's (dsp.demodulation_band) for BPFI, its sidebands and
+    its harmonics."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    band = band or (1000.0, 0.45 * fs)
+    bpfi = metadata["bpfi_hz"]
+    shaft = machine_position(metadata["machine_bearings"],
+                             metadata["fault_location"]).inner_ring_hz(metadata["hp_speed_hz"])
+    band = band or demodulation_band(x, fs, 3 * (bpfi + shaft))
     t = np.arange(len(x)) / fs
-    bpfi, shaft = metadata["bpfi_hz"], metadata["order_reference_hz"]
     fig, (ax_t, ax_f, ax_e) = plt.subplots(3, 1, figsize=(10, 10))
     shown = t < min(t[-1], 0.2)
     ax_t.plot(t[shown] * 1e3, x[shown], lw=0.6)

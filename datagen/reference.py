@@ -10,7 +10,7 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from .dynamics import N_DOF, _rhs
-from .simulate import Prepared, acc_dofs
+from .simulation import Prepared, acc_dofs
 
 TWO_PI = 2.0 * math.pi
 

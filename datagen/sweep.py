@@ -49,7 +49,7 @@ import numpy as np
 
 from .config import CATALOG_FIELDS, SCHEMA, ConfigError, Field, load_config, read_toml
 from .dataset import SPLITS
-from .defects import check_fault
+from .faults import HEALTHY, check_fault
 from .model import BEARING_LOCATIONS, build_model
 from .noise import NOISE_KINDS
 
@@ -436,7 +436,7 @@ def _scenario(sweep: Sweep, group: Group, point: dict, index: int) -> tuple[dict
     try:
         cfg = load_config(None, overrides)
         fault = cfg["fault"]
-        if fault["type"] != "none":
+        if fault["type"] != HEALTHY:
             bearing = build_model(cfg).bearings[BEARING_LOCATIONS.index(fault["location"])]
             problem = check_fault(fault, bearing)
             if problem:

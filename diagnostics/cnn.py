@@ -3,8 +3,9 @@
 WDCNN (wide first-layer kernel deep CNN): a wide, strided first convolution that
 acts as a learned filter bank and down-sampler, then small-kernel blocks, global
 average pooling (so any window length >= 16 works) and a small classifier head.
-Batches are (x (B, c, length) float32, y (B,) int64, ...): what a DataLoader over
-:class:`diagnostics.windows.WindowDataset` or :func:`array_loader` yields.
+Batches are (x (B, c, length) float32, window rates (B,) Hz, y (B,) int64[, record
+indices (B,)]): what a DataLoader over :class:`diagnostics.torch_data.WindowDataset`
+or :func:`diagnostics.torch_data.array_loader` yields.
 Checkpoints are a state dict (model.pt) plus JSON (model.json).
 """
 from __future__ import annotations
@@ -21,12 +22,9 @@ from typing import Any, Iterable
 import numpy as np
 import torch
 from torch import nn
-from torch.utils.data import DataLoader, TensorDataset
 from tqdm.auto import tqdm
 
-from datagen.dataset import first_line
-
-from .windows import CLASSES
+from datagen.dataset import CLASSES, first_line
 
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
 CHECKPOINT_VERSION = 1
@@ -213,15 +211,6 @@ def select_device(name: str = "auto") -> torch.device:
     return device
 
 
-def array_loader(X: np.ndarray, y: np.ndarray, batch_size: int = 64,
-                 shuffle: bool = False) -> DataLoader:
-    """Batches (x, y) of in-memory windows X (n, c, length) and labels y (n,).
-    Shuffling draws from torch's global generator, which train_cnn seeds."""
-    dataset = TensorDataset(torch.as_tensor(np.asarray(X, dtype=np.float32)),
-                            torch.as_tensor(np.asarray(y, dtype=np.int64)))
-    return DataLoader(dataset, batch_size=batch_size, shuffle=shuffle)
-
-
 @contextmanager
 def _deterministic(seed: int):
     """Seeded RNGs and deterministic kernels inside; the global switches restored after."""
@@ -260,7 +249,7 @@ def _run_epoch(model: nn.Module, batches: Iterable, device: torch.device,
     with torch.set_grad_enabled(optimizer is not None):
         for batch in batches:
             x = batch[0].to(device, non_blocking=True).float()
-            y = batch[1].to(device, non_blocking=True).long()
+            y = batch[2].to(device, non_blocking=True).long()
             if augment is not None and optimizer is not None:
                 x = augment(x, generator)
             logits = model(x)
@@ -369,15 +358,15 @@ def predict_proba(model: nn.Module, X, batch_size: int = 256) -> np.ndarray:
 def predict_iterable(model: nn.Module, batches: Iterable) -> tuple[np.ndarray, np.ndarray,
                                                                     np.ndarray | None]:
     """Probabilities (n, n_classes), labels (n,) and, when the batches carry them as a
-    third item (WindowDataset), record indices (n,) over a pass of ``batches``."""
+    fourth item (WindowDataset), record indices (n,) over a pass of ``batches``."""
     model.eval()
     device = _model_device(model)
     scores, labels, indices = [], [], []
     for batch in batches:
         scores.append(torch.softmax(model(batch[0].to(device).float()), dim=1).cpu())
-        labels.append(batch[1])
-        if len(batch) > 2:
-            indices.append(batch[2])
+        labels.append(batch[2])
+        if len(batch) > 3:
+            indices.append(batch[3])
     if not scores:
         raise ValueError("the data yielded no batches")
     index = torch.cat(indices).numpy() if indices else None

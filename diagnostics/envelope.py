@@ -1,8 +1,9 @@
-"""Envelope analysis: band-pass, squared envelope spectrum, line and BPFI detection.
+"""Envelope analysis: the squared envelope spectrum in the kurtogram's band, and the
+detection of its lines, BPFI with its sidebands and harmonics above all.
 
-Plain functions on 1-D float arrays (any unit, e.g. m/s^2 or g) and a sampling
-rate ``fs`` in Hz, in the style of :mod:`scipy.signal`. The band to demodulate is
-the fast kurtogram's best one (:mod:`diagnostics.kurtogram`) unless given.
+Functions of 1-D signals (any unit, e.g. m/s^2 or g) and a sampling rate ``fs`` in
+Hz, built on the array DSP of :mod:`datagen.dsp`. The band to demodulate is the
+fast kurtogram's best one (dsp.demodulation_band) unless given.
 """
 from __future__ import annotations
 
@@ -12,53 +13,22 @@ from typing import Sequence
 
 import numpy as np
 
-from datagen import spectra
+from datagen.dsp import SignalError, as_signal, check_band, demodulation_band, envelope_spectrum
 
-from .kurtogram import SignalError, as_signal, fast_kurtogram
-
-__all__ = ["BpfiDetection", "LineDetection", "SignalError", "bandpass", "demodulation_band",
-           "detect_bpfi", "detect_line", "envelope_order_features", "fault_comb_peak",
-           "squared_envelope_spectrum"]
+__all__ = ["BpfiDetection", "LineDetection", "SignalError", "detect_bpfi", "detect_line",
+           "envelope_order_features", "fault_comb_peak", "squared_envelope_spectrum"]
 
 DEFAULT_THRESHOLD_DB = 13.0  # BPFI prominence that decides a fault (see detect_bpfi)
-
-
-def _check_band(fs: float, low_hz: float, high_hz: float) -> None:
-    if not (math.isfinite(low_hz) and math.isfinite(high_hz) and 0 <= low_hz < high_hz <= fs / 2):
-        raise SignalError(f"band [{low_hz!r}, {high_hz!r}] Hz: expected 0 <= low < high <= "
-                          f"fs/2 = {fs / 2:g}")
-
-
-def bandpass(x, fs: float, low_hz: float, high_hz: float) -> np.ndarray:
-    """Zero-phase Butterworth band-pass of ``x`` (n,) to [low_hz, high_hz]; (n,) out.
-
-    Order 4 applied forward and backward (:func:`datagen.spectra.bandpass`); a band
-    edge at 0 or fs/2 makes it a high- or low-pass, the full band returns a copy.
-    """
-    x = as_signal(x, fs)
-    _check_band(fs, low_hz, high_hz)
-    return spectra.bandpass(x, fs, low_hz, high_hz)
-
-
-def demodulation_band(x: np.ndarray, fs: float, min_bandwidth_hz: float) -> tuple[float, float]:
-    """The fast kurtogram's best band (low_hz, high_hz) for envelope lines up to
-    ``min_bandwidth_hz``: at least that wide, and starting at least that high where
-    fs allows it (fs / 4 >= min_bandwidth_hz), so that the shaft harmonics and their
-    combination tones, which lie in that range, are not demodulated with the band."""
-    width = min(min_bandwidth_hz, fs / 2)
-    low = width if 2 * width <= fs / 2 else 0.0
-    return fast_kurtogram(x, fs, min_bandwidth_hz=width, min_low_hz=low).best_band_hz
 
 
 def _resolve_band(x: np.ndarray, fs: float, band, min_bandwidth_hz: float) -> tuple[float, float]:
     if band is None:
         return demodulation_band(x, fs, min_bandwidth_hz)
     try:
-        low, high = (float(edge) for edge in band)
+        low, high = band
     except (TypeError, ValueError):
         raise SignalError(f"band={band!r}: expected (low_hz, high_hz)") from None
-    _check_band(fs, low, high)
-    return low, high
+    return check_band(fs, low, high)
 
 
 def squared_envelope_spectrum(x, fs: float, band: tuple[float, float] | None = None,
@@ -68,13 +38,13 @@ def squared_envelope_spectrum(x, fs: float, band: tuple[float, float] | None = N
     band: (low_hz, high_hz); None takes :func:`demodulation_band` for
         ``min_bandwidth_hz`` (an envelope band of width B carries envelope lines up to
         B only).
-    Steps: band-pass (:func:`bandpass`), |analytic signal|**2, mean removed, Hann
+    Steps: band-pass (dsp.bandpass), |analytic signal|**2, mean removed, Hann
     window, real FFT. Scaling: 2 |X| / sum(window), so that a component A cos(2 pi f t)
     of the squared envelope gives a peak of height A at f (unit of x squared).
     Returns freqs_hz (n // 2 + 1,) spaced fs / n, and the amplitudes (same shape).
     """
     x = as_signal(x, fs, min_samples=16)
-    return spectra.envelope_spectrum(x, fs, _resolve_band(x, fs, band, min_bandwidth_hz))
+    return envelope_spectrum(x, fs, _resolve_band(x, fs, band, min_bandwidth_hz))
 
 
 @dataclass(frozen=True)

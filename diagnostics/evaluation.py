@@ -1,61 +1,48 @@
-"""Evaluate a trained method on a dataset split: metrics, breakdowns, predictions,
-and for the envelope method how well it finds BPFI and where it puts it."""
+"""Evaluate a trained method on a dataset split: predictions, metrics, breakdowns, and
+whatever figures the method adds of its own (the envelope: where it finds BPFI)."""
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from datagen.dataset import open_dataset, read_records
+from datagen.dataset import CLASSES, DatasetInfo, open_dataset, write_atomic
 
-from .methods import Method, Predictions
+from .methods import Method
 from .metrics import aggregate_records, evaluate, evaluation_table, jsonable
-from .windows import CLASSES
+from .windows import load_windows
 
 EVALUATION_FILE = "metrics.json"
 
 
-def bpfi_found(scores: pd.DataFrame, threshold_db: float,
-               fault_locations: pd.Series | None = None) -> np.ndarray:
-    """Windows (n,) in which the envelope method finds BPFI: its inner-race score
-    reaches ``threshold_db``, the line it locates near BPFI is itself a spectral peak
-    standing that far above its background (sidebands alone do not count) and, given
-    the true ``fault_locations`` (n,), it puts the fault on that bearing (one of the
-    positions in ``located_at``)."""
-    found = ((scores["line_db_inner"] >= threshold_db)
-             & (scores["line_db_bpfi"] >= threshold_db)).to_numpy()
-    if fault_locations is not None:
-        found = found & np.array([isinstance(true, str) and isinstance(located, str)
-                                  and true in located.split("|")
-                                  for true, located in zip(fault_locations, scores["located_at"])],
-                                 dtype=bool)
-    return found
+@dataclass
+class Predictions:
+    """Per-window results on one split: labels (n,), predicted labels (n,), scores
+    (n, len(CLASSES)) (higher is more of that class), meta (one row per window), the
+    channels read, method-specific columns (n rows) such as the envelope's estimated
+    fault frequency, and how many records of the split held no window."""
+
+    y_true: np.ndarray
+    y_pred: np.ndarray
+    scores: np.ndarray
+    meta: pd.DataFrame
+    channels: list[str]
+    extra: pd.DataFrame = field(default_factory=pd.DataFrame)
+    records_without_window: int = 0
 
 
-def bpfi_findings(pred: Predictions, threshold_db: float) -> dict:
-    """For the inner-race windows: the share in which BPFI was found on the faulted
-    bearing (:func:`bpfi_found`), overall and by severity, and the error of the estimated
-    fault frequency against the record's BPFI (Hz and bins) where it was found."""
-    inner = pred.y_true == CLASSES.index("inner")
-    if not inner.any():
-        return {"n_inner_windows": 0}
-    scores, meta = pred.extra[inner], pred.meta[inner]
-    error_hz = np.abs(scores["estimated_fault_hz"].to_numpy() - meta["bpfi_hz"].to_numpy())
-    found = bpfi_found(scores, threshold_db, meta["fault_location"])
-    error_bins = (error_hz / scores["bin_hz"].to_numpy())[found]
-    by_width = (pd.DataFrame({"width": meta["fault_width_mm"].to_numpy(), "found": found})
-                .groupby("width")["found"].agg(["mean", "size"]).reset_index())
-    return {
-        "n_inner_windows": int(inner.sum()),
-        "found_rate": float(found.mean()),
-        "median_error_hz": float(np.median(error_hz[found])) if found.any() else None,
-        "median_error_bins": float(np.median(error_bins)) if found.any() else None,
-        "within_one_bin_rate": float(np.mean(error_bins <= 1.0)) if found.any() else None,
-        "by_severity": [{"fault_width_mm": float(r.width), "found_rate": float(r["mean"]),
-                         "n": int(r["size"])} for _, r in by_width.iterrows()],
-    }
+def predict_split(method: Method, dataset: str | Path | DatasetInfo, split: str) -> Predictions:
+    """Score every window of a split with a trained method, block by block."""
+    data = dataset if isinstance(dataset, DatasetInfo) else open_dataset(dataset)
+    window = method.window_for(data)
+    X, y, meta = load_windows(data, split, window)
+    scores, extra = method.decide(X, meta)
+    return Predictions(y, scores.argmax(axis=1).astype(np.int64), scores, meta,
+                       list(window.channels), extra,
+                       int((X.records["n_windows"] == 0).sum()))
 
 
 def alarm_rates(y_true: np.ndarray, y_pred: np.ndarray) -> dict:
@@ -101,33 +88,28 @@ def record_predictions(pred: Predictions) -> pd.DataFrame:
     return frame
 
 
-def records_without_window(pred: Predictions, dataset: Path, split: str) -> int:
-    """How many records of the split are too short (at the windows' rate) to hold one
-    of the method's windows, and so are in none of its figures."""
-    records = read_records(dataset, split=split, columns=["record_id"])
-    return int(len(records) - pred.meta["record_id"].nunique())
-
-
-def run_evaluation(method: Method, rundir: Path, dataset: Path, split: str, out: Path) -> dict:
-    """Predict ``split`` of ``dataset`` with ``method`` and write into ``out``:
-    metrics.json (every figure, with the method, dataset and split that produced it),
-    metrics.csv (the breakdown table) and predictions.csv (per window)."""
-    pred = method.predict(dataset, split)
+def evaluation_report(method: Method, pred: Predictions, dataset: DatasetInfo, split: str,
+                      rundir: Path | None = None) -> dict:
+    """Every figure of an evaluation, with the method, dataset and split that gave it."""
     report = evaluate(pred.y_true, pred.y_pred, pred.scores, pred.meta)
-    manifest = open_dataset(dataset).manifest
-    report.update({"method": method.name, "rundir": str(Path(rundir).resolve()),
-                   "dataset": str(Path(dataset).resolve()),
-                   "dataset_name": manifest.get("config", {}).get("name", Path(dataset).name),
-                   "split": split, "options": method.options.__dict__,
-                   "channels": pred.channels,
-                   "records_without_window": records_without_window(pred, dataset, split)})
+    config = (dataset.manifest or {}).get("config", {})
+    report.update({"method": method.name,
+                   "rundir": None if rundir is None else str(Path(rundir).resolve()),
+                   "dataset": str(dataset.root.resolve()),
+                   "dataset_name": config.get("name", dataset.root.name), "split": split,
+                   "window": method.window_for(dataset).to_dict(), "channels": pred.channels,
+                   "records_without_window": pred.records_without_window})
     records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
     report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
                         "records": alarm_rates(records[0], records[1])}
-    if method.name == "envelope":
-        report["bpfi"] = bpfi_findings(pred, method.params["thresholds_db"]["inner"])
-    out.mkdir(parents=True, exist_ok=True)
-    (out / EVALUATION_FILE).write_text(json.dumps(jsonable(report), indent=2) + "\n")
-    evaluation_table(report).to_csv(out / "metrics.csv", index=False)
-    predictions_frame(pred).to_csv(out / "predictions.csv", index=False)
+    report.update(method.evaluation_extras(pred.y_true, pred.y_pred, pred.meta, pred.extra))
     return report
+
+
+def write_evaluation(report: dict, pred: Predictions, out: Path) -> None:
+    """metrics.json (the report), metrics.csv (its breakdown table) and
+    predictions.csv (per window) into ``out``, each written atomically."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "metrics.csv", evaluation_table(report).to_csv(index=False).encode())
+    write_atomic(out / "predictions.csv", predictions_frame(pred).to_csv(index=False).encode())
+    write_atomic(out / EVALUATION_FILE, (json.dumps(jsonable(report), indent=2) + "\n").encode())

@@ -3,9 +3,9 @@
 The transformers take either an array of windows, (n, c, length) or (n, length),
 or a DataFrame from :func:`window_frame`: one row per window, its samples in the
 ``window`` column next to its metadata. :class:`EnvelopeOrderFeatures` needs the
-DataFrame, because it reads each window's own ``fs`` and the lines of the machine's
-bearings at its speeds (``machine_bearings``): lines at the record's own speeds
-carry across speeds, fixed Hz do not.
+DataFrame, because it reads each window's own rate (``window_fs``) and the lines of
+the machine's bearings at its speed (``machine_bearings``, ``hp_speed_hz``): lines
+at the record's own speeds carry across speeds, fixed Hz do not.
 """
 from __future__ import annotations
 
@@ -19,7 +19,9 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import FeatureUnion, Pipeline
 from sklearn.preprocessing import StandardScaler
 
-from .machine import COLUMN as MACHINE_COLUMN, BearingLines, parse_bearings
+from datagen.dataset import machine_of
+
+from .lines import COLUMN as MACHINE_COLUMN, SPEED_COLUMN, BearingLines, machine_lines
 
 TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak", "skewness", "kurtosis",
                  "crest_factor", "shape_factor", "impulse_factor", "clearance_factor")
@@ -27,7 +29,7 @@ TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak", "skewness", "kurtosis
 # steeply with speed; the others are ratios and carry across speeds and gains.
 ABSOLUTE_TIME_FEATURES = ("rms", "std", "mean_abs", "peak_to_peak")
 FAULT_ORDERS = ("bpfi", "bpfo", "bsf", "ftf")
-LINE_COLUMNS = ("fs", MACHINE_COLUMN)
+LINE_COLUMNS = ("window_fs", MACHINE_COLUMN, SPEED_COLUMN)
 PIPELINES = ("rf", "linear")
 FEATURE_SETS = ("time", "envelope")
 
@@ -148,8 +150,8 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
     own inner ring's speed) and the strongest kept, so that the features neither
     depend on nor reveal which bearing is at fault.
 
-    Input: a :func:`window_frame` DataFrame with the columns ``window``, ``fs`` (Hz)
-    and ``machine_bearings``. Output: (n, c * n_lines), log10 of the amplitudes
+    Input: a :func:`window_frame` DataFrame with the columns ``window``,
+    ``window_fs`` (Hz), ``machine_bearings`` and ``hp_speed_hz``. Output: (n, c * n_lines), log10 of the amplitudes
     (floored at 1e-6) if ``log``. func: ``f(x (length,), fs, shaft_hz, orders) ->
     (n_orders,)``; None uses :func:`diagnostics.envelope.envelope_order_features`.
     Lines above the window's Nyquist rate are left out of the lookup and read 0 (the
@@ -201,18 +203,20 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
             raise ValueError(f"windows with {windows.shape[1]} channels: fitted on "
                              f"{self.n_channels_}")
         func = self.func or _default_envelope_function()
-        fs = frame["fs"].to_numpy(dtype=float)
+        fs = frame["window_fs"].to_numpy(dtype=float)
         n_lines = len(self._line_terms())
         out = np.zeros((len(windows), self.n_channels_, n_lines))
-        lines: dict[str, tuple[float, np.ndarray]] = {}    # per machine: shaft, line_hz
-        for i, (window, machine) in enumerate(zip(windows, frame[MACHINE_COLUMN])):
-            if machine not in lines:
-                bearings = parse_bearings(machine)
-                lines[machine] = bearings[0].shaft_hz, self._line_hz(bearings)
+        lines: dict[tuple, tuple[float, np.ndarray]] = {}    # per machine: shaft, line_hz
+        for i, (window, machine, speed) in enumerate(zip(windows, frame[MACHINE_COLUMN],
+                                                          frame[SPEED_COLUMN])):
+            key = (machine_of(machine), float(speed))
+            if key not in lines:
+                bearings = machine_lines(*key)
+                lines[key] = bearings[0].shaft_hz, self._line_hz(bearings)
             # One lookup for every bearing's lines, as orders of the first one's shaft;
             # it reaches a line's frequency x (1 + tolerance): keep a 5 % margin below
             # Nyquist.
-            shaft, line_hz = lines[machine]
+            shaft, line_hz = lines[key]
             usable = (line_hz > 0) & (line_hz * 1.05 < fs[i] / 2)
             if usable.any():
                 for c, x in enumerate(window):

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from sklearn.metrics import confusion_matrix, f1_score, roc_auc_score
 
-from .windows import CLASSES
+from datagen.dataset import CLASSES
 
 FACTORS = {"snr": "snr_db", "speed": "hp_speed_hz", "severity": "fault_width_mm",
            "location": "fault_location"}

@@ -12,13 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.dataset import channel_names, read_records
-from datagen.spectra import envelope_spectrum
+from datagen.bearings import machine_position
+from datagen.dataset import CLASSES, machine_of, open_dataset
+from datagen.dsp import demodulation_band, envelope_spectrum
 
+from .errors import MethodError
 from .evaluation import EVALUATION_FILE
 from .metrics import speed_group_hz
-from .methods import MethodError
-from .windows import CHANNEL_PREFERENCE, CLASSES
+from .windows import CHANNEL_PREFERENCE
 
 
 REPORT_KEYS = ("method", "dataset", "dataset_name", "split", "windows")
@@ -143,19 +144,19 @@ def example_records(report: dict, channel: str | None = None, n: int = 2) -> str
     """Waveform and envelope spectrum (BPFI harmonics marked) of inner-race records
     of the evaluated split: the cleanest and the noisiest."""
     import matplotlib.pyplot as plt
-    meta = read_records(report["dataset"], split=report["split"])
+    dataset = open_dataset(report["dataset"])
+    meta = dataset.read(split=report["split"])
     inner = meta[meta["fault_type"] == "inner"].sort_values("snr_db", ascending=False)
     if inner.empty:
         return "<p>No inner-race record in this split.</p>"
     picks = inner.iloc[[0, -1]] if len(inner) > 1 and n > 1 else inner.iloc[:1]
-    available = channel_names(report["dataset"])
+    available = dataset.channels
     trained = report.get("channels") or []
     name = channel or next((c for c in (*trained, *CHANNEL_PREFERENCE) if c in available),
                            available[0])
     figures = []
     for _, row in picks.iterrows():
-        data = read_records(report["dataset"], filters={"record_id": row["record_id"]},
-                            columns=[name])
+        data = dataset.read(filters={"record_id": row["record_id"]}, columns=[name])
         x = np.asarray(data.iloc[0][name], dtype=float)
         fs = float(row["fs"])
         fig, (ax_t, ax_e) = plt.subplots(1, 2, figsize=(11, 3))
@@ -164,14 +165,18 @@ def example_records(report: dict, channel: str | None = None, n: int = 2) -> str
         snr = "clean" if row["snr_db"] == float("inf") else f"SNR {row['snr_db']:g} dB"
         ax_t.set(xlabel="time (ms)", ylabel=f"{name} (m/s²)",
                  title=f"{row['record_id']}: width {row['fault_width_mm']:g} mm, {snr}")
-        freqs, env = envelope_spectrum(x, fs, (min(1000.0, fs / 4), 0.45 * fs))
+        shaft = machine_position(machine_of(row["machine_bearings"]),
+                                 row["fault_location"]).inner_ring_hz(row["hp_speed_hz"])
+        band = demodulation_band(x, fs, 3 * (row["bpfi_hz"] + shaft))
+        freqs, env = envelope_spectrum(x, fs, band)
         keep = (freqs > 0) & (freqs < 4.5 * row["bpfi_hz"])
         ax_e.plot(freqs[keep], env[keep], lw=0.7, color="k")
         for k in range(1, 5):
             ax_e.axvline(k * row["bpfi_hz"], color="tab:red", ls="--", lw=0.8,
                          label="BPFI harmonics" if k == 1 else None)
         ax_e.set(xlabel="frequency (Hz)", ylabel="squared envelope",
-                 title=f"envelope spectrum, BPFI = {row['bpfi_hz']:.2f} Hz")
+                 title=f"envelope spectrum in {band[0]:.0f}-{band[1]:.0f} Hz, "
+                       f"BPFI = {row['bpfi_hz']:.2f} Hz")
         ax_e.legend(fontsize=8)
         figures.append(_png(fig))
     return "\n".join(figures)

@@ -26,7 +26,9 @@ def test_simulate_writes_one_record_and_a_plot(tmp_path, capsys):
     assert row["fs"] == 25600.0 and row["n_samples"] == 6400
     assert row["bpfi_hz"] == pytest.approx(147.4615, abs=1e-3)
     assert row["bpfi_order"] == pytest.approx(4.9154, abs=1e-4)
-    assert row["hp_speed_rpm"] == 1800.0 and row["lp_speed_hz"] == 20.0
+    assert row["hp_speed_hz"] == 30.0 and row["lp_speed_hz"] == 20.0
+    assert [b["position"] for b in row["machine_bearings"]] == [
+        "support_right", "support_left", "intermediate_right", "intermediate_left"]
     schema = pq.read_schema(out)
     for name in CHANNELS:
         assert schema.field(name).metadata[b"unit"] == b"m/s^2"

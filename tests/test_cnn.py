@@ -9,11 +9,18 @@ import pytest
 import torch
 from torch.utils.data import DataLoader
 
-from diagnostics.cnn import (Augment, CheckpointError, CNNConfig, TrainConfig, WDCNN, array_loader,
+from diagnostics.cnn import (Augment, CheckpointError, CNNConfig, TrainConfig, WDCNN,
                              load_checkpoint, predict_iterable, predict_proba, save_checkpoint,
                              train_cnn)
-from diagnostics.windows import WindowDataset
-from test_windows import synthetic_row, write_records
+from diagnostics.torch_data import WindowDataset, array_loader
+from diagnostics.windows import WindowSpec, load_windows
+from tinydata import synthetic_row, write_shards
+
+FS = 25600.0
+
+
+def loader(X, y, batch_size, shuffle=False):
+    return array_loader(X, FS, y, batch_size, shuffle=shuffle)
 
 SMALL = CNNConfig(in_channels=1, n_classes=2, widths=(8, 16, 16, 16, 16), hidden=16, dropout=0.1)
 
@@ -55,7 +62,7 @@ def test_short_training_learns_and_is_deterministic(data):
     (X, y), (Xv, yv) = data
 
     def run():
-        return train_cnn(array_loader(X, y, 16, shuffle=True), array_loader(Xv, yv, 64), config())
+        return train_cnn(loader(X, y, 16, shuffle=True), loader(Xv, yv, 64), config())
 
     model, history = run()
     assert history["epochs"][history["best_epoch"]]["val_accuracy"] >= 0.95
@@ -67,7 +74,7 @@ def test_short_training_learns_and_is_deterministic(data):
     for key, value in model.state_dict().items():
         assert torch.equal(value, again.state_dict()[key]), key
     assert history == history2
-    other, _ = train_cnn(array_loader(X, y, 16, shuffle=True), array_loader(Xv, yv, 64),
+    other, _ = train_cnn(loader(X, y, 16, shuffle=True), loader(Xv, yv, 64),
                          config(seed=1, epochs=1))
     assert not torch.equal(other.features[0].weight, model.features[0].weight)
 
@@ -76,8 +83,8 @@ def test_early_stopping_keeps_the_best_epoch(data):
     (X, y), _ = data
     noise = np.random.default_rng(3).standard_normal((40, 1, 512)).astype(np.float32)
     labels = np.arange(40) % 2  # random labels: validation cannot improve for long
-    model, history = train_cnn(array_loader(X, y, 16, shuffle=True),
-                               array_loader(noise, labels, 64),
+    model, history = train_cnn(loader(X, y, 16, shuffle=True),
+                               loader(noise, labels, 64),
                                config(epochs=30, patience=2, monitor="val_accuracy"))
     assert history["stopped_early"]
     assert len(history["epochs"]) == history["best_epoch"] + 3
@@ -164,12 +171,18 @@ def test_training_from_streamed_shards(tmp_path):
         for label, name in ((0, "normal"), (1, "inner")):
             rows.append(synthetic_row(f"r{i}{name}/clean", "train" if i < 6 else "val", name,
                                       {"acc_bR1_y": X[label, 0]}))
-    root = write_records(tmp_path, rows, rows_per_group=4)
-    train = DataLoader(WindowDataset(root, "train", length=512, shuffle=True, buffer_size=16),
+    root = write_shards(tmp_path, rows, rows_per_group=4)
+
+    def windows(split):
+        return load_windows(root, split, WindowSpec(length=512))[0]
+
+    train = DataLoader(WindowDataset(windows("train"), shuffle=True, buffer_size=16),
                        batch_size=16)
-    val = DataLoader(WindowDataset(root, "val", length=512), batch_size=32)
-    model, history = train_cnn(train, val, config(epochs=3, augment=Augment(snr_db=(10.0, 30.0))))
-    assert len(history["epochs"]) >= 1
+    val = DataLoader(WindowDataset(windows("val")), batch_size=32)
+    model, history = train_cnn(train, val, config(epochs=3, patience=3,
+                                                  augment=Augment(snr_db=(10.0, 30.0))))
+    assert [row["epoch"] for row in history["epochs"]] == [0, 1, 2]
+    assert history["epochs"][-1]["train_loss"] < history["epochs"][0]["train_loss"]
     scores, labels, index = predict_iterable(model, val)
     assert scores.shape == (16, 2) and labels.tolist() == [0] * 4 + [1] * 4 + [0] * 4 + [1] * 4
     assert index.tolist() == [0] * 4 + [1] * 4 + [2] * 4 + [3] * 4

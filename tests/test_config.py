@@ -40,7 +40,15 @@ def test_out_of_range_gives_the_range():
 
 def test_bad_choice_lists_choices():
     message = error_of(fault__type="crack")
-    assert "fault.type" in message and "inner" in message and "ball" in message
+    assert "fault.type" in message and "inner" in message and "rolling_element" in message
+
+
+def test_one_fault_vocabulary_with_the_older_spellings_accepted():
+    """Configs and records name faults alike (datagen.faults); 'none' and 'ball', the
+    older config spellings, still read, as normal and rolling_element."""
+    for given, label in (("none", "normal"), ("ball", "rolling_element"), ("cage", "cage"),
+                         ("rolling_element", "rolling_element")):
+        assert load_config(overrides={"fault.type": given})["fault"]["type"] == label
 
 
 def test_unknown_bearing_lists_the_catalog():

@@ -106,26 +106,25 @@ def test_import_labels_rates_speeds_and_lengths(imported, manifest_rows):
         assert row["split"] == "test"
         assert row["fs"] == float(expected["fs_hz"]) == (48000.0 if number == 97 else 12000.0)
         assert row["n_samples"] == int(expected["n_samples"])
-        assert row["hp_speed_rpm"] == float(expected["rpm"])
-        assert row["hp_speed_hz"] == pytest.approx(row["hp_speed_rpm"] / 60)
-        assert row["order_reference_hz"] == row["hp_speed_hz"]
+        assert row["hp_speed_hz"] == pytest.approx(float(expected["rpm"]) / 60)
         assert row["bpfi_order"] == pytest.approx(BPFI_ORDER, abs=1e-3)
-        assert row["bpfi_hz"] == pytest.approx(BPFI_ORDER * row["hp_speed_rpm"] / 60, rel=1e-4)
+        assert row["bpfi_hz"] == pytest.approx(BPFI_ORDER * row["hp_speed_hz"], rel=1e-4)
         assert row["bpfo_order"] == pytest.approx(3.5848, abs=1e-3)
         assert row["ftf_order"] == pytest.approx(0.39828, abs=1e-3)
         assert row["fault_location"] == "drive_end" and row["bearing_model"] == "6205-2RS"
         assert row["fault_width_mm"] == pytest.approx(float(expected["fault_diameter_in"]) * 25.4)
         assert row["snr_db"] == math.inf and row["noise_kind"] == "none"
-        assert math.isnan(row["lp_speed_hz"]) and math.isnan(row["speed_ratio"])
+        assert math.isnan(row["lp_speed_hz"])
         # what a method may read: both of the motor's bearings, whatever the fault
-        machine = json.loads(row["machine_bearings"])
+        machine = row["machine_bearings"]
         assert [(b["position"], b["bearing_model"]) for b in machine] == \
             [("drive_end", "6205-2RS"), ("fan_end", "6203-2RS")]
-        assert all(b["shaft_hz"] == row["hp_speed_hz"] for b in machine)
-        assert machine[0]["bpfi_hz"] == pytest.approx(BPFI_ORDER * row["hp_speed_hz"], rel=1e-3)
-        assert machine[1]["bpfi_hz"] == pytest.approx(4.9469 * row["hp_speed_hz"], rel=1e-3)
+        assert all(b["inner_ring_order"] == 1.0 and b["outer_ring_order"] == 0.0
+                   for b in machine)
+        assert machine[0]["bpfi_order"] == pytest.approx(BPFI_ORDER, rel=1e-3)
+        assert machine[1]["bpfi_order"] == pytest.approx(4.9469, rel=1e-3)
         assert (row["fault_phase_deg"] == -90.0) if label == "outer" else math.isnan(row["fault_phase_deg"])
-    assert meta.loc["cwru-105", "hp_speed_rpm"] == 1797.0
+    assert meta.loc["cwru-105", "hp_speed_hz"] == 1797.0 / 60
     assert meta.loc["cwru-97", "fault_depth_mm"] == 0.0 and meta.loc["cwru-97", "fault_width_mm"] == 0.0
 
 
@@ -254,7 +253,7 @@ def test_channels_missing_from_one_file_are_dropped(tmp_path):
     assert data.channels == ["acc_DE"]
     assert data.manifest["config"]["dropped_channels"] == ["acc_FE", "acc_BA"]
     meta = read_records(out).set_index("run_id")
-    assert meta.loc["cwru-3001", "hp_speed_rpm"] == 1797.0     # nominal, 0 hp
+    assert meta.loc["cwru-3001", "hp_speed_hz"] == 1797.0 / 60     # nominal, 0 hp
     assert meta.loc["cwru-3001", "fault_width_mm"] == pytest.approx(0.028 * 25.4)
     assert math.isnan(meta.loc["cwru-3001", "fault_depth_mm"])
 

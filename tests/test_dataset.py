@@ -11,6 +11,7 @@ import pyarrow.dataset as ds
 import pytest
 
 from datagen import cli, cli_dataset
+from datagen.bearings import MachineBearing
 from datagen.dataset import (METADATA_NAMES, DatasetError, channel_names, check_output_dir,
                              describe, open_dataset, read_records, read_runs, record_schema,
                              records_table, verify, write_records)
@@ -25,9 +26,8 @@ def measured_record(run, split, fault="inner", fs=12000.0, n=600, snr=math.inf, 
                   fault_location="drive_end", bearing_model="6205-2RS", fs=fs, n_samples=n,
                   snr_db=snr, noise_kind=kind, noise_seed=seed, hp_speed_hz=29.9,
                   fault_width_mm=0.1778 if fault != "normal" else 0.0,
-                  machine_bearings='[{"position": "drive_end", "bearing_model": "6205-2RS", '
-                                   '"shaft_hz": 29.9, "bpfi_hz": 162.0, "bpfo_hz": 107.0, '
-                                   '"bsf_hz": 70.4, "ftf_hz": 11.9}]')
+                  machine_bearings=[MachineBearing("drive_end", "6205-2RS", 9, 7.94, 39.04, 0.0,
+                                                   1.0, 0.0, 5.4152, 3.5848, 4.7135, 0.39828)])
     record.update({ch: rng.standard_normal(n) for ch in ("acc_DE", "acc_FE", "acc_BA")})
     return record
 
@@ -48,7 +48,7 @@ def measured(tmp_path_factory):
 def test_write_records_gives_the_layout_with_a_manifest(measured):
     root, records = measured
     manifest = json.loads((root / "manifest.json").read_text())
-    assert manifest["schema_version"] == 2 and manifest["config"] == {"source": "test importer"}
+    assert manifest["schema_version"] == 3 and manifest["config"] == {"source": "test importer"}
     assert manifest["counts"]["records"] == 8 and manifest["counts"]["runs"] == 4
     assert manifest["counts"]["shards"] == len(manifest["shards"]) > 1
     assert sum(s["rows"] for s in manifest["shards"]) == 8
@@ -85,7 +85,7 @@ def test_plain_pandas_and_pyarrow_dataset_read_the_shards(measured):
     field = table.schema.field("acc_DE")
     assert field.metadata == {b"unit": b"m/s^2"}
     assert pa.types.is_list(field.type) and field.type.value_type == pa.float32()
-    batches = list(data.records(columns=["record_id", "acc_FE"], batch_size=3))
+    batches = list(data.batches(columns=["record_id", "acc_FE"], batch_size=3))
     assert all(b.num_rows <= 3 for b in batches) and sum(b.num_rows for b in batches) == 8
 
 
@@ -166,20 +166,21 @@ def test_a_damaged_page_is_an_error_on_read_not_changed_samples(measured, tmp_pa
 
     import pyarrow.parquet as pq
 
-    from diagnostics.windows import load_windows
+    from diagnostics.windows import WindowSpec, load_windows
 
     root = tmp_path / "copy"
     shutil.copytree(measured[0], root)
     shard = open_dataset(root).shard_paths[0]
-    chunk = pq.read_metadata(shard).row_group(0).column(
-        pq.read_schema(shard).get_field_index("acc_DE"))
+    group = pq.read_metadata(shard).row_group(0)
+    chunk = next(group.column(i) for i in range(group.num_columns)
+                 if group.column(i).path_in_schema.startswith("acc_DE."))
     raw = bytearray(shard.read_bytes())
     raw[chunk.data_page_offset + chunk.total_compressed_size // 2] ^= 0x10
     shard.write_bytes(bytes(raw))
     with pytest.raises(DatasetError, match="CRC checksum verification failed"):
         read_records(root, columns=["acc_DE"])
     with pytest.raises(DatasetError, match="CRC checksum verification failed"):
-        load_windows(root, None, ["acc_DE"], 100, 0, "none", None, None, None)
+        np.asarray(load_windows(root, None, WindowSpec(channels=["acc_DE"], length=100))[0])
 
 
 def test_open_dataset_errors_are_one_line(tmp_path):

@@ -6,11 +6,12 @@ import pytest
 from scipy.optimize import brentq
 
 from datagen.config import load_config
-from datagen.defects import active_at, defect_windows, open_at_start, release_depth, window_events
+from datagen.defects import active_at, open_at_start, window_events
+from datagen.faults import FAULT_KINDS
 from datagen.dynamics import accelerations
 from datagen.model import BODY, N_DOF, build_model
 from datagen.reference import solve_ivp_accelerations
-from datagen.simulate import SimulationDiverged, integrate_prepared, prepare, simulate
+from datagen.simulation import SimulationDiverged, integrate_prepared, prepare, simulate
 
 
 def eq2_force(x, y, cage_angle, z, cb, delta0, release):
@@ -120,7 +121,7 @@ def test_contact_restores():
 
 
 def test_rotor_ends_rest_on_their_bearings_under_gravity():
-    cfg = load_config(overrides={"fault.type": "none"})
+    cfg = load_config(overrides={"fault.type": "normal"})
     prep = prepare(cfg)
     q = prep.y0[:N_DOF]
     g = cfg["loads"]["gravity_m_per_s2"]
@@ -166,7 +167,7 @@ def test_agrees_with_solve_ivp_dop853(dop853_inner):
 
 
 @pytest.mark.parametrize("fault_type, location, duration_s", [
-    ("ball", "support_right", 0.1), ("outer", "support_left", 0.04),
+    ("rolling_element", "support_right", 0.1), ("outer", "support_left", 0.04),
     ("inner", "intermediate_right", 0.1), ("outer", "intermediate_left", 0.1)])
 def test_other_defects_and_bearings_agree_with_solve_ivp(fault_type, location, duration_s):
     """Each defect kind and both kinds of bearing against DOP853, on windows long enough
@@ -175,7 +176,7 @@ def test_other_defects_and_bearings_agree_with_solve_ivp(fault_type, location, d
                                        "fault.depth_mm": 1.0, "simulation.duration_s": duration_s})
     reference, _ = solve_ivp_accelerations(prep, method="DOP853", rtol=1e-10, atol=1e-13)
     acc, _ = integrate_prepared(prep)
-    healthy, _ = integrate_prepared(short_window("none", **{"simulation.duration_s": duration_s}))
+    healthy, _ = integrate_prepared(short_window("normal", **{"simulation.duration_s": duration_s}))
     for channel in range(acc.shape[1]):
         error = rel_l2(acc[:, channel], reference[:, channel])
         assert error < 5e-3
@@ -215,7 +216,7 @@ def test_a_defect_on_a_window_edge_at_t0_opens_before_it_closes():
     bearing = build_model(load_config()).bearings[0]
     half = math.asin(0.3e-3 / bearing.inner_race_m)
     for phase in [half + k * 1e-17 for k in range(-3, 4)] + [-half, math.nextafter(half, 0)]:
-        windows = defect_windows("inner", bearing, 30.0, 0.0, 0.0, phase, 0.3e-3, 2.5e-3)
+        windows = FAULT_KINDS["inner"].windows(bearing, 30.0, 0.0, 0.0, phase, 0.3e-3, 2.5e-3)
         events = window_events(windows, 0.2)
         is_open = open_at_start(windows, events).astype(int)
         for w, s in zip(events[1], events[2]):
@@ -227,15 +228,16 @@ def test_release_depth_against_hand_computed_values():
     """MODEL.md 4 for the JIS6306 (ball 11.9 mm, D_i 40.1 mm, D_o 63.9 mm): at 0.3 mm
     wide, C_dr = 1.8911 um, C_di = 0.5611 um, C_do = 0.3521 um; at 1.6 mm, C_dr =
     54.027 um and C_do = 10.017 um (r - sqrt(r^2 - (L_D/2)^2) worked by hand)."""
+    depth = {name: kind.release_depth for name, kind in FAULT_KINDS.items()}
     from datagen.bearings import Bearing
     b = Bearing("JIS6306", 63.9e-3, 40.1e-3, 8, 13.34e9, 5e-6)
     um = 1e-6
-    assert release_depth("inner", b, 0.3e-3, 2.5e-3) == pytest.approx(2.4522 * um, rel=1e-4)
-    assert release_depth("inner", b, 0.3e-3, 0.1 * um) == pytest.approx(0.6611 * um, rel=1e-4)
-    assert release_depth("outer", b, 0.3e-3, 2.5e-3) == pytest.approx(1.5390 * um, rel=1e-4)
-    assert release_depth("ball", b, 0.3e-3, 2.5e-3) == pytest.approx(1.8911 * um, rel=1e-4)
-    assert release_depth("outer", b, 1.6e-3, 20 * um) == pytest.approx(9.983 * um, rel=1e-3)
-    assert release_depth("outer", b, 1.6e-3, 5 * um) == 0.0   # shallower than the race's sag
+    assert depth["inner"](b, 0.3e-3, 2.5e-3) == pytest.approx(2.4522 * um, rel=1e-4)
+    assert depth["inner"](b, 0.3e-3, 0.1 * um) == pytest.approx(0.6611 * um, rel=1e-4)
+    assert depth["outer"](b, 0.3e-3, 2.5e-3) == pytest.approx(1.5390 * um, rel=1e-4)
+    assert depth["rolling_element"](b, 0.3e-3, 2.5e-3) == pytest.approx(1.8911 * um, rel=1e-4)
+    assert depth["outer"](b, 1.6e-3, 20 * um) == pytest.approx(9.983 * um, rel=1e-3)
+    assert depth["outer"](b, 1.6e-3, 5 * um) == 0.0   # shallower than the race's sag
 
 
 def test_divergence_is_reported():

@@ -2,10 +2,9 @@
 import numpy as np
 import pytest
 
-from diagnostics.envelope import (DEFAULT_THRESHOLD_DB, SignalError, bandpass, demodulation_band,
-                                  detect_bpfi, detect_line, envelope_order_features,
-                                  squared_envelope_spectrum)
-from diagnostics.kurtogram import fast_kurtogram
+from datagen.dsp import SignalError, bandpass, demodulation_band, fast_kurtogram
+from diagnostics.envelope import (DEFAULT_THRESHOLD_DB, detect_bpfi, detect_line,
+                                  envelope_order_features, squared_envelope_spectrum)
 
 FS = 25600.0
 FAULT_HZ = 147.46

@@ -12,8 +12,7 @@ from diagnostics.envelope import envelope_order_features
 from diagnostics.features import (ABSOLUTE_TIME_FEATURES, TIME_FEATURES, EnvelopeOrderFeatures,
                                   TimeFeatures,
                                   make_pipeline, time_features, window_frame)
-from diagnostics.windows import load_windows
-from test_windows import one_bearing_machine, simulated_row, write_records
+from tinydata import one_bearing_machine, simulated_row, windows_of, write_shards
 
 FS = 25600.0
 BPFI, BPFO = 4.9154, 3.0846
@@ -105,8 +104,8 @@ def fault_window(rate_order, shaft_hz, n, rng, snr_amp=0.3):
 
 def frame_of(windows, shaft_hz):
     n = len(windows)
-    meta = pd.DataFrame({"fs": np.full(n, FS),
-                         "machine_bearings": [one_bearing_machine(s) for s in shaft_hz]})
+    meta = pd.DataFrame({"window_fs": np.full(n, FS), "hp_speed_hz": shaft_hz,
+                         "machine_bearings": [one_bearing_machine() for _ in shaft_hz]})
     return window_frame(np.asarray(windows)[:, None, :], meta)
 
 
@@ -126,7 +125,7 @@ def test_envelope_orders_point_at_the_fault_across_speeds():
 def test_envelope_orders_beyond_nyquist_read_the_floor():
     rng = np.random.default_rng(4)
     frame = frame_of([fault_window(BPFI, 30.0, 4096, rng)], np.array([30.0]))
-    frame["fs"] = 600.0  # Nyquist 300 Hz: only orders below about 9.5 are looked up
+    frame["window_fs"] = 600.0  # Nyquist 300 Hz: only orders below about 9.5 are looked up
     out = EnvelopeOrderFeatures(func=envelope_order_features).fit_transform(frame)
     names = list(EnvelopeOrderFeatures().fit(frame).get_feature_names_out())
     assert out[0, names.index("ch0_env_bpfi_2x")] == pytest.approx(-6.0)
@@ -180,9 +179,9 @@ def test_pipeline_options():
 
 def test_features_from_simulated_records(tmp_path):
     rows = [simulated_row("a/clean", "train", "inner", duration_s=0.25),
-            simulated_row("b/clean", "train", "none", hp_speed_hz=35.0, duration_s=0.25)]
-    X, y, meta = load_windows(write_records(tmp_path, rows), "train",
-                              channels=["acc_bR1_y", "acc_c_y"], length=2048)
+            simulated_row("b/clean", "train", "normal", hp_speed_hz=35.0, duration_s=0.25)]
+    X, y, meta = windows_of(write_shards(tmp_path, rows), "train",
+                            channels=["acc_bR1_y", "acc_c_y"], length=2048)
     frame = window_frame(X, meta)
     out = EnvelopeOrderFeatures(func=envelope_order_features).fit_transform(frame)
     assert out.shape == (len(X), 2 * 17) and np.all(np.isfinite(out))

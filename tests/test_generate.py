@@ -19,7 +19,7 @@ import datagen
 from datagen import cli, cli_dataset
 from datagen.dataset import (JOURNAL, channel_names, open_dataset, read_records, read_runs,
                              record_schema, verify)
-from datagen.generate import GenerationError, generate
+from datagen.generation import GenerationError, generate
 from datagen.noise import noisy_channels, signal_power
 
 REPO = Path(__file__).resolve().parent.parent
@@ -35,13 +35,13 @@ simulation.fs_hz = 12800.0
 [[sweep.group]]
 name = "normal"
 realizations = 2
-grid = { "fault.type" = "none" }
+grid = { "fault.type" = "normal" }
 [[sweep.group]]
 name = "inner"
 grid = { "fault.type" = "inner", "fault.width_mm" = [0.5, 1.0] }
 [[sweep.group]]
 name = "ball"
-grid = { "fault.type" = "ball", "fault.width_mm" = 1.0, "fault.location" = "support_left" }
+grid = { "fault.type" = "rolling_element", "fault.width_mm" = 1.0, "fault.location" = "support_left" }
 [noise]
 kinds = ["white", "pink"]
 snr_db = [10.0]
@@ -300,7 +300,7 @@ def test_a_resumed_overwrite_that_fails_puts_back_the_dataset_it_replaces(local,
                                                                           monkeypatch):
     """--overwrite, interrupted after its first shard, then --resume with a run that
     cannot be simulated: the dataset set aside by the overwrite comes back."""
-    import datagen.generate as generate_module
+    import datagen.generation as generate_module
 
     root = tmp_path / "kept"
     shutil.copytree(local, root)
@@ -333,7 +333,7 @@ def test_a_terminated_overwrite_keeps_the_dataset_aside_for_resume(local, tiny_c
     import signal
     import time
 
-    import datagen.generate as generate_module
+    import datagen.generation as generate_module
 
     root = tmp_path / "kept"
     shutil.copytree(local, root)
@@ -354,7 +354,7 @@ def test_a_terminated_overwrite_keeps_the_dataset_aside_for_resume(local, tiny_c
 def test_a_dead_worker_process_is_one_error():
     import os
 
-    from datagen.generate import _local_results
+    from datagen.generation import _local_results
 
     with pytest.raises(GenerationError, match="a worker process died"):
         list(_local_results(os._exit, [3, 3], workers=2))

@@ -1,27 +1,46 @@
-"""The envelope method's pieces and the channel mapping that lets methods carry
-across machines."""
+"""The envelope method's pieces, the estimator parameters and the channel mapping
+that lets methods carry across machines."""
+from types import SimpleNamespace
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from datagen import simulate
-from diagnostics.evaluation import bpfi_found
+from datagen.dataset import CLASSES
+from diagnostics.errors import ArgumentError, WindowError
 from diagnostics.features import EnvelopeOrderFeatures, window_frame
-from diagnostics.methods import (CLASSES, MethodError, WindowOptions, classify_lines,
-                                 envelope_scores, fit_thresholds, make_method, window_scores)
-from test_windows import machine_json
+from diagnostics.methods import make_method
+from diagnostics.methods.base import balanced_weights
+from diagnostics.methods.envelope import (EnvelopeMethod, bpfi_found, channel_scores,
+                                          classify_lines, fit_thresholds, macro_f1,
+                                          window_scores)
+from diagnostics.windows import WindowSpec
+from tinydata import machine_with_lines
 
 
 def bearing_row(shaft_hz, bpfi_hz, bpfo_hz, bsf_hz, ftf_hz=10.0):
-    """Record metadata of a machine with one bearing of these lines (Hz)."""
-    return {"machine_bearings": machine_json(shaft_hz, bpfi_hz, bpfo_hz, bsf_hz, ftf_hz)}
+    """Record metadata of a machine with one bearing of these lines (Hz: orders of a
+    reference shaft at 1 Hz)."""
+    return {"machine_bearings": machine_with_lines(shaft_hz, bpfi_hz, bpfo_hz, bsf_hz, ftf_hz),
+            "hp_speed_hz": 1.0}
+
+
+def envelope_scores(x, fs, row, tolerance_bins=None, band_hz=None):
+    """channel_scores of one window x (n,) at one tolerance."""
+    return channel_scores(x, fs, row, (tolerance_bins,), band_hz)[0]
+
+
+def window_row(metadata: dict) -> dict:
+    """A simulation's metadata as a window's meta row (its rate as window_fs)."""
+    return {**metadata, "window_fs": metadata["fs"]}
 
 
 def test_a_left_bearing_defect_is_heard_best_on_the_left_seat():
     result = simulate(overrides={"fault.location": "support_left", "fault.width_mm": 0.2,
                                  "fault.depth_mm": 0.01})
     meta = result.metadata
-    row = {**meta, "fs": meta["fs"]}
+    row = window_row(meta)
     n = 16384
     left = result.channels["acc_bL1_y"][:n]
     right = result.channels["acc_bR1_y"][:n]
@@ -44,17 +63,17 @@ def healthy_and_intermediate():
     inner-race fault on an intermediate bearing (speed
     ratio 1.3, BPFI 37.46 Hz), 16384 samples of both support seats each."""
     out = []
-    for fault, location in (("none", "support_right"), ("inner", "intermediate_right")):
+    for fault, location in (("normal", "support_right"), ("inner", "intermediate_right")):
         result = simulate(overrides={"fault.type": fault, "fault.location": location,
                                      "operating.speed_ratio": 1.3, "fault.width_mm": 0.4,
                                      "simulation.duration_s": 0.7})
         window = np.stack([result.channels[c][:16384] for c in ("acc_bR1_y", "acc_bL1_y")])
-        out.append((window, result.metadata))
+        out.append((window, window_row(result.metadata)))
     return out
 
 
 def test_methods_read_the_machine_not_the_fault_columns(healthy_and_intermediate):
-    """The fault columns (bpfi_hz, order_reference_hz, *_order, bearing_model, ...)
+    """The fault columns (bpfi_hz, *_order, bearing_model, ...)
     describe the faulted bearing, so they give the fault away: swapping a healthy and a
     faulty record's leaves every envelope score and feature as it was."""
     (healthy, healthy_meta), (faulty, faulty_meta) = healthy_and_intermediate
@@ -80,7 +99,7 @@ def test_a_bearing_whose_bpfi_is_below_its_shaft_speed_is_passed_over():
     shaft's 27.3 Hz: the envelope looks at the support bearings alone."""
     result = simulate(overrides={"operating.speed_ratio": 1.1, "simulation.duration_s": 0.7})
     window = result.channels["acc_bR1_y"][None, :16384]
-    scores = window_scores(window, result.metadata)[0]
+    scores = window_scores(window, window_row(result.metadata))[0]
     assert scores["located_at"] == "support_right|support_left"
     assert abs(scores["estimated_fault_hz"] - result.metadata["bpfi_hz"]) <= scores["bin_hz"]
 
@@ -155,15 +174,12 @@ def test_a_line_narrower_than_half_a_bin_still_has_a_bin_to_look_at():
                                             ({"tolerance_bins": 0}, "tolerance_bins = 0"),
                                             ({"tolerance_bins": "1"}, "tolerance_bins = '1'")])
 def test_bad_envelope_parameters_are_one_clear_error(params, needle):
-    from diagnostics.methods import make_method
-    with pytest.raises(MethodError, match=needle.replace("(", r"\(").replace(")", r"\)")):
-        make_method("envelope", params=params)
+    with pytest.raises(ArgumentError, match=needle.replace("(", r"\(").replace(")", r"\)")):
+        make_method("envelope", **params)
 
 
 def test_macro_f1_counts_as_sklearn_does_with_absent_classes():
     from sklearn.metrics import f1_score
-
-    from diagnostics.methods import macro_f1
 
     rng = np.random.default_rng(3)
     for n, labels in ((50, 4), (40, 2), (1, 1)):     # some classes absent from y, or from both
@@ -190,38 +206,39 @@ def test_thresholds_are_fitted_to_the_data_given():
     assert np.mean(pred == y) == 1.0
 
 
-def test_channels_map_to_what_a_dataset_has(monkeypatch):
-    monkeypatch.setattr("diagnostics.methods.channel_names", lambda root: ["acc_DE", "acc_FE"])
-    one = WindowOptions(channels=["acc_bR1_y"])
-    assert one.for_dataset("cwru").channels == ["acc_DE"]
-    two = WindowOptions(channels=["acc_bR1_y", "acc_bL1_y"])
-    assert two.for_dataset("cwru", partial=True).channels == ["acc_DE"]
-    with pytest.raises(MethodError, match="no channel 'acc_bR1_y'"):
-        two.for_dataset("cwru")
-    kept = WindowOptions(channels=["acc_FE", "acc_bL1_y"])
-    assert kept.for_dataset("cwru", partial=True).channels == ["acc_FE"]
-    assert WindowOptions().for_dataset("cwru").channels == ["acc_DE"]
+def test_channels_map_to_what_a_dataset_has():
+    cwru = SimpleNamespace(channels=["acc_DE", "acc_FE"], root="cwru")
+    one = WindowSpec(channels=["acc_bR1_y"])
+    assert one.for_dataset(cwru).channels == ("acc_DE",)
+    two = WindowSpec(channels=["acc_bR1_y", "acc_bL1_y"])
+    assert two.for_dataset(cwru, partial=True).channels == ("acc_DE",)
+    with pytest.raises(WindowError, match="no channel 'acc_bR1_y'"):
+        two.for_dataset(cwru)
+    kept = WindowSpec(channels=["acc_FE", "acc_bL1_y"])
+    assert kept.for_dataset(cwru, partial=True).channels == ("acc_FE",)
+    assert WindowSpec().for_dataset(cwru).channels == ("acc_DE",)
 
 
-def test_the_envelope_window_fits_the_train_and_val_records_as_resampled(monkeypatch):
+def test_the_envelope_window_fits_the_train_and_val_records_as_resampled():
     records = pd.DataFrame({"split": ["train", "val", "test"], "n_samples": [25600, 30000, 5000],
                             "fs": [25600.0] * 3, "hp_speed_hz": [20.0, 20.0, 20.0]})
-    monkeypatch.setattr("diagnostics.methods.read_records", lambda root, columns: records)
+    dataset = SimpleNamespace(read=lambda columns, split: records[records["split"].isin(split)]
+                              [columns])
 
     def length(**options) -> int:
-        return make_method("envelope", WindowOptions(**options))._shortest_record("ds")
+        return EnvelopeMethod._shortest_record(dataset, WindowSpec(length=None, **options))
 
     assert length() == 25600                         # the short test record is not looked at
     assert length(target_fs=12800.0) == 12800
     assert length(samples_per_rev=64) == 1280        # 64 x 20 Hz for 1 s
 
 
-def test_balanced_weights_are_inverse_to_the_class_counts(monkeypatch):
-    from diagnostics import methods
+def test_balanced_weights_are_inverse_to_the_class_counts():
     counts = {"normal": 10, "inner": 70, "outer": 10, "rolling_element": 10}
-    frame = pd.DataFrame({"fault_type": [c for c, n in counts.items() for _ in range(n)]})
-    monkeypatch.setattr(methods, "read_records", lambda root, split, columns: frame)
-    weights = dict(zip(CLASSES, methods.balanced_weights("ds")))
+    labels = [CLASSES.index(c) for c, n in counts.items() for _ in range(n)]
+    y = np.repeat(labels, 3)                          # three windows a record
+    meta = pd.DataFrame({"record_id": np.repeat([f"r{i}" for i in range(100)], 3)})
+    weights = dict(zip(CLASSES, balanced_weights(y, meta)))
     assert weights["normal"] == pytest.approx(100 / (4 * 10))
     assert weights["inner"] == pytest.approx(100 / (4 * 70))
     assert sum(weights[c] * n for c, n in counts.items()) == pytest.approx(100)
@@ -237,8 +254,9 @@ def test_class_weights_are_checked():
 @pytest.mark.parametrize("name, method", [("cnn.toml", "cnn"), ("ratios.toml", "features-rf"),
                                           ("ratios.toml", "features-linear")])
 def test_the_bench_parameter_files_are_valid_method_parameters(name, method):
+    import tomllib
     from pathlib import Path
-    from datagen.config import read_toml
-    from diagnostics.methods import make_method
-    params = read_toml(Path(__file__).resolve().parents[1] / "configs" / "bench" / name)
-    assert make_method(method, params=params).params == params
+    path = Path(__file__).resolve().parents[1] / "configs" / "bench" / name
+    params = tomllib.loads(path.read_text())
+    built = make_method(method, **params).params
+    assert {key: built[key] for key in params} == params

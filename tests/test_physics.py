@@ -4,7 +4,8 @@ import pytest
 from scipy.signal import find_peaks
 
 from datagen import simulate
-from datagen.spectra import amplitude_spectrum, envelope_spectrum, squared_envelope
+from datagen.bearings import machine_position
+from datagen.dsp import amplitude_spectrum, envelope_spectrum, squared_envelope
 
 BAND_HZ = (1000.0, 11000.0)
 
@@ -23,7 +24,7 @@ def paper_case():
     return simulate()      # the paper's Sec. 5.2 defaults: 1 s after 0.2 s settle
 
 
-@pytest.fixture(scope="module", params=["none", "inner", "outer", "ball"])
+@pytest.fixture(scope="module", params=["normal", "inner", "outer", "rolling_element"])
 def by_type(request):
     # The default phase: a support bearing's outer-race defect must sit in the load zone.
     return request.param, simulate(overrides={"fault.type": request.param})
@@ -81,7 +82,7 @@ def test_paper_case_spectrum_has_a_resonance_band_with_bpfi_and_shaft_sidebands(
 
 
 def test_healthy_bearing_shows_varying_compliance():
-    result = simulate(overrides={"fault.type": "none"})
+    result = simulate(overrides={"fault.type": "normal"})
     meta = result.metadata
     assert meta["fvc_hz"] == pytest.approx(92.54, abs=0.01)
     freqs, spec = amplitude_spectrum(result.channels["acc_bR1_y"], meta["fs"])
@@ -96,7 +97,7 @@ def test_each_defect_type_gives_its_own_line(by_type):
     freqs, env = envelope_spectrum(result.channels["acc_bR1_y"], meta["fs"], BAND_HZ)
     s = {k: line_strength(freqs, env, f)[0] for k, f in (
         ("bpfi", meta["bpfi_hz"]), ("bpfo", meta["bpfo_hz"]), ("2bsf", 2 * meta["bsf_hz"]))}
-    if fault == "none":
+    if fault == "normal":
         assert max(s.values()) < 20
     elif fault == "inner":
         assert s["bpfi"] > 50 and s["bpfi"] > 10 * s["bpfo"]
@@ -112,8 +113,11 @@ def test_faults_on_other_bearings_and_speeds_run():
                                      "operating.hp_speed_hz": 45.0, "operating.speed_ratio": 1.3})
         assert result.metadata["bearing_model"] == ("JIS6306" if location.startswith("support")
                                                     else "SKF6002")
-        assert result.metadata["order_reference_hz"] == pytest.approx(
-            45.0 if location.startswith("support") else 45.0 / 1.3)
+        inner_ring_hz = 45.0 if location.startswith("support") else 45.0 / 1.3
+        meta = result.metadata
+        assert meta["bpfi_hz"] / meta["bpfi_order"] == pytest.approx(inner_ring_hz)
+        assert machine_position(meta["machine_bearings"], location).inner_ring_hz(
+            meta["hp_speed_hz"]) == pytest.approx(inner_ring_hz)
         assert all(np.isfinite(v).all() for v in result.channels.values())
 
 
@@ -122,7 +126,7 @@ def test_an_intermediate_inner_race_fault_rings_at_the_relative_speed_bpfi():
     Z f_rel D_o / (D_o + D_i) with f_rel = f_HP - f_LP (MODEL.md 5), 37.46 Hz at HP
     30 Hz and speed ratio 1.3, not the 124.9 Hz it would be with the outer ring held."""
     strengths = {}
-    for fault in ("none", "inner"):
+    for fault in ("normal", "inner"):
         result = simulate(overrides={"fault.type": fault, "fault.location": "intermediate_right",
                                      "operating.speed_ratio": 1.3})
         meta = result.metadata
@@ -130,14 +134,14 @@ def test_an_intermediate_inner_race_fault_rings_at_the_relative_speed_bpfi():
         freqs, env = envelope_spectrum(result.channels["acc_bR1_y"], meta["fs"], BAND_HZ)
         strengths[fault] = [line_strength(freqs, env, f)[0] for f in (37.464, 124.88)]
     at_bpfi, at_held_outer = strengths["inner"]
-    assert at_bpfi > 3.5 and at_bpfi > 4 * strengths["none"][0] and at_bpfi > 2 * at_held_outer
+    assert at_bpfi > 3.5 and at_bpfi > 4 * strengths["normal"][0] and at_bpfi > 2 * at_held_outer
 
 
 def test_a_wider_inner_race_defect_adds_more_to_the_signal():
     """The part of acc_bR1_y that an inner-race defect adds (faulty minus healthy, same
     scenario) grows with the defect's width: its ball drop grows as width squared."""
     base = {"simulation.duration_s": 0.2, "operating.hp_speed_hz": 30.0}
-    healthy = np.asarray(simulate(overrides={**base, "fault.type": "none"})
+    healthy = np.asarray(simulate(overrides={**base, "fault.type": "normal"})
                          .channels["acc_bR1_y"], dtype=float)
     added = []
     for width_mm in (0.05, 0.2, 0.8):

@@ -9,10 +9,11 @@ import pandas as pd
 import pytest
 
 from datagen.config import config_dir
-from datagen.dataset import read_records
-from datagen.generate import generate
+from datagen.dataset import open_dataset, read_records
+from datagen.generation import generate
 from diagnostics.cli import main
 from diagnostics.methods import METHODS, Method, load_method
+from diagnostics.windows import load_windows
 
 
 @pytest.fixture(scope="module")
@@ -56,15 +57,15 @@ def test_every_method_reports_metrics_on_the_test_split(trained, quick):
 def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained, quick):
     info = json.loads((trained / "envelope" / "method.json").read_text())
     assert info["trained_on"]["fitted_on"] == "val"
-    assert set(info["params"]["thresholds_db"]) == {"inner", "outer", "rolling_element"}
+    assert set(info["fitted"]["thresholds_db"]) == {"inner", "outer", "rolling_element"}
     # The search window at BPFI is chosen on val too: the tolerance with the best macro-F1.
     tried = info["trained_on"]["val_macro_f1_by_tolerance"]
     assert list(tried) == ["default", "0.6", "1", "1.5"]
-    chosen = info["params"]["tolerance_bins"]
+    chosen = info["fitted"]["tolerance_bins"]
     assert tried["default" if chosen is None else f"{chosen:g}"] == max(tried.values())
     # Its window is the whole record (every record of the quick sweep is as long).
     records = read_records(quick, columns=["n_samples"])
-    assert info["options"]["length"] == records["n_samples"].min() == 12800
+    assert info["window"]["length"] == records["n_samples"].min() == 12800
     bpfi = json.loads((trained / "envelope" / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["n_inner_windows"] > 0
     assert bpfi["found_rate"] >= 0.8
@@ -79,7 +80,7 @@ def test_records_too_short_for_a_window_are_counted_not_dropped_silently(trained
     sweep.write_text(
         'seed = 3\n[base]\nsimulation.settle_s = 0.1\noperating.hp_speed_hz = 30.0\n'
         '[sweep.grid]\n"simulation.duration_s" = [0.3, 0.5]\n'
-        '[[sweep.group]]\nname = "normal"\ngrid = { "fault.type" = "none" }\n'
+        '[[sweep.group]]\nname = "normal"\ngrid = { "fault.type" = "normal" }\n'
         '[noise]\nclean = true\n[split]\ntrain = 0.0\nval = 0.0\ntest = 1.0\n')
     mixed = tmp_path / "mixed"
     generate(sweep, mixed, workers=1, progress=False)
@@ -97,7 +98,7 @@ def test_evaluate_reports_by_speed_even_when_no_bpfi_is_found(trained, quick, tm
     rundir = tmp_path / "envelope"
     shutil.copytree(trained / "envelope", rundir)
     info = json.loads((rundir / "method.json").read_text())
-    info["params"]["thresholds_db"] = {name: 500.0 for name in info["params"]["thresholds_db"]}
+    info["fitted"]["thresholds_db"] = {name: 500.0 for name in info["fitted"]["thresholds_db"]}
     (rundir / "method.json").write_text(json.dumps(info))
     assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
     out = capsys.readouterr().out
@@ -107,20 +108,17 @@ def test_evaluate_reports_by_speed_even_when_no_bpfi_is_found(trained, quick, tm
     assert bpfi["found_rate"] == 0.0 and bpfi["median_error_bins"] is None
 
 
-def test_predictions_do_not_depend_on_the_block_size(trained, quick, monkeypatch):
+def test_predictions_do_not_depend_on_the_block_size(trained, quick):
     """Methods score a split block by block; tiny blocks give the same predictions."""
-    import functools
-    from diagnostics import windows
-    whole = {name: load_method(trained / name).predict(quick, "test") for name in METHODS}
-    assert len(list(windows.window_blocks(quick, "test", block_samples=50_000))) > 2
-    monkeypatch.setattr("diagnostics.methods.window_blocks",
-                        functools.partial(windows.window_blocks, block_samples=50_000))
     for name in METHODS:
-        blocks = load_method(trained / name).predict(quick, "test")
-        assert (blocks.y_pred == whole[name].y_pred).all()
-        np.testing.assert_allclose(blocks.scores, whole[name].scores, rtol=1e-6, atol=1e-9)
-        pd.testing.assert_frame_equal(blocks.meta, whole[name].meta)
-        pd.testing.assert_frame_equal(blocks.extra, whole[name].extra)
+        method = load_method(trained / name)
+        X, _, meta = load_windows(quick, "test", method.window_for(open_dataset(quick)))
+        assert len(list(X.blocks(block_samples=50_000))) > 2
+        whole_scores, whole_extra = method.decide(X, meta, block_samples=None)
+        scores, extra = method.decide(X, meta, block_samples=50_000)
+        np.testing.assert_allclose(scores, whole_scores, rtol=1e-6, atol=1e-9)
+        assert (scores.argmax(axis=1) == whole_scores.argmax(axis=1)).all()
+        pd.testing.assert_frame_equal(extra, whole_extra)
 
 
 def test_predict_writes_one_row_per_record(trained, quick, tmp_path):
@@ -159,13 +157,13 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--target-fs", "12000",
       "--samples-per-rev", "256"], 2, "not both"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--epochs", "3"], 2,
-     "only for the cnn"),
+     "features-rf trains no epochs"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--epochs", "0"], 2,
      "epochs = 0"),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--length", "0"], 2,
      "length = 0"),
     (["train", "DATASET", "--method", "envelope", "--out", "OUT/env", "--overlap", "-1"], 2,
-     "overlap = -1: expected an integer >= 0"),
+     "overlap = -1: expected an integer in [0, length - 1]"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", "nochan"],
      2, "channel 'nochan'"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels",
@@ -173,7 +171,7 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--channels", ""], 2,
      "channel ''"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--seed", "-1"], 2,
-     "--seed -1"),
+     "--seed = -1"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--config",
       "OUT/seed.toml"], 2, "seed.toml: seed = -3"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--config",
@@ -184,7 +182,7 @@ def test_report_is_one_self_contained_html(trained, tmp_path):
      "train: "),
     (["train", "DATASET", "--method", "cnn", "--out", "OUT/cnn", "--config",
       "OUT/train_seed.toml"], 2, "give the seed once"),
-    (["demo", "--out", "OUT/demo", "--seed", "-1"], 2, "--seed -1"),
+    (["demo", "--out", "OUT/demo", "--seed", "-1"], 2, "--seed = -1"),
     (["demo", "--out", "OUT"], 2, "not empty and not a demo's folder"),
     (["train", "DATASET", "--method", "features-rf", "--out", "OUT/rf", "--target-fs", "1e9"],
      1, "more than 4 times a record's fs"),
@@ -194,7 +192,7 @@ def test_bad_input_is_one_line(quick, tmp_path, capsys, monkeypatch, argv, code,
     1 for what is found while running."""
     if code == 2:
         for kind in Method.__subclasses__():
-            monkeypatch.setattr(kind, "fit", lambda self, root: pytest.fail("it trained"))
+            monkeypatch.setattr(kind, "fit", lambda self, *args, **kw: pytest.fail("it trained"))
     for name, text in (("seed", "seed = -3"), ("typo", "tolerance_bin = 1.0"),
                        ("lr", '[train]\nlr = "x"'), ("train_seed", "[train]\nseed = 5"),
                        ("table", "train = 3")):
@@ -209,9 +207,9 @@ def test_bad_input_is_one_line(quick, tmp_path, capsys, monkeypatch, argv, code,
     assert (quick / "manifest.json").read_bytes() == manifest
 
 
-def _as_version_1(rundir: Path) -> None:
+def _as_version_2(rundir: Path) -> None:
     info = json.loads((rundir / "method.json").read_text())
-    del info["version"]
+    info["version"] = 2
     (rundir / "method.json").write_text(json.dumps(info))
 
 
@@ -227,19 +225,21 @@ def _edit_method_json(edit):
 @pytest.mark.parametrize("name, damage, command, needle", [
     ("features-rf", lambda d: (d / "pipeline.joblib").write_bytes(b"not a pickle"),
      "evaluate", "pipeline.joblib: unreadable"),
-    ("envelope", _edit_method_json(lambda i: i["params"].pop("thresholds_db")), "evaluate",
+    ("envelope", _edit_method_json(lambda i: i["fitted"].pop("thresholds_db")), "evaluate",
      "no fitted thresholds_db"),
-    ("envelope", _edit_method_json(lambda i: i["params"]["thresholds_db"].update(inner="a")),
+    ("envelope", _edit_method_json(lambda i: i["fitted"]["thresholds_db"].update(inner="a")),
      "evaluate", "no fitted thresholds_db (a number of dB)"),
-    ("features-rf", _edit_method_json(lambda i: i["options"].update(target_fs="x")), "evaluate",
+    ("features-rf", _edit_method_json(lambda i: i["window"].update(target_fs="x")), "evaluate",
      "method.json: target_fs = 'x': expected a positive rate"),
-    ("cnn", _edit_method_json(lambda i: i["options"].update(length=1000)), "evaluate",
-     "method.json and model.json give different window options"),
+    ("cnn", lambda d: (d / "model.pt").write_bytes(b"not weights"), "evaluate",
+     "model.pt: not a readable weights file"),
     ("envelope", _edit_method_json(lambda i: i.pop("params")), "evaluate",
      "method.json: no params"),
-    ("features-rf", _as_version_1, "evaluate", "version 1, which read the faulted bearing's"),
-    ("envelope", lambda d: (d / "method.json").write_text('{"method": "svm"}'), "evaluate",
-     "method.json: no options, params"),
+    ("features-rf", _as_version_2, "evaluate", "a run of version 2; this package reads version"),
+    ("envelope", lambda d: (d / "method.json").write_text('{"method": "svm", "version": 3}'),
+     "evaluate", "method.json: no window, params, fitted"),
+    ("envelope", _edit_method_json(lambda i: i.update(method="svm")), "evaluate",
+     "method 'svm': expected one of envelope"),
     ("envelope", lambda d: (d / "eval" / "metrics.json").write_text("{"), "report",
      "metrics.json: unreadable"),
     ("envelope", lambda d: (d / "eval" / "metrics.json").write_text('{"method": "envelope"}'),
@@ -258,14 +258,13 @@ def test_a_damaged_run_folder_is_one_line(trained, quick, tmp_path, capsys, name
     assert err[0].count("method.json") <= 1
 
 
-def test_a_cnn_saved_before_an_option_existed_loads_with_its_default(trained, tmp_path):
+def test_a_run_saved_before_a_window_option_existed_loads_with_its_default(trained, tmp_path):
     rundir = tmp_path / "cnn"
     shutil.copytree(trained / "cnn", rundir)
-    for name in ("method.json", "model.json"):
-        info = json.loads((rundir / name).read_text())
-        (info["options"] if name == "method.json" else info["window"]).pop("highpass_hz")
-        (rundir / name).write_text(json.dumps(info))
-    assert load_method(rundir).options.highpass_hz is None
+    info = json.loads((rundir / "method.json").read_text())
+    info["window"].pop("highpass_hz")
+    (rundir / "method.json").write_text(json.dumps(info))
+    assert load_method(rundir).window.highpass_hz is None
 
 
 def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):
@@ -274,13 +273,13 @@ def test_a_cnn_keeps_its_order_tracking_and_high_pass(quick, tmp_path):
     rundir = tmp_path / "cnn"
     assert main(["train", str(quick), "--method", "cnn", "--out", str(rundir), "--epochs", "1",
                  "--samples-per-rev", "256", "--highpass-hz", "500"]) == 0
-    options = json.loads((rundir / "method.json").read_text())["options"]
-    assert options["samples_per_rev"] == 256.0 and options["target_fs"] is None
-    assert options["highpass_hz"] == 500.0
+    window = json.loads((rundir / "method.json").read_text())["window"]
+    assert window["samples_per_rev"] == 256.0 and window["target_fs"] is None
+    assert window["highpass_hz"] == 500.0
     assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "eval")]) == 0
     report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
-    assert report["options"]["samples_per_rev"] == 256.0
-    assert report["options"]["highpass_hz"] == 500.0
+    assert report["window"]["samples_per_rev"] == 256.0
+    assert report["window"]["highpass_hz"] == 500.0
     assert report["windows"]["overall"]["n"] > 0
 
 
@@ -298,7 +297,7 @@ def test_a_feature_baseline_uses_the_time_features_it_is_given(quick, tmp_path):
     rundir, info = _train_with_config(quick, tmp_path, "features-linear",
                                       'time_features = ["kurtosis", "crest_factor"]')
     assert info["params"]["time_features"] == ["kurtosis", "crest_factor"]
-    names = load_method(rundir).pipeline.named_steps["features"].get_feature_names_out()
+    names = load_method(rundir).pipeline_.named_steps["features"].get_feature_names_out()
     assert [n for n in names if n.startswith("time__")] == ["time__ch0_kurtosis",
                                                             "time__ch0_crest_factor"]
 
@@ -312,7 +311,7 @@ def test_an_envelope_tolerance_given_is_kept_and_scored_alone(quick, tmp_path):
 @pytest.mark.parametrize("toml, needle", [
     ('time_features = ["rms", "entropy"]', "'entropy'"),
     ('time_feature = ["rms"]', "unknown parameter(s) time_feature"),
-    ('time_features = 5', "time_features = [5]"),
+    ('time_features = 5', "bad.toml: time_features = [5]"),
 ])
 def test_bad_feature_parameters_are_one_line(quick, tmp_path, capsys, toml, needle):
     config = tmp_path / "bad.toml"

@@ -20,7 +20,7 @@ def tiny(**changes):
             "random": {"fault.phase_deg": {"uniform": [0.0, 360.0]},
                        "operating.cage_phase_deg": {"uniform": [10.0, 20.0]}},
             "group": [
-                {"name": "normal", "grid": {"fault.type": "none"}},
+                {"name": "normal", "grid": {"fault.type": "normal"}},
                 {"name": "inner", "realizations": 1,
                  "grid": {"fault.type": "inner", "fault.width_mm": [0.2, 0.5, 1.0],
                           "fault.location": ["support_right", "intermediate_left"]}},
@@ -44,7 +44,7 @@ def test_the_packaged_configs_expand_and_validate():
     default = load_sweep(config_dir() / "default.toml")
     runs = plan_runs(default)
     types = {r.params["fault.type"] for r in runs}
-    assert types == {"none", "inner", "outer", "ball"}
+    assert types == {"normal", "inner", "outer", "rolling_element"}
     inner = [r for r in runs if r.params["fault.type"] == "inner"]
     assert len({r.params["fault.width_mm"] for r in inner}) >= 5
     assert len({r.params["fault.depth_mm"] for r in inner}) >= 2
@@ -66,7 +66,7 @@ def test_grid_times_realizations_in_a_fixed_order():
     inner = [r for r in runs if r.group == "inner"]
     # the last grid key varies fastest
     assert [r.params["fault.location"] for r in inner[:2]] == ["support_right", "intermediate_left"]
-    assert all(r.params["fault.type"] == "none" for r in runs if r.group == "normal")
+    assert all(r.params["fault.type"] == "normal" for r in runs if r.group == "normal")
 
 
 def test_planning_is_deterministic_and_seeded():
@@ -187,7 +187,7 @@ def test_bad_values_are_named():
 def test_every_scenario_is_checked_before_anything_runs():
     # a ball defect wider than the intermediate bearing's 2.38 mm ball
     tree = tiny()
-    tree["sweep"]["group"][1]["grid"].update({"fault.type": "ball", "fault.width_mm": [3.0]})
+    tree["sweep"]["group"][1]["grid"].update({"fault.type": "rolling_element", "fault.width_mm": [3.0]})
     _bad(tree, r"sweep.group\[inner\], run \d+: fault.width_mm = 3.0: .*not less than")
     tree["sweep"]["group"][1]["grid"].update({"fault.type": "outer", "fault.width_mm": [1.6],
                                              "fault.depth_mm": 0.005})

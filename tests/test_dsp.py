@@ -1,8 +1,10 @@
-"""Fast kurtogram (diagnostics.kurtogram): structure and spectral-kurtosis sanity."""
+"""The DSP primitives (datagen.dsp): the fast kurtogram's structure and spectral-kurtosis
+sanity, and every function on stacks of signals along any axis."""
 import numpy as np
 import pytest
 
-from diagnostics.kurtogram import SignalError, default_levels, fast_kurtogram
+from datagen.dsp import (SignalError, amplitude_spectrum, bandpass, default_levels,
+                         demodulation_band, envelope_spectrum, fast_kurtogram, squared_envelope)
 
 FS = 12000.0
 
@@ -97,7 +99,7 @@ def test_min_low_edge_keeps_the_band_above_it():
     ({"n_levels": 12}, noise(0)),
     ({"n_levels": 2.5}, noise(0)),
     ({"min_bandwidth_hz": FS}, noise(0)),
-    ({}, np.ones((3, 3000))),
+    ({}, np.ones((3, 30))),
     ({}, np.ones(100) * 1j),
     ({}, np.r_[noise(0), np.inf]),
 ])
@@ -109,3 +111,37 @@ def test_bad_input_raises_signal_error(kwargs, x):
 def test_bad_rate_raises_signal_error():
     with pytest.raises(SignalError, match="fs"):
         fast_kurtogram(noise(0), 0.0)
+
+
+def test_a_stack_of_signals_gets_each_its_own_kurtogram_bit_for_bit():
+    stack = np.stack([noise(1) + bursts(centre_hz=1500.0), noise(2) + bursts(centre_hz=4500.0),
+                      noise(3)])
+    together = fast_kurtogram(stack, FS, min_bandwidth_hz=500.0)
+    assert together.kurtosis.shape[0] == 3 and together.best_center_hz.shape == (3,)
+    lows, highs = together.best_band_hz
+    for i, x in enumerate(stack):
+        alone = fast_kurtogram(x, FS, min_bandwidth_hz=500.0)
+        np.testing.assert_array_equal(together.kurtosis[i], alone.kurtosis)
+        assert (lows[i], highs[i]) == alone.best_band_hz
+    assert lows[0] <= 1500.0 <= highs[0] and lows[1] <= 4500.0 <= highs[1]
+    by_columns = fast_kurtogram(stack.T, FS, min_bandwidth_hz=500.0, axis=0)
+    np.testing.assert_array_equal(by_columns.kurtosis, together.kurtosis)
+    deeper = fast_kurtogram(stack.reshape(3, 1, -1), FS, min_bandwidth_hz=500.0)
+    assert deeper.best_center_hz.shape == (3, 1)
+    np.testing.assert_array_equal(demodulation_band(stack, FS, 500.0)[0],
+                                  [demodulation_band(x, FS, 500.0)[0] for x in stack])
+
+
+def test_filters_and_spectra_work_along_any_axis_as_on_each_signal():
+    stack = np.stack([noise(4, 4096), bursts(4096), noise(5, 4096)])
+    band = (1000.0, 5000.0)
+    for name, function in (("bandpass", lambda x, **kw: bandpass(x, FS, *band, **kw)),
+                           ("squared_envelope", lambda x, **kw: squared_envelope(x, FS, band, **kw)),
+                           ("amplitude", lambda x, **kw: amplitude_spectrum(x, FS, **kw)[1]),
+                           ("envelope", lambda x, **kw: envelope_spectrum(x, FS, band, **kw)[1])):
+        together = function(stack)
+        for i, x in enumerate(stack):
+            np.testing.assert_array_equal(together[i], function(x), err_msg=name)
+        np.testing.assert_array_equal(function(stack.T, axis=0), together.T, err_msg=name)
+    with pytest.raises(SignalError, match="band"):
+        bandpass(stack, FS, 5000.0, 1000.0)

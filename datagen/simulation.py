@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from .bearings import characteristic_frequencies, machine_bearings
+from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
-from .defects import Windows, check_fault, defect_windows, open_at_start, window_events
+from .defects import Windows, open_at_start, window_events
+from .faults import HEALTHY, fault_kind
 from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .model import BEARING_LOCATIONS, BODY, CHANNELS, N_DOF, Model, build_model
@@ -51,17 +52,15 @@ def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = model.bearings[index]
     f_in, f_out = model.ring_speeds_hz[index]
+    healthy = fault["type"] == HEALTHY
     meta = {
         "fault_type": fault["type"],
         "fault_location": fault["location"],
         "bearing_model": bearing.name,
-        "fault_width_mm": fault["width_mm"] if fault["type"] != "none" else 0.0,
-        "fault_depth_mm": fault["depth_mm"] if fault["type"] != "none" else 0.0,
+        "fault_width_mm": 0.0 if healthy else fault["width_mm"],
+        "fault_depth_mm": 0.0 if healthy else fault["depth_mm"],
         "fault_phase_deg": fault["phase_deg"],
-        "order_reference_hz": f_in,
-        "machine_bearings": machine_bearings(
-            [(name, model.bearings[i], *model.ring_speeds_hz[i])
-             for i, name in enumerate(BEARING_LOCATIONS)]),
+        "machine_bearings": model.machine_bearings(),
     }
     for key, value in characteristic_frequencies(bearing, f_in, f_out).items():
         meta[key if key.endswith("_order") else f"{key}_hz"] = value
@@ -106,12 +105,13 @@ def prepare(cfg: dict) -> Prepared:
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = model.bearings[index]
     f_in, f_out = model.ring_speeds_hz[index]
-    problem = check_fault(fault, bearing)
+    kind = fault_kind(fault["type"])
+    problem = kind.check(fault, bearing)
     if problem:
         raise ConfigError(problem)
-    windows = defect_windows(fault["type"], bearing, f_in, f_out,
-                             math.radians(op["cage_phase_deg"]), math.radians(fault["phase_deg"]),
-                             fault["width_mm"] * 1e-3, fault["depth_mm"] * 1e-3)
+    windows = kind.windows(bearing, f_in, f_out, math.radians(op["cage_phase_deg"]),
+                           math.radians(fault["phase_deg"]), fault["width_mm"] * 1e-3,
+                           fault["depth_mm"] * 1e-3)
     fs = sim["fs_hz"]
     sps = sim["steps_per_sample"]
     n_settle = round(sim["settle_s"] * fs)
@@ -182,9 +182,6 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
         "n_samples": prep.n_samples,
         "hp_speed_hz": op["hp_speed_hz"],
         "lp_speed_hz": op["hp_speed_hz"] / op["speed_ratio"],
-        "hp_speed_rpm": op["hp_speed_hz"] * 60.0,
-        "lp_speed_rpm": op["hp_speed_hz"] / op["speed_ratio"] * 60.0,
-        "speed_ratio": op["speed_ratio"],
         **fault_metadata(cfg, prep.model),
     }
     channels = {name: acc[:, i].copy() for i, name in enumerate(CHANNELS)}

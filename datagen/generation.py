@@ -37,7 +37,7 @@ from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VER
 from .equilibrium import EquilibriumError
 from .model import CHANNELS
 from .noise import noisy_channels
-from .simulate import SimulationDiverged, simulate
+from .simulation import SimulationDiverged, simulate
 from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
 
 CHANNEL_NAMES = list(CHANNELS)

@@ -23,6 +23,8 @@ import math
 import numpy as np
 from scipy import fft as sfft, signal
 
+from .errors import SignalError, as_signals
+
 # Default depth: the narrowest band keeps this many samples of the record; its
 # kurtosis uses them less _MARGIN at each end (80).
 MIN_BAND_SAMPLES = 128
@@ -35,43 +37,21 @@ _MIN_ROW = 2 * _MARGIN + 16  # shortest band a caller may ask for (samples)
 MIN_SIGNAL_SAMPLES = 2 * _MIN_ROW  # shortest signal with one level below the whole band
 
 
-class SignalError(ValueError):
-    """A signal or a frequency argument that the analysis cannot use (one line)."""
-
-
-def as_signal(x, fs: float, min_samples: int = 2) -> np.ndarray:
-    """Check ``x`` (1-D, finite, at least ``min_samples`` long) and ``fs`` (> 0, Hz).
-
-    Returns ``x`` as a float64 array; raises :class:`SignalError`.
-    """
-    if not (isinstance(fs, (int, float, np.number)) and math.isfinite(fs) and fs > 0):
-        raise SignalError(f"fs={fs!r}: the sampling rate must be a positive number of Hz")
-    arr = np.asarray(x)
-    if arr.ndim != 1:
-        raise SignalError(f"signal of shape {arr.shape}: expected a 1-D array")
-    if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
-        raise SignalError(f"signal of dtype {arr.dtype}: expected real numbers")
-    if arr.size < min_samples:
-        raise SignalError(f"signal of {arr.size} samples: at least {min_samples} needed")
-    arr = arr.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(arr)):
-        raise SignalError("signal contains NaN or infinite samples")
-    return arr
-
-
 @dataclass(frozen=True)
 class Kurtogram:
-    """A fast kurtogram and its maximum.
+    """Fast kurtograms of signals (..., n) and their maxima; ``...`` is the input's
+    leading shape (none for a 1-D signal, whose best_* are plain floats).
 
-    kurtosis: (n_rows, n_columns) spectral kurtosis; row r holds level ``levels[r]``
-        with ``n_bands[r]`` equal bands over [0, fs/2], each band's value repeated over
-        the ``n_columns // n_bands[r]`` columns it covers (n_columns = 3 * 2**n_levels);
+    kurtosis: (..., n_rows, n_columns) spectral kurtosis; row r holds level
+        ``levels[r]`` with ``n_bands[r]`` equal bands over [0, fs/2], each band's value
+        repeated over the ``n_columns // n_bands[r]`` columns it covers
+        (n_columns = 3 * 2**n_levels);
     levels: (n_rows,) 0, 1, 1.585, 2, 2.585, ..., n_levels - 0.415, n_levels;
     n_bands: (n_rows,) bands in each row; bandwidth_hz: (n_rows,) fs / 2 / n_bands;
     column_hz: (n_columns,) centre frequency of each column (Hz);
-    best_*: the band of largest kurtosis among those at least ``min_bandwidth_hz``
-        wide that start at ``min_low_hz`` or above (centre and width in Hz, its level
-        and kurtosis).
+    best_*: (...) the band of largest kurtosis among those at least
+        ``min_bandwidth_hz`` wide that start at ``min_low_hz`` or above (centre and
+        width in Hz, its level and kurtosis).
     """
 
     kurtosis: np.ndarray
@@ -79,18 +59,22 @@ class Kurtogram:
     n_bands: np.ndarray
     bandwidth_hz: np.ndarray
     column_hz: np.ndarray
-    best_level: float
-    best_center_hz: float
-    best_bandwidth_hz: float
-    best_kurtosis: float
+    best_level: np.ndarray | float
+    best_center_hz: np.ndarray | float
+    best_bandwidth_hz: np.ndarray | float
+    best_kurtosis: np.ndarray | float
 
     @property
-    def best_band_hz(self) -> tuple[float, float]:
+    def best_band_hz(self) -> tuple:
         """(low, high) edges of the best band in Hz, within [0, fs/2] (rounding of the
         1/3-binary levels' centres can otherwise put an edge a hair past fs/2)."""
-        half = self.best_bandwidth_hz / 2
+        half = np.divide(self.best_bandwidth_hz, 2)
         nyquist = float(self.bandwidth_hz[0] * self.n_bands[0])
-        return max(self.best_center_hz - half, 0.0), min(self.best_center_hz + half, nyquist)
+        low = np.maximum(np.subtract(self.best_center_hz, half), 0.0)
+        high = np.minimum(np.add(self.best_center_hz, half), nyquist)
+        if np.ndim(low) == 0:
+            return float(low), float(high)
+        return low, high
 
 
 def default_levels(n_samples: int) -> int:
@@ -99,12 +83,12 @@ def default_levels(n_samples: int) -> int:
 
 
 def _band_kurtosis(c: np.ndarray) -> np.ndarray:
-    """(rows, n) complex envelopes of the mirrored record -> (rows,) spectral kurtosis
-    of the first half, the record itself, less ``_MARGIN`` samples at each end where
-    the filters saw the mirror image (0 for a silent band)."""
-    power = np.abs(c[:, _MARGIN: c.shape[1] // 2 - _MARGIN]) ** 2
-    m2 = power.mean(axis=1)
-    m4 = (power**2).mean(axis=1)
+    """(batch, rows, n) complex envelopes of the mirrored records -> (batch, rows)
+    spectral kurtosis of the first half, the record itself, less ``_MARGIN`` samples at
+    each end where the filters saw the mirror image (0 for a silent band)."""
+    power = np.abs(c[..., _MARGIN: c.shape[-1] // 2 - _MARGIN]) ** 2
+    m2 = power.mean(axis=-1)
+    m4 = (power**2).mean(axis=-1)
     silent = m2 <= np.finfo(float).tiny
     return np.where(silent, 0.0, m4 / np.where(silent, 1.0, m2) ** 2 - 2.0)
 
@@ -129,62 +113,68 @@ def _transfer(h: np.ndarray, n: int) -> np.ndarray:
 
 
 def _decimate(spectra: np.ndarray, step: int) -> np.ndarray:
-    """Spectra (rows, n) of signals -> spectra (rows, n // step) of one sample in ``step``.
+    """Spectra (batch, rows, n) of signals -> spectra (batch, rows, n // step) of one
+    sample in ``step``.
 
     Keeping every step-th sample folds the spectrum: the sum of its ``step`` segments.
     """
-    rows, n = spectra.shape
-    return spectra.reshape(rows, step, n // step).sum(axis=1) / step
+    batch, rows, n = spectra.shape
+    return spectra.reshape(batch, rows, step, n // step).sum(axis=2) / step
 
 
 def _thirds(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
-    """Complex envelopes (3 rows, ascending frequency, per row) of the three-band split
-    of signals given by their spectra (rows, n), decimated by 3."""
-    n = spectra.shape[1]
+    """Complex envelopes (3 rows per row, ascending frequency) of the three-band split
+    of signals given by their spectra (batch, rows, n), decimated by 3."""
+    batch, rows, n = spectra.shape
     if n % 3:
-        children = [sfft.ifft(spectra * _transfer(g, n), axis=1)[:, ::3] for g in bank]
+        children = [sfft.ifft(spectra * _transfer(g, n), axis=-1)[..., ::3] for g in bank]
     else:
-        children = [sfft.ifft(_decimate(spectra * _transfer(g, n), 3), axis=1) for g in bank]
-    return np.stack(children, axis=1).reshape(3 * spectra.shape[0], -1)
+        children = [sfft.ifft(_decimate(spectra * _transfer(g, n), 3), axis=-1) for g in bank]
+    return np.stack(children, axis=2).reshape(batch, 3 * rows, -1)
 
 
 def _halves(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
     """Spectra (2 rows per row) of the two-band split of signals given by their spectra
-    (rows, n), decimated by 2.
+    (batch, rows, n), decimated by 2.
 
     Rows hold signals whose band of interest is [0, 1/2] cycles/sample. The upper
     child lands in [-1/2, 0]; multiplying it by (-1)**m, a shift of its spectrum by
     half its length, brings it back to [0, 1/2] in the same order, so that every
     child can be split again the same way.
     """
-    n = spectra.shape[1]
+    batch, rows, n = spectra.shape
     low = _decimate(spectra * _transfer(bank[0], n), 2)
-    high = np.roll(_decimate(spectra * _transfer(bank[1], n), 2), n // 4, axis=1)
-    return np.stack([low, high], axis=1).reshape(2 * spectra.shape[0], n // 2)
+    high = np.roll(_decimate(spectra * _transfer(bank[1], n), 2), n // 4, axis=-1)
+    return np.stack([low, high], axis=2).reshape(batch, 2 * rows, n // 2)
 
 
 def fast_kurtogram(x, fs: float, n_levels: int | None = None,
-                   min_bandwidth_hz: float = 0.0, min_low_hz: float = 0.0) -> Kurtogram:
-    """Fast kurtogram of ``x`` (1-D, any unit) sampled at ``fs`` Hz.
+                   min_bandwidth_hz: float = 0.0, min_low_hz: float = 0.0,
+                   axis: int = -1) -> Kurtogram:
+    """Fast kurtograms of signals ``x`` (..., n) along ``axis`` (any unit), sampled at
+    ``fs`` Hz, every leading index its own.
 
-    n_levels: depth of the binary tree (the narrowest bands are fs / 2**(n_levels+1)
+    Parameters
+    ----------
+    n_levels : depth of the binary tree (the narrowest bands are fs / 2**(n_levels+1)
         wide); default :func:`default_levels`, so that they keep 128 samples.
-    min_bandwidth_hz: only bands at least this wide compete for the best one (the
+    min_bandwidth_hz : only bands at least this wide compete for the best one (the
         matrix holds them all); it must leave at least the full band, fs / 2.
-    min_low_hz: only bands whose lower edge is at least this high compete (a band
+    min_low_hz : only bands whose lower edge is at least this high compete (a band
         that reaches down into the shaft harmonics demodulates them too); with both
         limits some band must remain.
 
-    The record is truncated to a multiple of 2**n_levels samples (at most
+    The records are truncated to a multiple of 2**n_levels samples (at most
     2**n_levels - 1 dropped). Raises :class:`SignalError`.
     """
-    x = as_signal(x, fs)
+    x = as_signals(x, fs, axis=axis)
+    lead, n = x.shape[:-1], x.shape[-1]
     if n_levels is None:
-        n_levels = default_levels(x.size)
+        n_levels = default_levels(n)
     if isinstance(n_levels, bool) or not isinstance(n_levels, (int, np.integer)) or n_levels < 1:
         raise SignalError(f"n_levels={n_levels!r}: expected an integer >= 1")
-    if x.size < _MIN_ROW * 2**n_levels:
-        raise SignalError(f"signal of {x.size} samples: n_levels={n_levels} needs at least "
+    if n < _MIN_ROW * 2**n_levels:
+        raise SignalError(f"signal of {n} samples: n_levels={n_levels} needs at least "
                           f"{_MIN_ROW * 2**n_levels}")
     if not (math.isfinite(min_bandwidth_hz) and 0 <= min_bandwidth_hz <= fs / 2):
         raise SignalError(f"min_bandwidth_hz={min_bandwidth_hz!r}: expected a value in "
@@ -192,26 +182,28 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     if not (math.isfinite(min_low_hz) and min_low_hz >= 0):
         raise SignalError(f"min_low_hz={min_low_hz!r}: expected a number >= 0")
 
-    x = x[: x.size - x.size % 2**n_levels]
-    x = x - x.mean()
+    x = x.reshape(-1, n)[:, : n - n % 2**n_levels]
+    x = x - x.mean(axis=-1, keepdims=True)
     halves, thirds = _bank(2, _TAPS_HALF), _bank(3, _TAPS_THIRD)
     # The record followed by its mirror image: no jump where the period wraps around.
     # Level 0 is its analytic signal; the quasi-analytic filters split the real signal.
-    mirrored = np.concatenate([x, x[::-1]])[None, :]
-    per_level: list[tuple[float, np.ndarray]] = [(0.0, _band_kurtosis(signal.hilbert(mirrored)))]
-    spectra = sfft.fft(mirrored, axis=1)
+    mirrored = np.concatenate([x, x[:, ::-1]], axis=-1)[:, None, :]
+    per_level: list[tuple[float, np.ndarray]] = [
+        (0.0, _band_kurtosis(signal.hilbert(mirrored, axis=-1)))]
+    spectra = sfft.fft(mirrored, axis=-1)
     for k in range(n_levels):
         if k <= n_levels - 2:
             per_level.append((k + math.log2(3), _band_kurtosis(_thirds(spectra, thirds))))
         spectra = _halves(spectra, halves)
-        per_level.append((float(k + 1), _band_kurtosis(sfft.ifft(spectra, axis=1))))
+        per_level.append((float(k + 1), _band_kurtosis(sfft.ifft(spectra, axis=-1))))
     per_level.sort(key=lambda item: item[0])
 
     n_columns = 3 * 2**n_levels
     levels = np.array([lev for lev, _ in per_level])
-    n_bands = np.array([kurt.size for _, kurt in per_level])
+    n_bands = np.array([kurt.shape[-1] for _, kurt in per_level])
     bandwidth = fs / 2 / n_bands
-    matrix = np.stack([np.repeat(kurt, n_columns // kurt.size) for _, kurt in per_level])
+    matrix = np.stack([np.repeat(kurt, n_columns // kurt.shape[-1], axis=-1)
+                       for _, kurt in per_level], axis=1)
 
     low_edge = (np.arange(n_columns)[None, :] // (n_columns // n_bands[:, None])) \
         * bandwidth[:, None]
@@ -221,16 +213,35 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
         raise SignalError(f"no band of the kurtogram is at least {min_bandwidth_hz:g} Hz wide "
                           f"and starts at {min_low_hz:g} Hz or above (fs/2 = {fs / 2:g})")
     masked = np.where(eligible, matrix, -np.inf)
-    row, col = np.unravel_index(np.argmax(masked), masked.shape)
+    flat = np.argmax(masked.reshape(len(masked), -1), axis=-1)
+    row, col = np.unravel_index(flat, eligible.shape)
     band = col // (n_columns // n_bands[row])
+
+    def shaped(values: np.ndarray):
+        values = values.reshape(lead)
+        return float(values) if values.ndim == 0 else values
+
     return Kurtogram(
-        kurtosis=matrix,
+        kurtosis=matrix.reshape(*lead, *matrix.shape[1:]),
         levels=levels,
         n_bands=n_bands,
         bandwidth_hz=bandwidth,
         column_hz=(np.arange(n_columns) + 0.5) * fs / 2 / n_columns,
-        best_level=float(levels[row]),
-        best_center_hz=float((band + 0.5) * bandwidth[row]),
-        best_bandwidth_hz=float(bandwidth[row]),
-        best_kurtosis=float(matrix[row, col]),
+        best_level=shaped(levels[row]),
+        best_center_hz=shaped((band + 0.5) * bandwidth[row]),
+        best_bandwidth_hz=shaped(bandwidth[row]),
+        best_kurtosis=shaped(matrix[np.arange(len(matrix)), row, col]),
     )
+
+
+def demodulation_band(x, fs: float, min_bandwidth_hz: float, axis: int = -1) -> tuple:
+    """The fast kurtogram's best band (low_hz, high_hz) of each signal of ``x``
+    (..., n) for envelope lines up to ``min_bandwidth_hz``: at least that wide, and
+    starting at least that high where fs allows it (fs / 4 >= min_bandwidth_hz), so
+    that the shaft harmonics and their combination tones, which lie in that range, are
+    not demodulated with the band. The one envelope-band convention of the project
+    (methods, report and plots). Floats for a 1-D signal, else arrays (...)."""
+    width = min(min_bandwidth_hz, fs / 2)
+    low = width if 2 * width <= fs / 2 else 0.0
+    return fast_kurtogram(x, fs, min_bandwidth_hz=width, min_low_hz=low,
+                          axis=axis).best_band_hz

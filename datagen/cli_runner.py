@@ -1,0 +1,57 @@
+"""The command-line runner of both packages' CLIs: parse, run, and turn every
+expected failure into one line on stderr with its exit code."""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from .dataset.errors import first_line
+
+EXIT_USAGE, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_TERMINATED = 2, 1, 130, 143
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that the work stops as on Ctrl-C: the
+    worker processes are shut down and what is written stays consistent."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
+
+
+def run_command(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
+                usage_errors: tuple[type[BaseException], ...],
+                failures: tuple[type[BaseException], ...]) -> int:
+    """Parse ``argv``, run the chosen command (``args.func(args)``), and turn an
+    expected failure into one line on stderr: exit 2 for ``usage_errors`` (a bad
+    argument or config), 1 for ``failures`` and OSError, 130 for Ctrl-C and 143 for
+    SIGTERM."""
+    args = parser.parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    try:
+        args.func(args)
+    except usage_errors as err:
+        print(f"{prog}: error: {first_line(err)}", file=sys.stderr)
+        return EXIT_USAGE
+    except failures as err:
+        print(f"{prog}: error: {first_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    except OSError as err:
+        where = err.filename or (str(err).splitlines()[0] if str(err) else "")
+        why = err.strerror or ("no such file" if isinstance(err, FileNotFoundError)
+                               else type(err).__name__)
+        print(f"{prog}: error: {where}: {why}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+    return 0

@@ -1,0 +1,31 @@
+"""The records layer: the dataset schema (columns, the class vocabulary, splits, the
+typed bearings), the writer, the one reader, ``verify`` and ``info``. Every reader
+of a dataset in the project goes through it; it never loads the simulator (numba).
+
+The schema and the layout on disk are described in :mod:`datagen.dataset.schema`.
+"""
+from .errors import DatasetError, first_line
+from .files import (check_output_dir, clear_output_dir, is_dataset_dir, is_empty_dir,
+                    sha256_file, write_atomic, write_json_atomic)
+from .info import describe
+from .reader import (DatasetInfo, RecordUnit, channel_names, open_dataset, read_records,
+                     read_runs, record_signals, split_names)
+from .schema import (CHANNEL_PREFIX, CLASSES, JOURNAL, MACHINE_BEARINGS, MANIFEST,
+                     METADATA_COLUMNS, METADATA_NAMES, PARQUET_FORMAT, PREVIOUS, RECORD_LEVEL,
+                     RECORDS_DIR, REQUIRED_COLUMNS, RUNS, SCHEMA_VERSION, SIGNAL, SPLITS,
+                     TMP_SUFFIX, UNIT, channels_of, encode_shard, machine_of, record_schema,
+                     records_table, shard_name, simulated_record, table_bytes)
+from .verify import verify
+from .writer import shard_entry, write_manifest, write_records
+
+__all__ = [
+    "CHANNEL_PREFIX", "CLASSES", "DatasetError", "DatasetInfo", "JOURNAL", "MACHINE_BEARINGS",
+    "MANIFEST", "METADATA_COLUMNS", "METADATA_NAMES", "PARQUET_FORMAT", "PREVIOUS",
+    "RECORD_LEVEL", "RECORDS_DIR", "REQUIRED_COLUMNS", "RUNS", "RecordUnit", "SCHEMA_VERSION",
+    "SIGNAL", "SPLITS", "TMP_SUFFIX", "UNIT", "channel_names", "channels_of",
+    "check_output_dir", "clear_output_dir", "describe", "encode_shard", "first_line",
+    "is_dataset_dir", "is_empty_dir", "machine_of", "open_dataset", "read_records",
+    "read_runs", "record_schema", "record_signals", "records_table", "sha256_file",
+    "shard_entry", "shard_name", "simulated_record", "split_names", "table_bytes", "verify",
+    "write_atomic", "write_json_atomic", "write_manifest", "write_records",
+]

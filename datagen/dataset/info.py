@@ -1,0 +1,52 @@
+"""``info``: a text summary of a dataset."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .reader import open_dataset
+from .schema import UNIT
+
+
+def _value_counts(values: pd.Series, bin_width: float | None = None, unit: str = "") -> list[str]:
+    """``value: count`` lines; numbers binned by ``bin_width`` when there are many."""
+    binned = bin_width is not None and values.nunique() > 12
+    if binned:
+        values = np.floor(values / bin_width) * bin_width
+    counts = values.value_counts().sort_index()
+    if binned:
+        return [f"  [{k:g}, {k + bin_width:g}){unit}: {v}" for k, v in counts.items()]
+    return [f"  {k:g}{unit}: {v}" if unit else f"  {k}: {v}" for k, v in counts.items()]
+
+
+def describe(root: str | Path) -> str:
+    """A text summary: counts per class, location, severity, speed, SNR and split,
+    size on disk and the schema."""
+    data = open_dataset(root)
+    meta = data.read(columns=["run_id", "split", "fault_type", "fault_location", "fault_width_mm",
+                              "fault_depth_mm", "hp_speed_hz", "snr_db", "noise_kind"])
+    counts = data.manifest["counts"]
+    size = sum(p.stat().st_size for p in data.root.rglob("*") if p.is_file())
+    faulted = meta[meta["fault_type"] != "normal"]
+    severity = (faulted["fault_type"] + " " + faulted["fault_width_mm"].map("{:g}".format) + " x "
+                + faulted["fault_depth_mm"].map("{:g}".format) + " mm")
+    snr = pd.Series(["clean" if kind == "none" else f"{kind} {value:+g} dB"
+                     for kind, value in zip(meta["noise_kind"], meta["snr_db"])], dtype=object)
+    lines = [f"dataset {data.root} (schema {data.manifest['schema_version']}, "
+             f"{data.manifest['source']}, rotorbench {data.manifest['package_version']}, "
+             f"seed {data.manifest['seed']})",
+             f"{counts['runs']} runs, {counts['records']} records, {counts['shards']} shards, "
+             f"{size / 1e6:.1f} MB on disk",
+             "records per split:", *_value_counts(meta["split"]),
+             "records per class:", *_value_counts(meta["fault_type"]),
+             "records per location:", *_value_counts(meta["fault_location"]),
+             "faulted records per severity (width x depth):", *_value_counts(severity),
+             "records per HP speed:", *_value_counts(meta["hp_speed_hz"], 10.0, " Hz"),
+             "records per noise level:", *_value_counts(snr),
+             "runs per split:", *_value_counts(meta.drop_duplicates("run_id")["split"]),
+             "schema:", *(f"  {f.name}: {f.type}"
+                          + (f" [{UNIT}]" if f.name in data.channels else "")
+                          for f in data.schema)]
+    return "\n".join(lines)

@@ -1,0 +1,204 @@
+"""The record schema: columns, the class vocabulary, splits, the typed bearings.
+
+A dataset directory holds::
+
+    manifest.json                   written last: schema_version, source, package and
+                                    package_version, config (the sweep or import config),
+                                    seed, channels, columns, counts, runs (runs.parquet
+                                    with rows and sha256) and shards (path, rows, bytes,
+                                    sha256 of every records shard)
+    runs.parquet                    one row per run: run_id, split and its parameters
+                                    (generated: run_index, group, realization and one
+                                    column per swept config key, e.g. ``fault.width_mm``;
+                                    written by write_records: the record columns that
+                                    are the same for every record of the run)
+    records/part-NNNNN.parquet      one row per (run, noise level)
+    journal.jsonl                   only while a generation is unfinished (datagen.generation)
+
+Record columns (in this order, then the channels):
+
+    record_id (string, unique), run_id (string), split (string: train|val|test),
+    fault_type (string: one of FAULT_TYPES, normal|inner|outer|rolling_element|cage),
+    fault_location (string: support_right|support_left|intermediate_right|
+        intermediate_left, or e.g. drive_end for measured data),
+    bearing_model (string, of the bearing at fault_location), fs (float64: the
+        record's sampling rate, Hz), n_samples (int64),
+    hp_speed_hz, lp_speed_hz (float64: the speed of each spool, Hz, the one place a
+        record holds a speed; the HP shaft is the reference of every order; lp is NaN
+        on a machine with one shaft),
+    fault_width_mm, fault_depth_mm (float64, 0 for normal), fault_phase_deg (float64),
+    bpfi_hz, bpfo_hz, bsf_hz, ftf_hz, fvc_hz, bpfi_order, bpfo_order, bsf_order,
+        ftf_order, fvc_order (float64, of the bearing at fault_location, also for
+        normal records: the ground truth, in Hz and as orders of that bearing's inner
+        ring's speed),
+    machine_bearings (list of struct, datagen.bearings.MachineBearing: every bearing
+        position of the machine with its geometry, its rings' speeds and its lines
+        BPFI/BPFO/BSF/FTF as orders of hp_speed_hz; the same whatever the fault: what
+        a detector may read, where the columns above are the truth),
+    snr_db (float64, +inf for the clean signal), noise_kind (string: none|white|pink),
+    noise_seed (int64, 0 for the clean signal),
+    one list<float32> column per channel, field metadata {"unit": "m/s^2"}; the
+        channels are exactly the columns whose name starts with "acc_" (simulated:
+        acc_bR1_x, acc_bR1_y, acc_bL1_x, acc_bL1_y, acc_c_x, acc_c_y; measured
+        CWRU data: acc_DE, acc_FE, acc_BA).
+
+A run's records all carry its split: windows cut from one run never land in two
+splits.
+"""
+from __future__ import annotations
+
+from dataclasses import fields
+import math
+from typing import Iterable
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+from ..bearings import MachineBearing
+from ..faults import FAULT_TYPES, HEALTHY
+from .errors import DatasetError
+
+SCHEMA_VERSION = 3
+UNIT = "m/s^2"
+CHANNEL_PREFIX = "acc_"
+MANIFEST = "manifest.json"
+RUNS = "runs.parquet"
+JOURNAL = "journal.jsonl"
+# An overwritten dataset, kept in its folder until the one replacing it is complete.
+PREVIOUS = ".previous"
+RECORDS_DIR = "records"
+TMP_SUFFIX = ".tmp"
+SPLITS = ("train", "val", "test")
+# The classes the diagnostic methods tell apart, healthy first: fault types of the
+# vocabulary (the simulator's cage kind is not among them: no bench sweep holds it).
+CLASSES = (HEALTHY, "inner", "outer", "rolling_element")
+assert set(CLASSES) <= set(FAULT_TYPES)
+
+_STRING, _F64, _I64 = pa.string(), pa.float64(), pa.int64()
+# Parquet names a list's child "element"; the schema says so, so it reads back equal.
+SIGNAL = pa.list_(pa.field("element", pa.float32()))
+BEARING = pa.struct([pa.field(f.name, {"str": _STRING, "float": _F64, "int": _I64}[f.type])
+                     for f in fields(MachineBearing)])
+MACHINE_BEARINGS = pa.list_(pa.field("element", BEARING))
+METADATA_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
+    ("record_id", _STRING), ("run_id", _STRING), ("split", _STRING),
+    ("fault_type", _STRING), ("fault_location", _STRING), ("bearing_model", _STRING),
+    ("fs", _F64), ("n_samples", _I64), ("hp_speed_hz", _F64), ("lp_speed_hz", _F64),
+    ("fault_width_mm", _F64), ("fault_depth_mm", _F64), ("fault_phase_deg", _F64),
+    *((f"{name}_hz", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc")),
+    *((f"{name}_order", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc")),
+    ("machine_bearings", MACHINE_BEARINGS),
+    ("snr_db", _F64), ("noise_kind", _STRING), ("noise_seed", _I64),
+)
+METADATA_NAMES = tuple(name for name, _ in METADATA_COLUMNS)
+# Columns that differ between the records of one run.
+RECORD_LEVEL = ("record_id", "snr_db", "noise_kind", "noise_seed")
+# Columns every shard must hold to be read (shards written by another tool included).
+REQUIRED_COLUMNS = ("record_id", "split", "fault_type", "fs", "n_samples")
+
+
+def record_schema(channels: Iterable[str]) -> pa.Schema:
+    """The Arrow schema of a records shard with these channel columns."""
+    channel_fields = []
+    for name in channels:
+        if not name.startswith(CHANNEL_PREFIX):
+            raise DatasetError(f"channel {name!r}: a channel name starts with {CHANNEL_PREFIX!r}")
+        channel_fields.append(pa.field(name, SIGNAL, metadata={"unit": UNIT}))
+    return pa.schema([pa.field(n, t) for n, t in METADATA_COLUMNS] + channel_fields,
+                     metadata={"schema_version": str(SCHEMA_VERSION)})
+
+
+def channels_of(record: dict) -> list[str]:
+    """The channel names of a record dict, in its order."""
+    return [k for k in record if k.startswith(CHANNEL_PREFIX)]
+
+
+def machine_of(value) -> tuple[MachineBearing, ...]:
+    """A record's machine_bearings value (a list of dicts, as Arrow gives it back, or
+    of MachineBearing) as MachineBearing entries."""
+    if value is None:
+        raise DatasetError("machine_bearings: null; every record lists its machine's bearings")
+    return tuple(b if isinstance(b, MachineBearing) else MachineBearing(**b) for b in value)
+
+
+def _list_column(arrays: list[np.ndarray]) -> pa.Array:
+    lengths = np.array([len(a) for a in arrays], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+    values = np.concatenate([np.asarray(a, dtype=np.float32) for a in arrays]) if arrays \
+        else np.zeros(0, np.float32)
+    return pa.ListArray.from_arrays(pa.array(offsets), pa.array(values, type=pa.float32()),
+                                    type=SIGNAL)
+
+
+def simulated_record(metadata: dict, channels: dict[str, np.ndarray], *, record_id: str,
+                     run_id: str, split: str, snr_db: float = math.inf,
+                     noise_kind: str = "none", noise_seed: int = 0) -> dict:
+    """A record dict from a simulation's metadata and channels (float32)."""
+    return {"record_id": record_id, "run_id": run_id, "split": split, **metadata,
+            "snr_db": snr_db, "noise_kind": noise_kind, "noise_seed": noise_seed,
+            **{name: np.asarray(x, dtype=np.float32) for name, x in channels.items()}}
+
+
+def _cell(value):
+    """A record dict's value as Arrow takes it (a machine as plain dicts)."""
+    if isinstance(value, (tuple, list)) and value and isinstance(value[0], MachineBearing):
+        return [b.as_dict() for b in value]
+    return value
+
+
+def records_table(records: list[dict], channels: list[str]) -> pa.Table:
+    """A records table from record dicts holding every metadata column and channel.
+
+    Channel values are 1-D arrays (cast to float32); a missing or unknown key, or
+    a channel whose length is not n_samples, raises DatasetError.
+    """
+    schema = record_schema(channels)
+    expected = set(schema.names)
+    for record in records:
+        keys = set(record)
+        if keys != expected:
+            missing, extra = sorted(expected - keys), sorted(keys - expected)
+            what = f"missing {missing[0]!r}" if missing else f"unknown column {extra[0]!r}"
+            raise DatasetError(f"record {record.get('record_id')!r}: {what}")
+        for name in channels:
+            if len(record[name]) != record["n_samples"]:
+                raise DatasetError(f"record {record['record_id']!r}: {name} has "
+                                   f"{len(record[name])} samples, "
+                                   f"n_samples = {record['n_samples']}")
+    columns = [pa.array([_cell(r[name]) for r in records], type=kind)
+               for name, kind in METADATA_COLUMNS]
+    columns += [_list_column([r[name] for r in records]) for name in channels]
+    return pa.Table.from_arrays(columns, schema=schema)
+
+
+# Shards carry a CRC per page, checked wherever records are read: a damaged page is
+# an error, not changed samples (datagen verify checks the whole file's sha256).
+PARQUET_FORMAT = ds.ParquetFileFormat(
+    default_fragment_scan_options=ds.ParquetFragmentScanOptions(page_checksum_verification=True))
+
+
+def encode_shard(table: pa.Table) -> bytes:
+    """Parquet bytes of a records table: zstd, byte-stream-split float signals,
+    dictionary-encoded strings. The same table gives the same bytes."""
+    strings = [f.name for f in table.schema if f.type == pa.string()]
+    floats = [f.name for f in table.schema if f.type == SIGNAL]
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd", use_dictionary=strings,
+                   use_byte_stream_split=floats,
+                   write_statistics=[n for n in METADATA_NAMES if n != "machine_bearings"],
+                   write_page_checksum=True)
+    return sink.getvalue().to_pybytes()
+
+
+def table_bytes(table: pa.Table) -> bytes:
+    """Parquet bytes of a small metadata table (runs.parquet)."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd", write_page_checksum=True)
+    return sink.getvalue().to_pybytes()
+
+
+def shard_name(index: int) -> str:
+    """Path of records shard ``index`` relative to the dataset root."""
+    return f"{RECORDS_DIR}/part-{index:05d}.parquet"

@@ -1,0 +1,64 @@
+"""``verify``: checksums, row counts, schema and splits of a dataset."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+from .files import sha256_file
+from .reader import open_dataset
+from .schema import MANIFEST, RECORDS_DIR
+
+
+def verify(root: str | Path) -> list[str]:
+    """Check checksums, row counts, schema and splits; a list of problems, one line
+    each, naming the file (empty when the dataset is sound)."""
+    data = open_dataset(root)
+    problems = []
+    runs = data.manifest["runs"]
+    problems += _check_file(data.root, runs["path"], runs["sha256"], runs["rows"], None)
+    expected = data.schema
+    readable = []
+    for shard in data.manifest["shards"]:
+        found = _check_file(data.root, shard["path"], shard["sha256"], shard["rows"], expected)
+        problems += found
+        if not found:
+            readable.append(data.root / shard["path"])
+    listed = {Path(shard["path"]) for shard in data.manifest["shards"]}
+    problems += [f"{path.relative_to(data.root)}: not in {MANIFEST} (no reader reads it)"
+                 for path in sorted((data.root / RECORDS_DIR).glob("*.parquet"))
+                 if path.relative_to(data.root) not in listed]
+    if readable and not problems:
+        meta = ds.dataset([str(p) for p in readable], format="parquet").to_table(
+            columns=["record_id", "run_id", "split"]).to_pandas()
+        total = data.manifest["counts"]["records"]
+        if len(meta) != total:
+            problems.append(f"{MANIFEST}: counts.records = {total}, the shards hold {len(meta)}")
+        twice = meta["record_id"][meta["record_id"].duplicated()]
+        if len(twice):
+            problems.append(f"record_id {twice.iloc[0]!r} appears twice")
+        splits = meta.groupby("run_id")["split"].nunique()
+        if (splits > 1).any():
+            problems.append(f"run {splits[splits > 1].index[0]!r} is in two splits")
+    return problems
+
+
+def _check_file(root: Path, name: str, sha256: str, rows: int,
+                schema: pa.Schema | None) -> list[str]:
+    path = root / name
+    if not path.is_file():
+        return [f"{name}: missing"]
+    if sha256_file(path) != sha256:
+        return [f"{name}: sha256 mismatch (corrupt or truncated)"]
+    try:
+        meta = pq.read_metadata(path)
+        got = pq.read_schema(path)
+    except (OSError, pa.ArrowException) as err:
+        return [f"{name}: not a readable Parquet file ({err})"]
+    if meta.num_rows != rows:
+        return [f"{name}: {meta.num_rows} rows, the manifest says {rows}"]
+    if schema is not None and not got.equals(schema, check_metadata=True):
+        return [f"{name}: schema differs from the record schema"]
+    return []

@@ -1,0 +1,117 @@
+"""Writing a dataset: shards, runs.parquet and the manifest, each file atomically
+(a temporary name, then a rename), the manifest last, so that a reader never sees
+a half-written dataset."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .. import __version__
+from .errors import DatasetError
+from .files import check_output_dir, clear_output_dir, write_atomic, write_json_atomic
+from .schema import (MANIFEST, METADATA_NAMES, RECORD_LEVEL, RUNS, SCHEMA_VERSION, SPLITS,
+                     UNIT, channels_of, encode_shard, record_schema, records_table, shard_name,
+                     table_bytes)
+
+
+def shard_entry(root: Path, index: int, data: bytes, rows: int) -> dict:
+    """Write shard ``index`` atomically; its manifest entry."""
+    name = shard_name(index)
+    return {"index": index, "path": name, "rows": rows, **write_atomic(root / name, data)}
+
+
+def write_manifest(root: Path, *, source: str, config: dict, seed: int | None,
+                   channels: list[str], shards: list[dict], runs: dict,
+                   package_version: str = __version__) -> dict:
+    """Count the records of ``shards`` and write manifest.json (the last file written)."""
+    shards = sorted(shards, key=lambda s: s["index"])
+    meta = pd.concat([pq.read_table(root / s["path"], columns=["split", "fault_type"]).to_pandas()
+                      for s in shards]) if shards else pd.DataFrame(columns=["split", "fault_type"])
+    schema = record_schema(channels)
+    manifest = {
+        "schema_version": SCHEMA_VERSION,
+        "source": source,
+        "package": "rotorbench",
+        "package_version": package_version,
+        "seed": seed,
+        "config": config,
+        "channels": channels,
+        "columns": [{"name": f.name, "type": str(f.type),
+                     **({"unit": UNIT} if f.name in channels else {})} for f in schema],
+        "counts": {"runs": runs["rows"], "records": int(len(meta)), "shards": len(shards),
+                   **{col: {k: int(v) for k, v in meta[col].value_counts().sort_index().items()}
+                      for col in ("split", "fault_type")}},
+        "runs": runs,
+        "shards": shards,
+    }
+    write_json_atomic(root / MANIFEST, manifest)
+    return manifest
+
+
+def _check_splits(run_split: dict[str, str], run_id: str, split: str) -> None:
+    if split not in SPLITS:
+        raise DatasetError(f"run {run_id!r}: split = {split!r}: expected one of "
+                           + ", ".join(SPLITS))
+    if run_split.setdefault(run_id, split) != split:
+        raise DatasetError(f"run {run_id!r} is in two splits ({run_split[run_id]}, {split}); "
+                           "splits are assigned per run")
+
+
+def runs_of_records(by_run: dict[str, list[dict]]) -> pa.Table:
+    """runs.parquet of imported records: per run, the columns its records share."""
+    firsts = [{name: records[0][name] for name in METADATA_NAMES} for records in by_run.values()]
+    return records_table(firsts, []).drop_columns(list(RECORD_LEVEL))
+
+
+def write_records(root: str | Path, records: Iterable[dict], config: dict, *,
+                  seed: int | None = None, max_shard_mb: float = 64.0, overwrite: bool = False,
+                  source: str = "import") -> Path:
+    """Write record dicts (every metadata column and the same channels, e.g. from a
+    measured-data importer) into the dataset layout at ``root``, manifest included.
+
+    config: the importer's configuration, stored in the manifest. Shards hold
+    whole runs, at most max_shard_mb of in-memory Arrow data each (or one run).
+    Returns the root.
+    """
+    root = Path(root)
+    check_output_dir(root, overwrite)
+    records = list(records)
+    if not records:
+        raise DatasetError("write_records: no records")
+    channels = channels_of(records[0])
+    run_split: dict[str, str] = {}
+    ids = set()
+    for r in records:
+        _check_splits(run_split, r.get("run_id"), r.get("split"))
+        if r.get("record_id") in ids:
+            raise DatasetError(f"record_id {r.get('record_id')!r} appears twice")
+        ids.add(r.get("record_id"))
+    by_run: dict[str, list[dict]] = {}
+    for r in records:
+        by_run.setdefault(r["run_id"], []).append(r)
+    tables = [records_table(group, channels) for group in by_run.values()]
+    runs_table = runs_of_records(by_run)
+    clear_output_dir(root)
+    shards, pending, size = [], [], 0
+    for table in tables:
+        if pending and size + table.nbytes > max_shard_mb * 1e6:
+            shards.append(_write_pending(root, len(shards), pending))
+            pending, size = [], 0
+        pending.append(table)
+        size += table.nbytes
+    if pending:
+        shards.append(_write_pending(root, len(shards), pending))
+    runs = {"path": RUNS, "rows": runs_table.num_rows,
+            **write_atomic(root / RUNS, table_bytes(runs_table))}
+    write_manifest(root, source=source, config=config, seed=seed, channels=channels,
+                   shards=shards, runs=runs)
+    return root
+
+
+def _write_pending(root: Path, index: int, tables: list[pa.Table]) -> dict:
+    table = pa.concat_tables(tables)
+    return shard_entry(root, index, encode_shard(table), table.num_rows)

@@ -1,0 +1,141 @@
+"""The diagnostics from Python: train a method on a dataset, evaluate it on a split,
+predict per record. The command line (:mod:`diagnostics.cli`) is a thin layer on
+these functions.
+
+    import diagnostics
+    method = diagnostics.train("data/quick", "envelope", out="data/runs/envelope")
+    report = diagnostics.evaluate("data/runs/envelope", "data/quick", split="test")
+    records = diagnostics.predict(method, "data/quick", split="test")
+"""
+from __future__ import annotations
+
+from pathlib import Path
+import shutil
+import sys
+import time
+
+import pandas as pd
+
+from datagen.dataset import DatasetInfo, open_dataset
+
+from .errors import ArgumentError, MethodError
+from .evaluation import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
+                         record_predictions, write_evaluation)
+from .methods import METHOD_FILE, Method, load_method, make_method
+from .windows import WindowSpec, load_windows
+
+
+def _dataset(dataset: str | Path | DatasetInfo) -> DatasetInfo:
+    return dataset if isinstance(dataset, DatasetInfo) else open_dataset(dataset)
+
+
+def _method(run: str | Path | Method) -> Method:
+    return run if isinstance(run, Method) else load_method(run)
+
+
+def _swap_names(rundir: Path) -> tuple[Path, Path]:
+    """Where :func:`save_run` stages a new run and retires the old one."""
+    return rundir.with_name(f".{rundir.name}.new"), rundir.with_name(f".{rundir.name}.old")
+
+
+def check_rundir(rundir: Path, overwrite: bool) -> None:
+    """Refuse a run folder that training may not replace (it replaces it only once
+    the new run is saved, :func:`save_run`). A run retired by a swap that was killed
+    half-way is put back first."""
+    if Path.cwd().resolve().is_relative_to(rundir.resolve()):
+        raise ArgumentError(f"--out {rundir}: the current folder or one above it; train into "
+                            "another folder")
+    retired = _swap_names(rundir)[1]
+    if retired.is_dir() and not rundir.exists():
+        retired.rename(rundir)
+        print(f"{rundir}: restored from {retired.name}, left by an interrupted training",
+              file=sys.stderr)
+    if rundir.exists() and not rundir.is_dir():
+        raise MethodError(f"{rundir}: a file, not a run folder")
+    if rundir.exists() and any(rundir.iterdir()):
+        if not overwrite:
+            raise MethodError(f"{rundir}: not empty; pass --overwrite to replace it")
+        if not (rundir / METHOD_FILE).is_file():
+            raise MethodError(f"{rundir}: not empty and not a run folder; not overwriting it")
+
+
+def save_run(method: Method, rundir: Path, trained_on: dict) -> None:
+    """Save the trained method beside rundir, then swap it in: a run that fails or is
+    killed before this point leaves the old run folder as it was."""
+    staged, retired = _swap_names(rundir)
+    for leftover in (staged, retired):
+        shutil.rmtree(leftover, ignore_errors=True)
+    try:
+        method.save(staged, trained_on)
+    except BaseException:
+        shutil.rmtree(staged, ignore_errors=True)
+        raise
+    if rundir.exists():
+        rundir.rename(retired)
+    staged.rename(rundir)
+    shutil.rmtree(retired, ignore_errors=True)
+
+
+def train(dataset: str | Path | DatasetInfo, method: str | Method,
+          out: str | Path | None = None, *, window: WindowSpec | None = None,
+          overwrite: bool = False, **params) -> Method:
+    """Fit a method on a dataset's train split, choosing on its val split.
+
+    method: a registered name (diagnostics.METHODS) built with ``window`` (default:
+    the method's own) and ``params``, or a Method built already. The method first
+    chooses what its window leaves open from the dataset (Method.choose_window),
+    then fits on the train windows with the val windows as validation. With ``out``,
+    the run folder is written (replacing an earlier run there only with
+    ``overwrite``, and only once the new one is saved). Returns the fitted method,
+    ``trained_on_`` describing what it was trained on.
+    """
+    data = _dataset(dataset)
+    if isinstance(method, Method):
+        if window is not None or params:
+            raise ArgumentError("train: pass window and parameters to the method, not to "
+                                "train, when giving a built method")
+    else:
+        method = make_method(method, window, **params)
+    rundir = None if out is None else Path(out)
+    if rundir is not None:
+        check_rundir(rundir, overwrite)
+    start = time.perf_counter()
+    spec = method.choose_window(data)
+    X, y, meta = load_windows(data, "train", spec)
+    method.fit(X, y, meta, validation=load_windows(data, "val", spec))
+    seconds = time.perf_counter() - start
+    method.trained_on_ = {"dataset": str(data.root.resolve()),
+                          "dataset_name": (data.manifest or {}).get("config", {}).get("name"),
+                          "train_seconds": round(seconds, 2), **method.fit_summary_}
+    if rundir is not None:
+        save_run(method, rundir, method.trained_on_)
+    return method
+
+
+def predictions(run: str | Path | Method, dataset: str | Path | DatasetInfo,
+                split: str = "test") -> Predictions:
+    """Per-window predictions of a trained method (a run folder or a Method) on a split."""
+    return predict_split(_method(run), _dataset(dataset), split)
+
+
+def evaluate(run: str | Path | Method, dataset: str | Path | DatasetInfo, split: str = "test",
+             out: str | Path | None = None) -> dict:
+    """Every figure of a trained method on a split (metrics.json's content); with
+    ``out``, metrics.json, metrics.csv and predictions.csv are written there."""
+    method, data = _method(run), _dataset(dataset)
+    pred = predict_split(method, data, split)
+    report = evaluation_report(method, pred, data, split,
+                               None if isinstance(run, Method) else Path(run))
+    if out is not None:
+        write_evaluation(report, pred, Path(out))
+    return report
+
+
+def predict(run: str | Path | Method, dataset: str | Path | DatasetInfo,
+            split: str = "test") -> pd.DataFrame:
+    """One row per record of the split: the majority vote of its windows and their
+    mean class scores."""
+    return record_predictions(predictions(run, dataset, split))
+
+
+__all__ = ["EVALUATION_FILE", "evaluate", "predict", "predictions", "save_run", "train"]

@@ -1,0 +1,181 @@
+"""The estimator interface of the diagnostic methods, in the scikit-learn mould, and
+their run folders.
+
+A method is built from a :class:`~diagnostics.windows.WindowSpec` and its parameters
+(declared once, in ``PARAMS``), is fitted on windows ``fit(X, y, meta,
+validation=(X_val, y_val, meta_val))`` and then scores windows:
+``decision_function(X, meta)`` (n, n_classes), higher is more of that class, and
+``predict(X, meta)`` its argmax. X is an array (n, c, length) or a lazy
+:class:`~diagnostics.windows.WindowArray`, which methods read block by block;
+meta holds one row per window (its rate ``window_fs``, its machine's bearings,
+...). What fit learns lives in attributes with a trailing underscore, saved with
+``save(rundir)`` and read back by :func:`load_method`.
+
+A run folder holds ``method.json`` (the method, its window, parameters, fitted
+state, classes and what it was trained on) and the method's own files.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import json
+from pathlib import Path
+from typing import Any, Callable, ClassVar
+
+import numpy as np
+import pandas as pd
+
+from datagen.dataset import CLASSES, DatasetInfo
+
+from ..errors import ArgumentError, MethodError
+from ..windows import BLOCK_SAMPLES, WindowSpec, is_finite_number, iter_blocks
+
+METHOD_FILE = "method.json"
+METHOD_VERSION = 3
+
+
+@dataclass(frozen=True)
+class Param:
+    """A method parameter: its default, and ``check(where, value)``, which returns
+    the value to keep or raises ArgumentError naming ``where``."""
+
+    default: Any
+    check: Callable[[str, Any], Any]
+    doc: str
+
+
+def check_seed(where: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2 ** 32:
+        raise ArgumentError(f"{where} = {value!r}: expected an integer from 0 to 2**32 - 1")
+    return value
+
+
+SEED = Param(0, check_seed, "seed of every random choice")
+
+
+def check_positive_or_none(where: str, value: Any) -> float | None:
+    if value is not None and not (is_finite_number(value) and value > 0):
+        raise ArgumentError(f"{where} = {value!r}: expected a positive number")
+    return value
+
+
+class Method:
+    """Common interface; see the module's docstring. Subclasses set ``name``,
+    ``PARAMS``, ``DEFAULT_WINDOW`` and implement :meth:`fit` and :meth:`_decide`."""
+
+    name: ClassVar[str] = ""
+    PARAMS: ClassVar[dict[str, Param]] = {"seed": SEED}
+    DEFAULT_WINDOW: ClassVar[WindowSpec] = WindowSpec()
+    # Whether the method takes any number of channels (on a dataset lacking some of
+    # those it was trained on, it keeps the ones there are).
+    ANY_CHANNELS: ClassVar[bool] = False
+
+    def __init__(self, window: WindowSpec | None = None, **params: Any):
+        self.window = self.DEFAULT_WINDOW if window is None else window
+        unknown = sorted(set(params) - set(self.PARAMS))
+        if unknown:
+            raise ArgumentError(f"{self.name}: unknown parameter(s) {', '.join(unknown)}; "
+                                "expected " + ", ".join(self.PARAMS))
+        self.params = {key: param.check(key, params.get(key, param.default))
+                       for key, param in self.PARAMS.items()}
+
+    def get_params(self) -> dict[str, Any]:
+        """The parameters the method was built with (every one, defaults included)."""
+        return dict(self.params)
+
+    # ------------------------------------------------------------------ windows
+
+    def choose_window(self, dataset: DatasetInfo) -> WindowSpec:
+        """The window to train on ``dataset`` with: what the spec leaves open
+        (channels, for some methods the length or the rate) chosen from the dataset's
+        train and val records. Sets ``window`` and returns it."""
+        self.window.require_channels(dataset)
+        self.window = self.window.for_dataset(dataset, partial=self.ANY_CHANNELS)
+        return self.window
+
+    def window_for(self, dataset: DatasetInfo) -> WindowSpec:
+        """The trained window applied to another dataset: its channels mapped to
+        those the dataset has (WindowSpec.for_dataset)."""
+        return self.window.for_dataset(dataset, partial=self.ANY_CHANNELS)
+
+    # ------------------------------------------------------------------ estimator
+
+    def fit(self, X, y: np.ndarray, meta: pd.DataFrame,
+            validation: tuple | None = None) -> "Method":
+        """Fit on windows X (n, c, length) with labels y (n,) and meta; validation
+        (X, y, meta) is what choices (thresholds, epochs) are made on. Sets the
+        fitted attributes and ``fit_summary_`` (a JSON-ready dict); returns self."""
+        raise NotImplementedError
+
+    def _decide(self, X: np.ndarray, meta: pd.DataFrame
+                ) -> tuple[np.ndarray, pd.DataFrame | None]:
+        """Class scores (k, n_classes) of in-memory windows X (k, c, length), and
+        extra per-window columns (k rows) or None."""
+        raise NotImplementedError
+
+    def decide(self, X, meta: pd.DataFrame, block_samples: int | None = BLOCK_SAMPLES
+               ) -> tuple[np.ndarray, pd.DataFrame]:
+        """Class scores (n, n_classes) and extra per-window columns (n rows, maybe
+        none) of windows X, in blocks of about ``block_samples`` samples."""
+        scores, extras = [], []
+        for block, rows in iter_blocks(X, meta, block_samples):
+            got, extra = self._decide(block, rows)
+            scores.append(got)
+            if extra is not None:
+                extras.append(extra)
+        return (np.concatenate(scores) if scores else np.zeros((0, len(CLASSES))),
+                pd.concat(extras, ignore_index=True) if extras else pd.DataFrame())
+
+    def decision_function(self, X, meta: pd.DataFrame) -> np.ndarray:
+        """(n, n_classes) class scores of windows X; higher is more of that class."""
+        return self.decide(X, meta)[0]
+
+    def predict(self, X, meta: pd.DataFrame) -> np.ndarray:
+        """(n,) predicted labels (indices into CLASSES) of windows X."""
+        return self.decision_function(X, meta).argmax(axis=1).astype(np.int64)
+
+    def evaluation_extras(self, y_true: np.ndarray, y_pred: np.ndarray, meta: pd.DataFrame,
+                          extra: pd.DataFrame) -> dict:
+        """Method-specific figures for an evaluation's metrics.json (none by default)."""
+        return {}
+
+    # ------------------------------------------------------------------ persistence
+
+    def fitted_state(self) -> dict[str, Any]:
+        """The JSON-ready part of what fit learned (saved in method.json)."""
+        return {}
+
+    def load_state(self, state: dict[str, Any], rundir: Path) -> None:
+        """Restore what fit learned from ``state`` and the method's files in rundir;
+        MethodError naming the file for anything missing or damaged."""
+
+    def save_files(self, rundir: Path) -> None:
+        """Write the method's own files (a fitted model) into rundir."""
+
+    def save(self, rundir: str | Path, trained_on: dict) -> Path:
+        """Write the run folder: the method's files, then method.json."""
+        rundir = Path(rundir)
+        rundir.mkdir(parents=True, exist_ok=True)
+        self.save_files(rundir)
+        info = {"method": self.name, "version": METHOD_VERSION, "window": self.window.to_dict(),
+                "params": self.params, "fitted": self.fitted_state(), "classes": list(CLASSES),
+                "trained_on": trained_on}
+        tmp = rundir / (METHOD_FILE + ".tmp")
+        tmp.write_text(json.dumps(info, indent=2, default=_json_default) + "\n")
+        tmp.replace(rundir / METHOD_FILE)
+        return rundir
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+def balanced_weights(y: np.ndarray, meta: pd.DataFrame) -> list[float]:
+    """Per-class weights (CLASSES order) inverse to the count of records of each class
+    among the windows' records, averaging 1 over the records; a class absent gets 1."""
+    labels = pd.Series(y).groupby(meta["record_id"].to_numpy()).first()
+    counts = labels.value_counts()
+    total, present = counts.sum(), len(counts)
+    return [float(total / (present * counts[i])) if i in counts else 1.0
+            for i in range(len(CLASSES))]

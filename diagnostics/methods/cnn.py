@@ -1,0 +1,96 @@
+"""The CNN: a WDCNN on raw windows (:mod:`diagnostics.cnn`), early-stopped on the
+validation windows. Torch is imported when the method is built."""
+from __future__ import annotations
+
+from datagen.dataset import DatasetInfo
+
+from ..errors import ArgumentError, MethodError
+from ..windows import WindowArray, WindowSpec
+from .base import SEED, Method, Param, balanced_weights
+
+
+def _check_batch_size(where: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ArgumentError(f"{where} = {value!r}: expected an integer >= 1")
+    return value
+
+
+def _check_train(where: str, value) -> dict:
+    from ..cnn import TrainConfig
+    try:
+        TrainConfig.from_dict(value)
+    except ValueError as err:
+        raise ArgumentError(str(err)) from None
+    return dict(value)
+
+
+class CNNMethod(Method):
+    """Parameters: ``seed``, ``batch_size`` (training windows per batch) and
+    ``train``, a table of :class:`diagnostics.cnn.TrainConfig` keys. The network is
+    tied to its inputs: training fixes the channels and the rate it learns at (the
+    train split's own, unless the window resamples). Fitted: ``model_`` (the WDCNN)
+    and ``history_`` (per epoch: losses and accuracies)."""
+
+    name = "cnn"
+    PARAMS = {"seed": SEED,
+              "batch_size": Param(64, _check_batch_size, "training windows per batch"),
+              "train": Param({}, _check_train, "diagnostics.cnn.TrainConfig keys")}
+    DEFAULT_WINDOW = WindowSpec(normalization="window")
+
+    def choose_window(self, dataset: DatasetInfo) -> WindowSpec:
+        window = super().choose_window(dataset)
+        if window.target_fs is None and window.samples_per_rev is None:
+            rates = dataset.read(columns=["fs"], split="train")["fs"].unique()
+            if len(rates) == 0:
+                raise MethodError(f"{dataset.root}: no records in split train")
+            if len(rates) != 1:
+                raise MethodError(f"{dataset.root}: training records at several rates "
+                                  f"({', '.join(f'{r:g}' for r in rates)} Hz); set target_fs "
+                                  "or samples_per_rev")
+            self.window = window.replace(target_fs=float(rates[0]))
+        return self.window
+
+    def _batches(self, X, y, meta, shuffle: bool):
+        from ..torch_data import WindowDataset, array_loader
+        size = self.params["batch_size"]
+        if isinstance(X, WindowArray):
+            from torch.utils.data import DataLoader
+            data = WindowDataset(X, shuffle=shuffle, seed=self.params["seed"])
+            return DataLoader(data, batch_size=size)
+        return array_loader(X, meta["window_fs"].to_numpy(), y, batch_size=size,
+                            shuffle=shuffle)
+
+    def fit(self, X, y, meta, validation=None):
+        from ..cnn import TrainConfig, train_cnn
+        if validation is None:
+            raise MethodError("cnn: early-stops on validation windows; none given")
+        train_cfg = dict(self.params["train"])
+        train_cfg.setdefault("seed", self.params["seed"])
+        train_cfg.setdefault("class_weights", balanced_weights(y, meta))
+        train_cfg.setdefault("model", {})["in_channels"] = int(X.shape[1])
+        self.model_, self.history_ = train_cnn(self._batches(X, y, meta, True),
+                                               self._batches(*validation, False),
+                                               TrainConfig.from_dict(train_cfg))
+        best = self.history_["best_epoch"]
+        self.fit_summary_ = {"best_epoch": best, "epochs": len(self.history_["epochs"]),
+                             "val_accuracy": self.history_["epochs"][best]["val_accuracy"]}
+        return self
+
+    def _decide(self, X, meta):
+        from ..cnn import predict_proba
+        return predict_proba(self.model_, X), None
+
+    def fitted_state(self):
+        return {"history": self.history_}
+
+    def save_files(self, rundir):
+        from ..cnn import save_checkpoint
+        save_checkpoint(rundir, self.model_, {})
+
+    def load_state(self, state, rundir):
+        from ..cnn import CheckpointError, load_checkpoint
+        try:
+            self.model_, _ = load_checkpoint(rundir)
+        except CheckpointError as err:
+            raise MethodError(str(err)) from None
+        self.history_ = state.get("history")
