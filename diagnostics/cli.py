@@ -153,23 +153,6 @@ def _check_evaluation_dir(out: Path, dataset: str, chosen: bool) -> None:
                           "pass --out to choose the folder")
 
 
-def _check_evaluation_dir(out: Path, dataset: str, chosen: bool) -> None:
-    """An evaluation folder that may be written: not a file, and when it is the
-    default one (named after the dataset's folder), not another dataset's."""
-    if out.exists() and not out.is_dir():
-        raise MethodError(f"{out}: a file, not a folder for the evaluation")
-    previous = out / EVALUATION_FILE
-    if chosen or not previous.is_file():
-        return
-    try:
-        evaluated = json.loads(previous.read_text()).get("dataset")
-    except (OSError, ValueError, AttributeError):
-        evaluated = None
-    if evaluated != str(Path(dataset).resolve()):
-        raise MethodError(f"{out}: holds the evaluation of another dataset ({evaluated}); "
-                          "pass --out to choose the folder")
-
-
 def cmd_evaluate(args: argparse.Namespace) -> None:
     method = load_method(args.rundir)
     name = Path(args.dataset).resolve().name
