@@ -115,16 +115,15 @@ import numpy as np
 import pandas as pd
 import torch
 
-from datagen.dataset import JOURNAL, MANIFEST, RUNS, DatasetError, read_records, verify
+from datagen.dataset import (CLASSES, JOURNAL, MANIFEST, RUNS, DatasetError, open_dataset,
+                             read_records, verify)
 from datagen.generation import generate
 from datagen.simulation import simulate
 from diagnostics import cli
-from diagnostics.cnn import predict_proba
-from diagnostics.evaluation import bpfi_found
-from diagnostics.features import window_frame
-from diagnostics.methods import METHOD_FILE, METHODS, classify_lines, load_method
+from diagnostics.methods import METHOD_FILE, METHODS, load_method
+from diagnostics.methods.envelope import bpfi_found
 from diagnostics.metrics import aggregate_records
-from diagnostics.windows import CLASSES
+from diagnostics.windows import load_windows
 
 HELD_OUT_SPEED_HZ = 55.0          # default.toml: operating.hp_speed_hz above 55 -> test
 BPFI_MIN_WIDTH_MM = 0.2
@@ -321,16 +320,11 @@ def compute_speed(method: str, dataset: Path, out: Path, split: str) -> float:
     """Windows per second of the method's scoring alone, over an evenly spaced sample
     of up to COMPUTE_SAMPLE windows of the split held in memory."""
     model = load_method(out / "runs" / method)
-    X, _, meta = model.options.for_dataset(dataset).load(dataset, split)
+    X, _, meta = load_windows(dataset, split, model.window_for(open_dataset(dataset)))
     pick = np.linspace(0, len(X) - 1, min(COMPUTE_SAMPLE, len(X))).astype(int)
-    X, meta = X[pick], meta.iloc[pick].reset_index(drop=True)
+    X, meta = np.asarray(X)[pick], meta.iloc[pick].reset_index(drop=True)
     start = time.perf_counter()
-    if method == "envelope":
-        classify_lines(model.scores(X, meta), model.params["thresholds_db"])
-    elif method == "cnn":
-        predict_proba(model.model, X)
-    else:
-        model.pipeline.predict_proba(window_frame(X, meta))
+    model.decision_function(X, meta)
     return len(X) / (time.perf_counter() - start)
 
 
@@ -411,7 +405,7 @@ def fault_visibility(speeds_hz=(20.0, 30.0, 40.0, 50.0, 60.0),
     table = {}
     for speed in speeds_hz:
         scenario = {**base, "operating.hp_speed_hz": speed}
-        healthy = simulate(overrides={**scenario, "fault.type": "none"}).channels["acc_bR1_y"]
+        healthy = simulate(overrides={**scenario, "fault.type": "normal"}).channels["acc_bR1_y"]
         healthy = np.asarray(healthy, dtype=float)
         row = {"healthy_rms": float(healthy.std())}
         for name, (kind, width) in zip(names, faults):
@@ -556,7 +550,7 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
                                            "windows_per_s_compute": speeds[m]}
         print(f"{m:>16} {trained[m]['train_seconds']:9.1f} {reports[m]['eval_seconds']:8.1f}"
               f" {e2e:10.1f} {speeds[m]:14.1f}")
-        options = reports[m]["options"]
+        options = reports[m]["window"]
         extra = {k: v for k, v in trained[m].items() if k in ("epochs", "best_epoch",
                                                                "val_accuracy", "thresholds_db",
                                                                "train_windows")}
@@ -568,7 +562,7 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
         + accuracy_checks(summary, methods, SCOPES[1][0])
     if "envelope" in methods:
         env = reports["envelope"]
-        threshold = trained["envelope"]["thresholds_db"]["inner"]
+        threshold = trained["envelope"]["thresholds_db"]["inner"]   # fit_summary_
         bpfi = bpfi_figures(env["predictions"], threshold)
         summary["bpfi"] = bpfi
         print(f"envelope: inner threshold {threshold:g} dB; inner-race records, width >= "

@@ -39,13 +39,13 @@ def main() -> None:
     from datagen.cli import main as datagen_main
     from datagen.dataset import DatasetError, verify
     from diagnostics.cli import main as diagnostics_main
-    from diagnostics.evaluation import bpfi_found
     from diagnostics.methods import METHODS
+    from diagnostics.methods.envelope import bpfi_found
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cwru", default=os.environ.get("CWRU_DIR",
                                                          REPO.parent / "shared/realdata/cwru"))
-    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     parser.add_argument("--out", default=str(REPO / "data"))
     parser.add_argument("--epochs", type=int, default=15, help="cnn: at most this many epochs")
     args = parser.parse_args()
@@ -81,7 +81,7 @@ def main() -> None:
                      "record accuracy, 4 classes": report["records"]["overall"]["accuracy"]})
         if name == "envelope":
             threshold = json.loads((runs / name / "method.json").read_text())[
-                "params"]["thresholds_db"]["inner"]
+                "fitted"]["thresholds_db"]["inner"]
             windows = pd.read_csv(evaluation / "predictions.csv")
             for record_id, group in windows[windows["true"] == "inner"].groupby("record_id"):
                 error_bins = (group["estimated_fault_hz"] - group["bpfi_hz"]).abs() / group["bin_hz"]

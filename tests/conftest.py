@@ -1,4 +1,6 @@
-"""Shared test set-up: a persistent numba cache, and where the measured CWRU data lives."""
+"""Shared test set-up: a persistent numba cache, where the measured CWRU data lives, and
+the quick sweep's dataset with every method trained on it (slow: shared by the
+modules that need them)."""
 import os
 from pathlib import Path
 
@@ -7,13 +9,12 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
 
-CWRU_CANDIDATES = (os.environ.get("CWRU_DIR"), "/work/shared/realdata/cwru",
-                   REPO.parent / "shared" / "realdata" / "cwru")
+CWRU_CANDIDATES = (os.environ.get("CWRU_DIR"), REPO.parent / "shared" / "realdata" / "cwru")
 
 
 def find_cwru_dir() -> Path | None:
-    """The folder of the shared CWRU recordings: $CWRU_DIR, /work/shared/realdata/cwru
-    or ../shared/realdata/cwru, the first holding MANIFEST.tsv; None when absent."""
+    """The folder of the shared CWRU recordings: $CWRU_DIR or ../shared/realdata/cwru
+    (beside the repository), the first holding MANIFEST.tsv; None when absent."""
     for candidate in CWRU_CANDIDATES:
         if candidate and (Path(candidate) / "MANIFEST.tsv").is_file():
             return Path(candidate)
@@ -25,5 +26,30 @@ def cwru_dir() -> Path:
     found = find_cwru_dir()
     if found is None:
         pytest.skip("CWRU recordings not found: set CWRU_DIR, or provide "
-                    "/work/shared/realdata/cwru or ../shared/realdata/cwru")
+                    "../shared/realdata/cwru beside the repository")
     return found
+
+
+@pytest.fixture(scope="session")
+def quick(tmp_path_factory):
+    """The quick sweep's dataset (configs/quick.toml), generated once."""
+    from datagen.config import config_dir
+    from datagen.generation import generate
+    root = tmp_path_factory.mktemp("quick") / "dataset"
+    generate(config_dir() / "quick.toml", root, workers=1, progress=False)
+    return root
+
+
+@pytest.fixture(scope="session")
+def trained(quick, tmp_path_factory):
+    """Every registered method trained on the quick dataset and evaluated on its test
+    split: runs/<name> and runs/<name>/eval."""
+    from diagnostics.cli import main
+    from diagnostics.methods import METHODS
+    runs = tmp_path_factory.mktemp("runs")
+    for name in METHODS:
+        extra = ["--epochs", "4"] if "train" in METHODS[name].PARAMS else []
+        assert main(["train", str(quick), "--method", name, "--out", str(runs / name), *extra]) == 0
+        assert main(["evaluate", str(runs / name), str(quick), "--out",
+                     str(runs / name / "eval")]) == 0
+    return runs

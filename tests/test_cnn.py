@@ -58,6 +58,7 @@ def test_forward_shapes():
     assert sum(isinstance(m, torch.nn.Conv1d) for m in WDCNN().modules()) == 5
 
 
+@pytest.mark.slow
 def test_short_training_learns_and_is_deterministic(data):
     (X, y), (Xv, yv) = data
 
@@ -79,6 +80,7 @@ def test_short_training_learns_and_is_deterministic(data):
     assert not torch.equal(other.features[0].weight, model.features[0].weight)
 
 
+@pytest.mark.slow
 def test_early_stopping_keeps_the_best_epoch(data):
     (X, y), _ = data
     noise = np.random.default_rng(3).standard_normal((40, 1, 512)).astype(np.float32)
@@ -164,6 +166,7 @@ def test_augmentation():
     assert torch.equal(a, Augment()(x, torch.Generator().manual_seed(5)))
 
 
+@pytest.mark.slow
 def test_training_from_streamed_shards(tmp_path):
     rows = []
     for i in range(8):

@@ -152,6 +152,7 @@ def synthetic_set(n_per_class, seed):
     return frame_of(windows, np.array(shafts)), np.array(labels)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["rf", "linear"])
 def test_pipelines_fit_and_predict(kind):
     train, y_train = synthetic_set(12, seed=5)

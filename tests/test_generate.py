@@ -22,6 +22,9 @@ from datagen.dataset import (JOURNAL, channel_names, open_dataset, read_records,
 from datagen.generation import GenerationError, generate
 from datagen.noise import noisy_channels, signal_power
 
+
+pytestmark = pytest.mark.slow   # the tests here generate sweeps
+
 REPO = Path(__file__).resolve().parent.parent
 
 TINY = """

@@ -149,3 +149,28 @@ def test_a_wider_inner_race_defect_adds_more_to_the_signal():
         added.append(np.std(np.asarray(faulty.channels["acc_bR1_y"], dtype=float) - healthy))
     assert added[0] < added[1] < added[2]
     assert added[0] < 0.1 * np.std(healthy) < added[2]
+
+
+def test_a_cage_fault_modulates_at_the_cage_frequency():
+    """A damaged pocket (the cage kind of datagen.faults): its ball sheds load each time
+    the cage carries it through the load zone, once per cage revolution, so the seat's
+    spectrum gains lines at the harmonics of FTF and sidebands FTF either side of f_VC,
+    which a healthy bearing lacks."""
+    spectra = {}
+    for kind in ("normal", "cage"):
+        result = simulate(overrides={"fault.type": kind, "fault.depth_mm": 0.003,
+                                     "simulation.duration_s": 2.0})
+        freqs, amplitude = amplitude_spectrum(result.channels["acc_bR1_y"], result.metadata["fs"])
+        spectra[kind] = amplitude
+    ftf, fvc = result.metadata["ftf_hz"], result.metadata["fvc_hz"]
+
+    def peak(kind, f_hz):
+        i = int(np.argmin(np.abs(freqs - f_hz)))
+        return spectra[kind][i - 2:i + 3].max()
+
+    for k in (2, 3):
+        line = peak("cage", k * ftf)
+        i = int(np.argmin(np.abs(freqs - k * ftf)))
+        assert line > 20 * np.median(spectra["cage"][i - 40:i + 40])
+        assert line > 100 * peak("normal", k * ftf)
+    assert peak("cage", fvc + ftf) > 5 * peak("normal", fvc + ftf)

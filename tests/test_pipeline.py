@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from datagen.config import config_dir
 from datagen.dataset import open_dataset, read_records
 from datagen.generation import generate
 from diagnostics.cli import main
@@ -16,22 +15,7 @@ from diagnostics.methods import METHODS, Method, load_method
 from diagnostics.windows import load_windows
 
 
-@pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    root = tmp_path_factory.mktemp("quick") / "dataset"
-    generate(config_dir() / "quick.toml", root, workers=1, progress=False)
-    return root
-
-
-@pytest.fixture(scope="module")
-def trained(quick, tmp_path_factory):
-    runs = tmp_path_factory.mktemp("runs")
-    for name in METHODS:
-        extra = ["--epochs", "4"] if name == "cnn" else []
-        assert main(["train", str(quick), "--method", name, "--out", str(runs / name), *extra]) == 0
-        assert main(["evaluate", str(runs / name), str(quick), "--out",
-                     str(runs / name / "eval")]) == 0
-    return runs
+pytestmark = pytest.mark.slow
 
 
 def test_every_method_reports_metrics_on_the_test_split(trained, quick):

@@ -1,0 +1,81 @@
+"""The estimator contract every registered method keeps, and a new method added as the
+README shows (a k-nearest-neighbours classifier on the envelope features)."""
+import inspect
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sklearn.neighbors import KNeighborsClassifier
+
+import diagnostics
+from datagen.dataset import CLASSES, open_dataset
+from diagnostics.errors import ArgumentError
+from diagnostics.features import EnvelopeOrderFeatures, window_frame
+from diagnostics.methods import METHODS, load_method
+from diagnostics.methods.base import SEED, Method, Param
+
+pytestmark = pytest.mark.slow
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def check_k(where, value):
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ArgumentError(f"{where} = {value!r}: expected an integer >= 1")
+    return value
+
+
+class KNNMethod(Method):
+    """k nearest neighbours on the envelope amplitudes at every bearing's lines."""
+
+    name = "envelope-knn"
+    PARAMS = {"seed": SEED, "k": Param(5, check_k, "neighbours that vote")}
+
+    def fit(self, X, y, meta, validation=None):
+        frame = window_frame(np.asarray(X), meta)
+        self.features_ = EnvelopeOrderFeatures().fit(frame)
+        self.knn_ = KNeighborsClassifier(self.params["k"]).fit(
+            self.features_.transform(frame), y)
+        self.fit_summary_ = {"train_windows": len(y)}
+        return self
+
+    def _decide(self, X, meta):
+        scores = np.zeros((len(X), len(CLASSES)))
+        features = self.features_.transform(window_frame(X, meta))
+        scores[:, self.knn_.classes_] = self.knn_.predict_proba(features)
+        return scores, None
+
+
+def test_the_readme_shows_this_example_as_it_runs():
+    text = README.read_text()
+    for piece in (check_k, KNNMethod):     # a code block of the README: indented by 4
+        assert textwrap.indent(inspect.getsource(piece), "    ") in text, \
+            f"README lacks {piece.__name__} as tested"
+
+
+@pytest.mark.parametrize("name", list(METHODS))
+def test_every_registered_method_keeps_the_estimator_contract(name, trained, quick, tmp_path):
+    kind = METHODS[name]
+    assert set(kind().get_params()) == set(kind.PARAMS)
+    with pytest.raises(ArgumentError, match="unknown parameter"):
+        kind(no_such_parameter=1)
+    method = load_method(trained / name)
+    X, y, meta = diagnostics.load_windows(quick, "test", method.window_for(open_dataset(quick)))
+    scores = method.decision_function(X, meta)
+    assert scores.shape == (len(y), len(CLASSES)) and np.isfinite(scores).all()
+    np.testing.assert_array_equal(method.predict(X, meta), scores.argmax(axis=1))
+    np.testing.assert_array_equal(method.decision_function(np.asarray(X), meta), scores)
+    method.save(tmp_path / "again", trained_on={})
+    np.testing.assert_array_equal(load_method(tmp_path / "again").decision_function(X, meta),
+                                  scores)
+
+
+def test_a_new_method_is_one_class_and_one_registry_line(quick, monkeypatch):
+    monkeypatch.setitem(METHODS, KNNMethod.name, KNNMethod)
+    method = diagnostics.train(quick, "envelope-knn", k=3)
+    assert method.params == {"seed": 0, "k": 3} and method.fit_summary_["train_windows"] > 0
+    report = diagnostics.evaluate(method, quick, split="test")
+    assert report["method"] == "envelope-knn" and report["windows"]["overall"]["n"] > 0
+    assert report["windows"]["overall"]["accuracy"] > 0.5
+    with pytest.raises(ArgumentError, match="k = 0"):
+        diagnostics.make_method("envelope-knn", k=0)
