@@ -294,6 +294,7 @@ def cwru_record(recording: CwruRecording, channels: list[str]) -> dict:
     normal = info.fault_type == "normal"
     record = {
         "record_id": f"cwru-{info.number}", "run_id": f"cwru-{info.number}", "split": "test",
+        "machine_id": "cwru", "load": f"{info.load_hp} hp", "tacho_hz": None,
         "fault_type": info.fault_type, "fault_location": info.location,
         "bearing_model": info.bearing_model, "fs": info.fs, "n_samples": recording.n_samples,
         "hp_speed_hz": shaft_hz, "lp_speed_hz": math.nan,
@@ -302,6 +303,7 @@ def cwru_record(recording: CwruRecording, channels: list[str]) -> dict:
         "fault_phase_deg": info.phase_deg,
         **{f"{k}_hz": freqs[k] for k in ("bpfi", "bpfo", "bsf", "ftf", "fvc")},
         **{f"{k}_order": freqs[f"{k}_order"] for k in ("bpfi", "bpfo", "bsf", "ftf", "fvc")},
+        **{f"{k}_eff_hz": freqs[k] for k in ("bpfi", "bpfo", "bsf", "ftf")},
         "snr_db": math.inf, "noise_kind": "none", "noise_seed": 0,
         "machine_bearings": [MachineBearing.of(LOCATIONS[sensor], bearing_at(sensor), 1.0, 0.0)
                              for sensor in LOCATIONS],

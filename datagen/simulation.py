@@ -64,6 +64,8 @@ def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
     }
     for key, value in characteristic_frequencies(bearing, f_in, f_out).items():
         meta[key if key.endswith("_order") else f"{key}_hz"] = value
+    for name in ("bpfi", "bpfo", "bsf", "ftf"):     # the rolling elements do not slip
+        meta[f"{name}_eff_hz"] = meta[f"{name}_hz"]
     return meta
 
 
@@ -182,6 +184,7 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
         "n_samples": prep.n_samples,
         "hp_speed_hz": op["hp_speed_hz"],
         "lp_speed_hz": op["hp_speed_hz"] / op["speed_ratio"],
+        "tacho_hz": None,                           # a constant speed
         **fault_metadata(cfg, prep.model),
     }
     channels = {name: acc[:, i].copy() for i, name in enumerate(CHANNELS)}

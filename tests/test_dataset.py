@@ -12,7 +12,7 @@ import pytest
 
 from datagen import cli, cli_dataset
 from datagen.bearings import MachineBearing
-from datagen.dataset import (METADATA_NAMES, DatasetError, channel_names, check_output_dir,
+from datagen.dataset import (METADATA_NAMES, PER_SAMPLE_COLUMNS, DatasetError, channel_names, check_output_dir,
                              describe, open_dataset, read_records, read_runs, record_schema,
                              records_table, verify, write_records)
 
@@ -22,7 +22,8 @@ def measured_record(run, split, fault="inner", fs=12000.0, n=600, snr=math.inf, 
     """A record as a measured-data importer would give it (CWRU-like channels)."""
     rng = np.random.default_rng(abs(hash((run, snr))) % 2 ** 32)
     record = {name: 0.0 for name in METADATA_NAMES}
-    record.update(record_id=f"{run}-{kind}{snr}", run_id=run, split=split, fault_type=fault,
+    record.update(record_id=f"{run}-{kind}{snr}", run_id=run, split=split, machine_id="rig",
+                  load="0 hp", tacho_hz=None, fault_type=fault,
                   fault_location="drive_end", bearing_model="6205-2RS", fs=fs, n_samples=n,
                   snr_db=snr, noise_kind=kind, noise_seed=seed, hp_speed_hz=29.9,
                   fault_width_mm=0.1778 if fault != "normal" else 0.0,
@@ -60,8 +61,8 @@ def test_write_records_gives_the_layout_with_a_manifest(measured):
 
 def test_read_records_gives_metadata_and_signals_back(measured):
     root, records = measured
-    meta = read_records(root)
-    assert list(meta.columns) == list(METADATA_NAMES)
+    meta = read_records(root)      # one value a record: not the per-sample tachometer
+    assert list(meta.columns) == [n for n in METADATA_NAMES if n not in PER_SAMPLE_COLUMNS]
     assert sorted(meta["record_id"]) == sorted(r["record_id"] for r in records)
     train = read_records(root, split="train", columns=["record_id", "acc_DE", "n_samples"])
     assert set(train["record_id"]) == {r["record_id"] for r in records if r["split"] == "train"}

@@ -37,7 +37,7 @@ def synthetic_row(record_id: str, split: str, fault_type: str, channels: dict[st
     at shaft_hz."""
     n = len(next(iter(channels.values())))
     row = {"record_id": record_id, "run_id": record_id.split("/")[0], "split": split,
-           "fault_type": fault_type, "fault_location": "support_right", "bearing_model": "JIS6306",
+           "machine_id": "nominal", "load": "", "tacho_hz": None, "fault_type": fault_type, "fault_location": "support_right", "bearing_model": "JIS6306",
            "fs": fs, "n_samples": n, "hp_speed_hz": shaft_hz, "lp_speed_hz": shaft_hz / 1.5,
            "machine_bearings": one_bearing_machine(),
            "fault_width_mm": 0.0 if fault_type == "normal" else 0.3,
@@ -46,6 +46,8 @@ def synthetic_row(record_id: str, split: str, fault_type: str, channels: dict[st
     for name, order in JIS6306_ORDERS.items():
         row[f"{name}_order"] = order
         row[f"{name}_hz"] = order * shaft_hz
+        if name != "fvc":
+            row[f"{name}_eff_hz"] = order * shaft_hz
     row.update(fields)
     row.update(channels)
     return row
@@ -63,7 +65,7 @@ def simulated_row(record_id: str, split: str, fault: str = "inner", hp_speed_hz:
             x = x + rng.standard_normal(x.size) * math.sqrt(np.mean(x ** 2) / 10 ** (snr_db / 10))
         channels[name] = x
     return {**result.metadata, "record_id": record_id, "run_id": record_id.split("/")[0],
-            "split": split, "snr_db": snr_db,
+            "split": split, "machine_id": "nominal", "load": "", "snr_db": snr_db,
             "noise_kind": "white" if math.isfinite(snr_db) else "none", "noise_seed": seed,
             **channels}
 
@@ -83,8 +85,9 @@ def write_shards(root: Path, rows: list[dict], rows_per_group: int | None = None
         part = rows[shard * per_shard:(shard + 1) * per_shard]
         columns = {}
         for f in fields:
-            if f.name.startswith("acc_"):
-                columns[f.name] = [np.asarray(r[f.name], dtype=np.float32) for r in part]
+            if f.name.startswith("acc_") or f.name == "tacho_hz":
+                columns[f.name] = [None if r[f.name] is None
+                                   else np.asarray(r[f.name], dtype=np.float32) for r in part]
             elif f.type == MACHINE_BEARINGS:
                 columns[f.name] = [[b.as_dict() for b in r[f.name]] for r in part]
             else:

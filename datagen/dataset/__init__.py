@@ -11,7 +11,8 @@ from .info import describe
 from .reader import (DatasetInfo, RecordUnit, channel_names, open_dataset, read_records,
                      read_runs, record_signals, split_names)
 from .schema import (CHANNEL_PREFIX, CLASSES, JOURNAL, MACHINE_BEARINGS, MANIFEST,
-                     METADATA_COLUMNS, METADATA_NAMES, PARQUET_FORMAT, PREVIOUS, RECORD_LEVEL,
+                     METADATA_COLUMNS, METADATA_NAMES, PARQUET_FORMAT, PER_SAMPLE_COLUMNS, PREVIOUS,
+                     RECORD_LEVEL,
                      RECORDS_DIR, REQUIRED_COLUMNS, RUNS, SCHEMA_VERSION, SIGNAL, SPLITS,
                      TMP_SUFFIX, UNIT, channels_of, encode_shard, machine_of, record_schema,
                      records_table, shard_name, simulated_record, table_bytes)
@@ -20,7 +21,8 @@ from .writer import shard_entry, write_manifest, write_records
 
 __all__ = [
     "CHANNEL_PREFIX", "CLASSES", "DatasetError", "DatasetInfo", "JOURNAL", "MACHINE_BEARINGS",
-    "MANIFEST", "METADATA_COLUMNS", "METADATA_NAMES", "PARQUET_FORMAT", "PREVIOUS",
+    "MANIFEST", "METADATA_COLUMNS", "METADATA_NAMES", "PARQUET_FORMAT", "PER_SAMPLE_COLUMNS",
+    "PREVIOUS",
     "RECORD_LEVEL", "RECORDS_DIR", "REQUIRED_COLUMNS", "RUNS", "RecordUnit", "SCHEMA_VERSION",
     "SIGNAL", "SPLITS", "TMP_SUFFIX", "UNIT", "channel_names", "channels_of",
     "check_output_dir", "clear_output_dir", "describe", "encode_shard", "first_line",

@@ -24,6 +24,7 @@ import pyarrow.dataset as ds
 
 from .errors import DatasetError, first_line
 from .schema import (CHANNEL_PREFIX, JOURNAL, MANIFEST, METADATA_NAMES, PARQUET_FORMAT,
+                     PER_SAMPLE_COLUMNS,
                      RECORDS_DIR, REQUIRED_COLUMNS, RUNS, SCHEMA_VERSION, SPLITS, record_schema)
 
 
@@ -85,8 +86,10 @@ class DatasetInfo:
 
     @property
     def scalar_names(self) -> list[str]:
-        """Every column that is not a channel."""
-        return [n for n in self.schema.names if not n.startswith(CHANNEL_PREFIX)]
+        """Every column but the channels and the per-sample ones (the tachometer):
+        one value a record."""
+        return [n for n in self.schema.names
+                if not n.startswith(CHANNEL_PREFIX) and n not in PER_SAMPLE_COLUMNS]
 
     def arrow(self) -> ds.Dataset:
         """The records as a pyarrow.dataset.Dataset (the manifest's shards only)."""

@@ -17,20 +17,29 @@ A dataset directory holds::
 
 Record columns (in this order, then the channels):
 
-    record_id (string, unique), run_id (string), split (string: train|val|test),
+    record_id (string, unique), run_id (string: the run or measured recording the
+        record comes from; every record of a run is in its split), split (string:
+        train|val|test), machine_id (string: the machine, a draw of a randomized
+        sweep's parameters or a test rig; "nominal" for the paper's machine),
+        load (string: the load it ran under, as its source names it; "" if none),
     fault_type (string: one of FAULT_TYPES, normal|inner|outer|rolling_element|cage),
     fault_location (string: support_right|support_left|intermediate_right|
         intermediate_left, or e.g. drive_end for measured data),
     bearing_model (string, of the bearing at fault_location), fs (float64: the
         record's sampling rate, Hz), n_samples (int64),
     hp_speed_hz, lp_speed_hz (float64: the speed of each spool, Hz, the one place a
-        record holds a speed; the HP shaft is the reference of every order; lp is NaN
-        on a machine with one shaft),
+        record holds a speed, the mean over the record where it varies; the HP shaft
+        is the reference of every order; lp is NaN on a machine with one shaft),
+    tacho_hz (list<float32>, or null where the speed is constant: the HP shaft's
+        instantaneous speed at every sample, Hz, as a tachometer gives it),
     fault_width_mm, fault_depth_mm (float64, 0 for normal), fault_phase_deg (float64),
     bpfi_hz, bpfo_hz, bsf_hz, ftf_hz, fvc_hz, bpfi_order, bpfo_order, bsf_order,
         ftf_order, fvc_order (float64, of the bearing at fault_location, also for
-        normal records: the ground truth, in Hz and as orders of that bearing's inner
-        ring's speed),
+        normal records: the ground truth, kinematic, in Hz at the mean speed and as
+        orders of that bearing's inner ring's speed),
+    bpfi_eff_hz, bpfo_eff_hz, bsf_eff_hz, ftf_eff_hz (float64: the same lines as the
+        run made them, with the mean slip of its rolling elements; the kinematic ones
+        without slip),
     machine_bearings (list of struct, datagen.bearings.MachineBearing: every bearing
         position of the machine with its geometry, its rings' speeds and its lines
         BPFI/BPFO/BSF/FTF as orders of hp_speed_hz; the same whatever the fault: what
@@ -83,16 +92,21 @@ BEARING = pa.struct([pa.field(f.name, {"str": _STRING, "float": _F64, "int": _I6
                      for f in fields(MachineBearing)])
 MACHINE_BEARINGS = pa.list_(pa.field("element", BEARING))
 METADATA_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
-    ("record_id", _STRING), ("run_id", _STRING), ("split", _STRING),
+    ("record_id", _STRING), ("run_id", _STRING), ("split", _STRING), ("machine_id", _STRING),
+    ("load", _STRING),
     ("fault_type", _STRING), ("fault_location", _STRING), ("bearing_model", _STRING),
     ("fs", _F64), ("n_samples", _I64), ("hp_speed_hz", _F64), ("lp_speed_hz", _F64),
+    ("tacho_hz", SIGNAL),
     ("fault_width_mm", _F64), ("fault_depth_mm", _F64), ("fault_phase_deg", _F64),
     *((f"{name}_hz", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc")),
     *((f"{name}_order", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf", "fvc")),
+    *((f"{name}_eff_hz", _F64) for name in ("bpfi", "bpfo", "bsf", "ftf")),
     ("machine_bearings", MACHINE_BEARINGS),
     ("snr_db", _F64), ("noise_kind", _STRING), ("noise_seed", _I64),
 )
 METADATA_NAMES = tuple(name for name, _ in METADATA_COLUMNS)
+# Metadata columns of one value per sample (the tachometer), read with the signals.
+PER_SAMPLE_COLUMNS = tuple(name for name, kind in METADATA_COLUMNS if kind == SIGNAL)
 # Columns that differ between the records of one run.
 RECORD_LEVEL = ("record_id", "snr_db", "noise_kind", "noise_seed")
 # Columns every shard must hold to be read (shards written by another tool included).
@@ -123,20 +137,24 @@ def machine_of(value) -> tuple[MachineBearing, ...]:
     return tuple(b if isinstance(b, MachineBearing) else MachineBearing(**b) for b in value)
 
 
-def _list_column(arrays: list[np.ndarray]) -> pa.Array:
-    lengths = np.array([len(a) for a in arrays], dtype=np.int64)
+def _list_column(arrays: list[np.ndarray | None]) -> pa.Array:
+    """A list<float32> column of 1-D arrays (None: a null entry)."""
+    lengths = np.array([0 if a is None else len(a) for a in arrays], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
-    values = np.concatenate([np.asarray(a, dtype=np.float32) for a in arrays]) if arrays \
-        else np.zeros(0, np.float32)
+    present = [np.asarray(a, dtype=np.float32) for a in arrays if a is not None]
+    values = np.concatenate(present) if present else np.zeros(0, np.float32)
+    mask = np.array([a is None for a in arrays])
     return pa.ListArray.from_arrays(pa.array(offsets), pa.array(values, type=pa.float32()),
-                                    type=SIGNAL)
+                                    type=SIGNAL, mask=pa.array(mask) if mask.any() else None)
 
 
 def simulated_record(metadata: dict, channels: dict[str, np.ndarray], *, record_id: str,
-                     run_id: str, split: str, snr_db: float = math.inf,
-                     noise_kind: str = "none", noise_seed: int = 0) -> dict:
+                     run_id: str, split: str, machine_id: str = "nominal",
+                     snr_db: float = math.inf, noise_kind: str = "none",
+                     noise_seed: int = 0) -> dict:
     """A record dict from a simulation's metadata and channels (float32)."""
-    return {"record_id": record_id, "run_id": run_id, "split": split, **metadata,
+    return {"record_id": record_id, "run_id": run_id, "split": split,
+            "machine_id": machine_id, "load": "", **metadata,
             "snr_db": snr_db, "noise_kind": noise_kind, "noise_seed": noise_seed,
             **{name: np.asarray(x, dtype=np.float32) for name, x in channels.items()}}
 
@@ -162,12 +180,13 @@ def records_table(records: list[dict], channels: list[str]) -> pa.Table:
             missing, extra = sorted(expected - keys), sorted(keys - expected)
             what = f"missing {missing[0]!r}" if missing else f"unknown column {extra[0]!r}"
             raise DatasetError(f"record {record.get('record_id')!r}: {what}")
-        for name in channels:
-            if len(record[name]) != record["n_samples"]:
+        for name in [*channels, "tacho_hz"]:
+            if record[name] is not None and len(record[name]) != record["n_samples"]:
                 raise DatasetError(f"record {record['record_id']!r}: {name} has "
                                    f"{len(record[name])} samples, "
                                    f"n_samples = {record['n_samples']}")
-    columns = [pa.array([_cell(r[name]) for r in records], type=kind)
+    columns = [_list_column([r[name] for r in records]) if kind == SIGNAL
+               else pa.array([_cell(r[name]) for r in records], type=kind)
                for name, kind in METADATA_COLUMNS]
     columns += [_list_column([r[name] for r in records]) for name in channels]
     return pa.Table.from_arrays(columns, schema=schema)
@@ -187,7 +206,7 @@ def encode_shard(table: pa.Table) -> bytes:
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd", use_dictionary=strings,
                    use_byte_stream_split=floats,
-                   write_statistics=[n for n in METADATA_NAMES if n != "machine_bearings"],
+                   write_statistics=[n for n, t in METADATA_COLUMNS if not pa.types.is_list(t)],
                    write_page_checksum=True)
     return sink.getvalue().to_pybytes()
 
