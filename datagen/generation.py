@@ -13,18 +13,13 @@ depends only on the config and seed, not on the worker count or the scheduler
 """
 from __future__ import annotations
 
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 import hashlib
-import itertools
 import json
-import multiprocessing
 import os
 import shutil
-import socket
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Iterable
 
 import pyarrow as pa
 
@@ -35,6 +30,7 @@ from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VER
                       is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
                       simulated_record, table_bytes, write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
+from .executors import WorkerDied, available_cores, connect_scheduler, run_jobs
 from .model import CHANNELS
 from .noise import noisy_channels
 from .simulation import SimulationDiverged, simulate
@@ -50,10 +46,6 @@ class GenerationError(DatasetError):
 class RunFailed(GenerationError):
     """A run of the sweep cannot be simulated (it diverges, it has no equilibrium, a
     value is out of range): the same config fails again, so nothing is to resume."""
-
-
-class SchedulerError(DatasetError):
-    """The Dask scheduler cannot be reached."""
 
 
 @dataclass(frozen=True)
@@ -87,8 +79,11 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
 def build_shard(job: ShardJob) -> tuple[int, bytes, int]:
     """(index, Parquet bytes, rows) of one shard; runs in a worker."""
     tables = [records_table(run_records(run, job.noise), CHANNEL_NAMES) for run in job.runs]
-    table = pa.concat_tables(tables)
-    return job.index, encode_shard(table), table.num_rows
+    return job.index, encode_shard(tables), sum(t.num_rows for t in tables)
+
+
+def _build(_, job: ShardJob) -> tuple[int, bytes, int]:
+    return build_shard(job)
 
 
 def shard_jobs(sweep: Sweep, runs: list[Run]) -> list[ShardJob]:
@@ -111,75 +106,6 @@ def runs_table(runs: list[Run]) -> pa.Table:
 def plan_digest(sweep: Sweep) -> str:
     """Fingerprint of what a generation produces: its config, seed included."""
     return hashlib.sha256(json.dumps(sweep.tree, sort_keys=True).encode()).hexdigest()
-
-
-def _local_results(fn: Callable, jobs: list, workers: int) -> Iterator:
-    """fn over jobs in ``workers`` processes (in this process for 1), unordered, at most
-    2 * workers in flight."""
-    if workers == 1:
-        yield from map(fn, jobs)
-        return
-    # Workers fork from a clean server that has imported datagen: quick to start,
-    # and no thread of this process (Arrow's, tqdm's) is forked.
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([__name__])
-    pending, todo = set(), iter(jobs)
-    with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        try:
-            while True:
-                while len(pending) < 2 * workers and (job := next(todo, None)) is not None:
-                    pending.add(pool.submit(fn, job))
-                if not pending:
-                    return
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    yield future.result()
-        except BrokenProcessPool:
-            raise GenerationError("a worker process died (out of memory, or killed); the "
-                                  "finished shards are kept: run again with --resume") from None
-        finally:
-            for future in pending:
-                future.cancel()
-
-
-def connect_scheduler(address: str, timeout_s: float):
-    """A dask.distributed Client on ``address``, or SchedulerError in one line."""
-    from distributed import Client
-    from distributed.comm import parse_address
-    from distributed.comm.addressing import parse_host_port
-
-    try:
-        protocol, location = parse_address(address)
-        if protocol == "tcp":
-            # A plain connection first: a Client that fails half-built complains again
-            # when it is collected.
-            socket.create_connection(parse_host_port(location), timeout=timeout_s).close()
-        return Client(address, timeout=timeout_s, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as err:
-        raise SchedulerError(f"cannot reach the Dask scheduler at {address!r} within "
-                             f"{timeout_s:g} s ({type(err).__name__}: {err})") from None
-
-
-def _dask_results(client, fn: Callable, jobs: list) -> Iterator:
-    """fn over jobs on a Dask cluster, unordered, at most 2 * (its threads) in flight
-    (closing the client cancels the rest)."""
-    from distributed import KilledWorker, as_completed
-
-    window = 2 * max(1, sum(client.nthreads().values()))
-    todo = iter(jobs)
-    queue = as_completed([client.submit(fn, job, pure=False)
-                          for job in itertools.islice(todo, window)], loop=client.loop)
-    for future in queue:
-        try:
-            result = future.result()
-        except KilledWorker as err:
-            raise GenerationError(f"a Dask worker died running {err.task}; the finished "
-                                  "shards are kept: run again with --resume") from None
-        future.release()
-        job = next(todo, None)
-        if job is not None:
-            queue.add(client.submit(fn, job, pure=False))
-        yield result
 
 
 def model_digest() -> str:
@@ -303,12 +229,12 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
         _start(root, {"config": sweep.tree, "schema_version": SCHEMA_VERSION,
                       "model_digest": model_digest()}, done)
         todo = [job for job in jobs if job.index not in done]
-        if client is not None:
-            results = _dask_results(client, build_shard, todo)
-        else:
-            workers = workers or len(os.sched_getaffinity(0))
-            results = _local_results(build_shard, todo, max(1, min(workers, len(todo))))
+        results = run_jobs(_build, todo, client=client, preload=(__name__,),
+                           workers=max(1, min(workers or available_cores(), len(todo))))
         _collect(root, results, done, jobs, len(runs), progress)
+    except WorkerDied as err:
+        raise GenerationError(f"{err}; the finished shards are kept: run again with "
+                              "--resume") from None
     except RunFailed:
         # It would fail again on --resume: put back the dataset it was to replace
         # (set aside by this --overwrite, or by the one this run resumes). Anything

@@ -216,7 +216,8 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
                 threshold_db: float = DEFAULT_THRESHOLD_DB, tolerance_hz: float | None = None,
                 band: tuple[float, float] | None = None,
                 min_bandwidth_hz: float | None = None,
-                envelope: tuple[np.ndarray, np.ndarray] | None = None) -> BpfiDetection:
+                envelope: tuple[np.ndarray, np.ndarray] | None = None,
+                harmonics: bool = True) -> BpfiDetection:
     """Is there an inner-race fault line at ``bpfi_hz`` in the envelope of ``x`` (n,)?
 
     shaft_hz: the rate (Hz) at which the defect turns through the load zone, the
@@ -227,7 +228,9 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
         ``min_bandwidth_hz``, default 3 (bpfi_hz + shaft_hz) so that the
         fundamental, its sidebands and 2x BPFI survive the demodulation;
     envelope: (freqs_hz, amplitudes), the :func:`squared_envelope_spectrum` of x in
-        ``band``, when the caller already has it (None: computed here).
+        ``band``, when the caller already has it (None: computed here);
+    harmonics: False leaves the harmonics out (an empty tuple), for a caller that
+        scores the fundamental and its sidebands only.
     threshold_db: decision level on the score, the prominence of the BPFI line over
         its local background. The default, 13 dB, is set on noise alone, not on any
         measured data: with noise, amplitude bins are about Rayleigh distributed (a
@@ -259,7 +262,8 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
     reach = min(band_hz[1] - band_hz[0], freqs[-1]) - tolerance_hz
     head = fault_comb_peak(freqs, spectrum, bpfi_hz, tolerance_hz, shaft_hz, reach)
     fundamental = line(bpfi_hz, None if math.isnan(head) else head)
-    harmonics = tuple(line(k * bpfi_hz) for k in (2, 3) if k * bpfi_hz <= reach)
+    found_harmonics = tuple(line(k * bpfi_hz) for k in (2, 3)
+                            if harmonics and k * bpfi_hz <= reach)
     sidebands = (line(bpfi_hz - shaft_hz), line(bpfi_hz + shaft_hz))
     score = fundamental.prominence_db
     return BpfiDetection(
@@ -272,7 +276,7 @@ def detect_bpfi(x, fs: float, bpfi_hz: float, shaft_hz: float,
         tolerance_hz=tolerance_hz,
         band_hz=band_hz,
         fundamental=fundamental,
-        harmonics=harmonics,
+        harmonics=found_harmonics,
         sidebands=sidebands,
     )
 

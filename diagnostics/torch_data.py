@@ -33,10 +33,10 @@ class WindowDataset(IterableDataset):
     label int64 tensor, record index int64 tensor) from a :class:`WindowArray`,
     reading ``records_per_batch`` records at a time.
 
-    shuffle: row groups in a random order and windows through a buffer of
+    shuffle: shards in a random order and windows through a buffer of
     ``buffer_size``, seeded by ``seed`` and the epoch (:meth:`set_epoch`). Under a
-    DataLoader with num_workers > 0 each worker reads its own row groups (or, with
-    fewer row groups than workers, its own records).
+    DataLoader with num_workers > 0 each worker reads its own shards (or, with fewer
+    shards than workers, its own records).
     """
 
     def __init__(self, windows: WindowArray, shuffle: bool = False, buffer_size: int = 4096,
@@ -61,18 +61,28 @@ class WindowDataset(IterableDataset):
     def __iter__(self):
         info = get_worker_info()
         worker, n_workers = (info.id, info.num_workers) if info is not None else (0, 1)
-        units = list(range(len(self.windows.units)))
+        shards = self._shards()
         if self.shuffle:
-            np.random.default_rng([self.seed, self.epoch]).shuffle(units)
-        if len(units) >= n_workers:
-            units, keep = units[worker::n_workers], (lambda index: True)
+            np.random.default_rng([self.seed, self.epoch]).shuffle(shards)
+        if len(shards) >= n_workers:
+            shards, keep = shards[worker::n_workers], (lambda index: True)
         else:
             keep = (lambda index: index % n_workers == worker)
+        units = [unit for shard in shards for unit in shard]
         items = self._items(self.windows.iter_records(units, keep, self.records_per_batch))
         if self.shuffle:
             items = _shuffled(items, self.buffer_size,
                               np.random.default_rng([self.seed, self.epoch, worker]))
         return items
+
+    def _shards(self) -> list[list[int]]:
+        """The windows' units (row groups) grouped by shard, in order: what is shuffled
+        and shared among workers, so that the order does not depend on how a shard's
+        records are grouped into row groups."""
+        shards: dict[str, list[int]] = {}
+        for u, unit in enumerate(self.windows.units):
+            shards.setdefault(unit.fragment.path, []).append(u)
+        return list(shards.values())
 
     @staticmethod
     def _items(records: Iterator[RecordWindows]):

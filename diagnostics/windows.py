@@ -34,7 +34,9 @@ MAX_UPSAMPLING = 4
 NORMALIZATIONS = ("none", "window", "record")
 CHANNEL_PREFERENCE = ("acc_bR1_y", "acc_bR1_x", "acc_bL1_y", "acc_bL1_x", "acc_c_y", "acc_c_x",
                       "acc_DE", "acc_FE", "acc_BA")
-BLOCK_SAMPLES = 1 << 26     # WindowArray.blocks: about this many samples (256 MB) a block
+# WindowArray.blocks: about this many samples (16 MB) a block: small enough to stay in
+# memory the process has already touched, large enough for a batch of the CNN.
+BLOCK_SAMPLES = 1 << 22
 _TINY = 1e-30
 
 
@@ -184,9 +186,11 @@ def encode_labels(fault_types: Iterable[str]) -> np.ndarray:
 
 
 def _standardize(x: np.ndarray) -> np.ndarray:
-    """z-score along the last axis; a constant stays at zero."""
-    std = x.std(axis=-1, keepdims=True)
-    return (x - x.mean(axis=-1, keepdims=True)) / np.where(std > _TINY, std, 1.0)
+    """z-score along the last axis (numpy's mean and std, one pass less); a constant
+    stays at zero."""
+    centred = x - x.mean(axis=-1, keepdims=True)
+    std = np.sqrt(np.square(centred).sum(axis=-1, keepdims=True) / x.shape[-1])
+    return np.divide(centred, np.where(std > _TINY, std, 1.0), out=centred)
 
 
 def window_starts(n_samples: int, length: int, overlap: int = 0) -> np.ndarray:
@@ -212,12 +216,18 @@ def record_windows(signal: np.ndarray, record_fs: float, spec: WindowSpec,
     signal: (c, n) samples at record_fs Hz; speed_hz: the reference shaft's speed
     (Hz), needed with spec.samples_per_rev. Returns windows (k, c, length) float32,
     their first samples (k,) in the (resampled) record, and the windows' rate in Hz.
-    A record shorter than one window gives k = 0.
+    A record shorter than one window gives k = 0. Where nothing is to be computed (no
+    filter, resampling or normalization) the windows are a view of ``signal``.
     """
-    x = np.asarray(signal, dtype=np.float64)
     try:
         window_fs = spec.window_fs(record_fs, speed_hz)
         _check_rates(record_fs, window_fs, spec)
+    except SignalError as err:
+        raise WindowError(str(err)) from None
+    plain = (spec.highpass_hz is None and window_fs == record_fs
+             and spec.normalization == "none")
+    x = np.asarray(signal, dtype=np.float32 if plain else np.float64)
+    try:
         if spec.highpass_hz is not None:
             x = bandpass(x, record_fs, spec.highpass_hz, record_fs / 2)
         if window_fs != record_fs:
@@ -231,6 +241,8 @@ def record_windows(signal: np.ndarray, record_fs: float, spec: WindowSpec,
         return np.zeros((0, x.shape[0], spec.length), dtype=np.float32), starts, window_fs
     windows = np.lib.stride_tricks.sliding_window_view(x, spec.length, axis=-1)
     windows = windows[:, starts].transpose(1, 0, 2)
+    if plain:
+        return windows, starts, window_fs
     if spec.normalization == "window":
         windows = _standardize(windows)
     return np.ascontiguousarray(windows, dtype=np.float32), starts, window_fs
@@ -326,10 +338,14 @@ class WindowArray:
         columns = list(dict.fromkeys(["record_id", "fs", "n_samples", *speed,
                                       *self.spec.channels]))
         labels = self.records["label"].to_numpy()
-        for u in range(len(self.units)) if units is None else units:
-            unit = self.units[u]
+        chosen = [self.units[u] for u in (range(len(self.units)) if units is None else units)]
+
+        def read(unit) -> list:
+            return list(self.dataset.unit_batches(unit, columns, self.split, batch_size))
+
+        for unit, batches in zip(chosen, _read_ahead(chosen, read)):
             index = unit.first
-            for batch in self.dataset.unit_batches(unit, columns, self.split, batch_size):
+            for batch in batches:
                 meta = batch.select([c for c in columns if c not in self.spec.channels]) \
                     .to_pylist()
                 for row, signal in enumerate(record_signals(batch, self.spec.channels)):
@@ -349,22 +365,54 @@ class WindowArray:
         """(start, stop, X[start:stop]) in blocks of whole records holding about
         ``block_samples`` samples (at least one record; None: all in one block)."""
         n, c, length = self.shape
-        per_block = None if block_samples is None else max(1, block_samples // (c * length))
-        parts, start, count = [], 0, 0
+        per_block = n if block_samples is None else max(1, block_samples // (c * length))
+        ends = _block_ends(self.records["n_windows"].to_numpy(), per_block)
+        block, start, filled = None, 0, 0
         for rec in self.iter_records():
-            if len(rec.windows):
-                parts.append(rec.windows)
-                count += len(rec.windows)
-            if per_block is not None and count >= per_block:
-                yield start, start + count, np.concatenate(parts)
-                parts, start, count = [], start + count, 0
-        if parts or n == 0:
-            yield start, start + count, (np.concatenate(parts) if parts
-                                         else np.zeros((0, c, length), np.float32))
+            if block is None:
+                block = np.empty((ends[0] - start, c, length), dtype=np.float32)
+            k = len(rec.windows)
+            block[filled:filled + k] = rec.windows
+            filled += k
+            if start + filled == ends[0]:
+                yield start, ends[0], block
+                block, start, filled, ends = None, ends[0], 0, ends[1:]
+        if n == 0:
+            yield 0, 0, np.zeros((0, c, length), np.float32)
 
     def __array__(self, dtype=None, copy=None) -> np.ndarray:
         X = next(self.blocks(None))[2]
         return X if dtype is None else X.astype(dtype)
+
+
+def _block_ends(counts: np.ndarray, per_block: int) -> list[int]:
+    """Window index where each block of whole records ends: a block closes at the first
+    record that brings it to per_block windows or more (the last one at the end)."""
+    ends, total, size = [], 0, 0
+    for count in counts:
+        total += int(count)
+        size += int(count)
+        if size >= per_block and size:
+            ends.append(total)
+            size = 0
+    if size:
+        ends.append(total)
+    return ends
+
+
+def _read_ahead(units: list, read: Callable) -> Iterator:
+    """read(unit) of every unit in order, the next one read in a thread while the
+    caller works on the current one (Parquet decoding lets the other core run)."""
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1) as pool:
+        pending = None
+        for unit in units:
+            future = pool.submit(read, unit)
+            if pending is not None:
+                yield pending.result()
+            pending = future
+        if pending is not None:
+            yield pending.result()
 
 
 def load_windows(dataset: str | Path | DatasetInfo, split: str | Sequence[str] | None,

@@ -2,6 +2,7 @@
 after SIGKILL, and the CLI's handling of bad input."""
 import argparse
 import json
+import os
 import math
 import shutil
 import subprocess
@@ -354,10 +355,25 @@ def test_a_terminated_overwrite_keeps_the_dataset_aside_for_resume(local, tiny_c
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
+def _exit(shared, code):
+    os._exit(code)
+
+
 def test_a_dead_worker_process_is_one_error():
-    import os
+    from datagen.executors import WorkerDied, run_jobs
 
-    from datagen.generation import _local_results
+    with pytest.raises(WorkerDied, match="a worker process died"):
+        list(run_jobs(_exit, [3, 3], workers=2))
 
-    with pytest.raises(GenerationError, match="a worker process died"):
-        list(_local_results(os._exit, [3, 3], workers=2))
+
+def _square(offset, x):
+    return offset + x * x
+
+
+@pytest.mark.parametrize("ordered", [True, False])
+def test_jobs_run_in_processes_with_a_shared_object_in_order_or_as_they_finish(ordered):
+    from datagen.executors import run_jobs
+
+    results = list(run_jobs(_square, range(20), shared=100, workers=2, ordered=ordered))
+    expected = [100 + x * x for x in range(20)]
+    assert results == expected if ordered else sorted(results) == expected

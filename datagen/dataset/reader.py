@@ -145,7 +145,10 @@ class DatasetInfo:
                 raise DatasetError(f"{path}: listed in {MANIFEST} but missing")
             try:
                 dataset = ds.dataset(str(path), format=PARQUET_FORMAT)
-                for fragment in next(iter(dataset.get_fragments())).split_by_row_group():
+                # A row group holds one run (datagen.dataset.encode_shard): those of the
+                # other splits are left out by their statistics, without reading them.
+                fragment = next(iter(dataset.get_fragments()))
+                for fragment in fragment.split_by_row_group(filter=expr):
                     count = fragment.count_rows(filter=expr)
                     if count:
                         units.append(RecordUnit(fragment, total, count))

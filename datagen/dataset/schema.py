@@ -198,16 +198,23 @@ PARQUET_FORMAT = ds.ParquetFileFormat(
     default_fragment_scan_options=ds.ParquetFragmentScanOptions(page_checksum_verification=True))
 
 
-def encode_shard(table: pa.Table) -> bytes:
-    """Parquet bytes of a records table: zstd, byte-stream-split float signals,
-    dictionary-encoded strings. The same table gives the same bytes."""
-    strings = [f.name for f in table.schema if f.type == pa.string()]
-    floats = [f.name for f in table.schema if f.type == SIGNAL]
+def encode_shard(runs: pa.Table | list[pa.Table]) -> bytes:
+    """Parquet bytes of a records table, or of several (the records of one run each),
+    each its own row group, so that a reader of one split skips the row groups of the
+    others by their statistics: zstd, byte-stream-split float signals,
+    dictionary-encoded strings. The same tables give the same bytes."""
+    tables = [runs] if isinstance(runs, pa.Table) else list(runs)
+    schema = tables[0].schema
+    strings = [f.name for f in schema if f.type == pa.string()]
+    floats = [f.name for f in schema if f.type == SIGNAL]
     sink = pa.BufferOutputStream()
-    pq.write_table(table, sink, compression="zstd", use_dictionary=strings,
-                   use_byte_stream_split=floats,
-                   write_statistics=[n for n, t in METADATA_COLUMNS if not pa.types.is_list(t)],
-                   write_page_checksum=True)
+    with pq.ParquetWriter(sink, schema, compression="zstd", use_dictionary=strings,
+                          use_byte_stream_split=floats,
+                          write_statistics=[n for n, t in METADATA_COLUMNS
+                                            if not pa.types.is_list(t)],
+                          write_page_checksum=True) as writer:
+        for table in tables:
+            writer.write_table(table, row_group_size=max(1, table.num_rows))
     return sink.getvalue().to_pybytes()
 
 

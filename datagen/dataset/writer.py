@@ -113,5 +113,4 @@ def write_records(root: str | Path, records: Iterable[dict], config: dict, *,
 
 
 def _write_pending(root: Path, index: int, tables: list[pa.Table]) -> dict:
-    table = pa.concat_tables(tables)
-    return shard_entry(root, index, encode_shard(table), table.num_rows)
+    return shard_entry(root, index, encode_shard(tables), sum(t.num_rows for t in tables))

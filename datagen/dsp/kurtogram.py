@@ -18,6 +18,7 @@ edges nor a jump where the period wraps around shows up as a false transient.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 
 import numpy as np
@@ -112,6 +113,16 @@ def _transfer(h: np.ndarray, n: int) -> np.ndarray:
     return sfft.fft(kernel)
 
 
+@lru_cache(maxsize=128)
+def _bank_transfers(n_bands: int, n_taps: int, n: int) -> tuple[np.ndarray, ...]:
+    """The (n,) frequency responses of a bank's filters (_bank), the same for every
+    signal of n samples: computed once, read-only."""
+    out = tuple(_transfer(h, n) for h in _bank(n_bands, n_taps))
+    for response in out:
+        response.flags.writeable = False
+    return out
+
+
 def _decimate(spectra: np.ndarray, step: int) -> np.ndarray:
     """Spectra (batch, rows, n) of signals -> spectra (batch, rows, n // step) of one
     sample in ``step``.
@@ -122,18 +133,19 @@ def _decimate(spectra: np.ndarray, step: int) -> np.ndarray:
     return spectra.reshape(batch, rows, step, n // step).sum(axis=2) / step
 
 
-def _thirds(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
+def _thirds(spectra: np.ndarray) -> np.ndarray:
     """Complex envelopes (3 rows per row, ascending frequency) of the three-band split
     of signals given by their spectra (batch, rows, n), decimated by 3."""
     batch, rows, n = spectra.shape
+    bank = _bank_transfers(3, _TAPS_THIRD, n)
     if n % 3:
-        children = [sfft.ifft(spectra * _transfer(g, n), axis=-1)[..., ::3] for g in bank]
+        children = [sfft.ifft(spectra * g, axis=-1)[..., ::3] for g in bank]
     else:
-        children = [sfft.ifft(_decimate(spectra * _transfer(g, n), 3), axis=-1) for g in bank]
+        children = [sfft.ifft(_decimate(spectra * g, 3), axis=-1) for g in bank]
     return np.stack(children, axis=2).reshape(batch, 3 * rows, -1)
 
 
-def _halves(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
+def _halves(spectra: np.ndarray) -> np.ndarray:
     """Spectra (2 rows per row) of the two-band split of signals given by their spectra
     (batch, rows, n), decimated by 2.
 
@@ -143,14 +155,15 @@ def _halves(spectra: np.ndarray, bank: list[np.ndarray]) -> np.ndarray:
     child can be split again the same way.
     """
     batch, rows, n = spectra.shape
-    low = _decimate(spectra * _transfer(bank[0], n), 2)
-    high = np.roll(_decimate(spectra * _transfer(bank[1], n), 2), n // 4, axis=-1)
+    bank = _bank_transfers(2, _TAPS_HALF, n)
+    low = _decimate(spectra * bank[0], 2)
+    high = np.roll(_decimate(spectra * bank[1], 2), n // 4, axis=-1)
     return np.stack([low, high], axis=2).reshape(batch, 2 * rows, n // 2)
 
 
 def fast_kurtogram(x, fs: float, n_levels: int | None = None,
-                   min_bandwidth_hz: float = 0.0, min_low_hz: float = 0.0,
-                   axis: int = -1) -> Kurtogram:
+                   min_bandwidth_hz=0.0, min_low_hz=0.0, axis: int = -1,
+                   full: bool = True) -> Kurtogram:
     """Fast kurtograms of signals ``x`` (..., n) along ``axis`` (any unit), sampled at
     ``fs`` Hz, every leading index its own.
 
@@ -159,10 +172,14 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     n_levels : depth of the binary tree (the narrowest bands are fs / 2**(n_levels+1)
         wide); default :func:`default_levels`, so that they keep 128 samples.
     min_bandwidth_hz : only bands at least this wide compete for the best one (the
-        matrix holds them all); it must leave at least the full band, fs / 2.
+        matrix holds them all); it must leave at least the full band, fs / 2. A number,
+        or an array of the leading shape: each signal its own.
     min_low_hz : only bands whose lower edge is at least this high compete (a band
         that reaches down into the shaft harmonics demodulates them too); with both
-        limits some band must remain.
+        limits some band must remain. A number or an array, as min_bandwidth_hz.
+    full : False leaves out of the matrix the levels whose bands are all narrower than
+        every signal's min_bandwidth_hz: none of them can be the best band, which is
+        the same, at a fraction of the cost.
 
     The records are truncated to a multiple of 2**n_levels samples (at most
     2**n_levels - 1 dropped). Raises :class:`SignalError`.
@@ -176,26 +193,38 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     if n < _MIN_ROW * 2**n_levels:
         raise SignalError(f"signal of {n} samples: n_levels={n_levels} needs at least "
                           f"{_MIN_ROW * 2**n_levels}")
-    if not (math.isfinite(min_bandwidth_hz) and 0 <= min_bandwidth_hz <= fs / 2):
+    min_bw = _per_signal("min_bandwidth_hz", min_bandwidth_hz, lead)
+    min_low = _per_signal("min_low_hz", min_low_hz, lead)
+    if not np.all((min_bw >= 0) & (min_bw <= fs / 2)):
         raise SignalError(f"min_bandwidth_hz={min_bandwidth_hz!r}: expected a value in "
                           f"[0, fs/2 = {fs / 2:g}]")
-    if not (math.isfinite(min_low_hz) and min_low_hz >= 0):
+    if not np.all(min_low >= 0):
         raise SignalError(f"min_low_hz={min_low_hz!r}: expected a number >= 0")
 
     x = x.reshape(-1, n)[:, : n - n % 2**n_levels]
     x = x - x.mean(axis=-1, keepdims=True)
-    halves, thirds = _bank(2, _TAPS_HALF), _bank(3, _TAPS_THIRD)
+    # The binary levels whose kurtosis is computed (1..binary) and the binary nodes
+    # split in thirds (0..thirds): all of them, or those with a band wide enough.
+    binary, thirds = n_levels, n_levels - 2
+    if not full:
+        need = float(min_bw.min()) * (1 - 1e-12) if min_bw.size else 0.0
+        binary = max(j for j in range(n_levels + 1) if j == 0 or fs / 2 / 2**j >= need)
+        thirds = max([j for j in range(n_levels - 1) if fs / 2 / (3 * 2**j) >= need],
+                     default=-1)
     # The record followed by its mirror image: no jump where the period wraps around.
     # Level 0 is its analytic signal; the quasi-analytic filters split the real signal.
     mirrored = np.concatenate([x, x[:, ::-1]], axis=-1)[:, None, :]
     per_level: list[tuple[float, np.ndarray]] = [
         (0.0, _band_kurtosis(signal.hilbert(mirrored, axis=-1)))]
-    spectra = sfft.fft(mirrored, axis=-1)
-    for k in range(n_levels):
-        if k <= n_levels - 2:
-            per_level.append((k + math.log2(3), _band_kurtosis(_thirds(spectra, thirds))))
-        spectra = _halves(spectra, halves)
-        per_level.append((float(k + 1), _band_kurtosis(sfft.ifft(spectra, axis=-1))))
+    spectra = sfft.fft(mirrored, axis=-1)          # the binary node at level 0
+    deepest = max(binary, thirds)
+    for j in range(deepest + 1):
+        if 1 <= j <= binary:
+            per_level.append((float(j), _band_kurtosis(sfft.ifft(spectra, axis=-1))))
+        if j <= thirds:
+            per_level.append((j + math.log2(3), _band_kurtosis(_thirds(spectra))))
+        if j < deepest:
+            spectra = _halves(spectra)
     per_level.sort(key=lambda item: item[0])
 
     n_columns = 3 * 2**n_levels
@@ -207,14 +236,14 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
 
     low_edge = (np.arange(n_columns)[None, :] // (n_columns // n_bands[:, None])) \
         * bandwidth[:, None]
-    eligible = (bandwidth[:, None] >= min_bandwidth_hz * (1 - 1e-12)) \
-        & (low_edge >= min_low_hz * (1 - 1e-12))
-    if not eligible.any():
-        raise SignalError(f"no band of the kurtogram is at least {min_bandwidth_hz:g} Hz wide "
-                          f"and starts at {min_low_hz:g} Hz or above (fs/2 = {fs / 2:g})")
+    eligible = (bandwidth[None, :, None] >= min_bw[:, None, None] * (1 - 1e-12)) \
+        & (low_edge[None] >= min_low[:, None, None] * (1 - 1e-12))
+    if not eligible.reshape(len(eligible), -1).any(axis=-1).all():
+        raise SignalError(f"no band of the kurtogram is at least {min_bandwidth_hz} Hz wide "
+                          f"and starts at {min_low_hz} Hz or above (fs/2 = {fs / 2:g})")
     masked = np.where(eligible, matrix, -np.inf)
     flat = np.argmax(masked.reshape(len(masked), -1), axis=-1)
-    row, col = np.unravel_index(flat, eligible.shape)
+    row, col = np.unravel_index(flat, eligible.shape[1:])
     band = col // (n_columns // n_bands[row])
 
     def shaped(values: np.ndarray):
@@ -234,14 +263,26 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
     )
 
 
-def demodulation_band(x, fs: float, min_bandwidth_hz: float, axis: int = -1) -> tuple:
+def _per_signal(name: str, value, lead: tuple[int, ...]) -> np.ndarray:
+    """A limit given as a number or an array of the leading shape, as (n_signals,)."""
+    try:
+        out = np.broadcast_to(np.asarray(value, dtype=float), lead).reshape(-1)
+    except (TypeError, ValueError):
+        raise SignalError(f"{name}: expected a number or an array of shape {lead}") from None
+    if not np.all(np.isfinite(out)):
+        raise SignalError(f"{name}={value!r}: expected finite numbers")
+    return out
+
+
+def demodulation_band(x, fs: float, min_bandwidth_hz, axis: int = -1) -> tuple:
     """The fast kurtogram's best band (low_hz, high_hz) of each signal of ``x``
-    (..., n) for envelope lines up to ``min_bandwidth_hz``: at least that wide, and
-    starting at least that high where fs allows it (fs / 4 >= min_bandwidth_hz), so
-    that the shaft harmonics and their combination tones, which lie in that range, are
-    not demodulated with the band. The one envelope-band convention of the project
-    (methods, report and plots). Floats for a 1-D signal, else arrays (...)."""
-    width = min(min_bandwidth_hz, fs / 2)
-    low = width if 2 * width <= fs / 2 else 0.0
-    return fast_kurtogram(x, fs, min_bandwidth_hz=width, min_low_hz=low,
-                          axis=axis).best_band_hz
+    (..., n) for envelope lines up to ``min_bandwidth_hz`` (a number, or one per
+    signal): at least that wide, and starting at least that high where fs allows it
+    (fs / 4 >= min_bandwidth_hz), so that the shaft harmonics and their combination
+    tones, which lie in that range, are not demodulated with the band. The one
+    envelope-band convention of the project (methods, report and plots). Floats for a
+    1-D signal, else arrays (...)."""
+    width = np.minimum(np.asarray(min_bandwidth_hz, dtype=float), fs / 2)
+    low = np.where(2 * width <= fs / 2, width, 0.0)
+    return fast_kurtogram(x, fs, min_bandwidth_hz=width, min_low_hz=low, axis=axis,
+                          full=False).best_band_hz

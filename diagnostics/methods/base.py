@@ -17,6 +17,7 @@ state, classes and what it was trained on) and the method's own files.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import itertools
 import json
 from pathlib import Path
 from typing import Any, Callable, ClassVar
@@ -25,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from datagen.dataset import CLASSES, DatasetInfo
+from datagen.executors import run_jobs
 
 from ..errors import ArgumentError, MethodError
 from ..windows import BLOCK_SAMPLES, WindowSpec, is_finite_number, iter_blocks
@@ -68,9 +70,13 @@ class Method:
     # Whether the method takes any number of channels (on a dataset lacking some of
     # those it was trained on, it keeps the ones there are).
     ANY_CHANNELS: ClassVar[bool] = False
+    # Whether its blocks of windows are worth scoring in worker processes (numpy and
+    # scipy work per window; a CNN uses torch's threads instead).
+    PARALLEL: ClassVar[bool] = False
 
     def __init__(self, window: WindowSpec | None = None, **params: Any):
         self.window = self.DEFAULT_WINDOW if window is None else window
+        self.workers, self.client = None, None
         unknown = sorted(set(params) - set(self.PARAMS))
         if unknown:
             raise ArgumentError(f"{self.name}: unknown parameter(s) {', '.join(unknown)}; "
@@ -81,6 +87,29 @@ class Method:
     def get_params(self) -> dict[str, Any]:
         """The parameters the method was built with (every one, defaults included)."""
         return dict(self.params)
+
+    def set_execution(self, workers: int | None = None, client=None) -> "Method":
+        """Where the blocks of a PARALLEL method run: ``workers`` local processes
+        (default every core, 1: in this process) or a Dask ``client``
+        (datagen.executors); the results are the same wherever they run."""
+        self.workers, self.client = workers, client
+        return self
+
+    def map_blocks(self, name: str, X, meta: pd.DataFrame,
+                   block_samples: int | None = BLOCK_SAMPLES) -> list:
+        """``getattr(self, name)(block, rows)`` of every block of windows X, in order: in
+        worker processes or on Dask for a PARALLEL method, else here."""
+        blocks = ((name, block, rows) for block, rows in iter_blocks(X, meta, block_samples))
+        first = list(itertools.islice(blocks, 2))
+        if not self.PARALLEL or len(first) < 2:      # one block: nothing to share out
+            return [_call_block(self, job) for job in itertools.chain(first, blocks)]
+        return list(run_jobs(_call_block, itertools.chain(first, blocks), shared=self,
+                             workers=self.workers, client=self.client, ordered=True,
+                             preload=(__name__,)))
+
+    def __getstate__(self) -> dict:
+        # A Dask client stays with the caller, never with the copies sent to workers.
+        return {**self.__dict__, "client": None}
 
     # ------------------------------------------------------------------ windows
 
@@ -117,8 +146,7 @@ class Method:
         """Class scores (n, n_classes) and extra per-window columns (n rows, maybe
         none) of windows X, in blocks of about ``block_samples`` samples."""
         scores, extras = [], []
-        for block, rows in iter_blocks(X, meta, block_samples):
-            got, extra = self._decide(block, rows)
+        for got, extra in self.map_blocks("_decide", X, meta, block_samples):
             scores.append(got)
             if extra is not None:
                 extras.append(extra)
@@ -163,6 +191,11 @@ class Method:
         tmp.write_text(json.dumps(info, indent=2, default=_json_default) + "\n")
         tmp.replace(rundir / METHOD_FILE)
         return rundir
+
+
+def _call_block(method: "Method", job: tuple) -> Any:
+    name, block, rows = job
+    return getattr(method, name)(block, rows)
 
 
 def _json_default(value: Any) -> Any:

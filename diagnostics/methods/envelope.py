@@ -7,9 +7,7 @@ search window at BPFI, on the validation windows.
 """
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -60,7 +58,7 @@ def channel_scores(x: np.ndarray, fs: float, row: dict,
     for bearing in bearings:
         def bpfi(tolerance_hz: float | None, bearing=bearing) -> BpfiDetection:
             return detect_bpfi(x, fs, bearing.bpfi_hz, bearing.shaft_hz, band=band_hz,
-                               tolerance_hz=tolerance_hz, envelope=envelope)
+                               tolerance_hz=tolerance_hz, envelope=envelope, harmonics=False)
 
         located = bpfi(None)
         location = {**fault_location(located), "located_at": "|".join(bearing.positions)}
@@ -146,25 +144,11 @@ def window_scores(window: np.ndarray, row: dict,
             for k in range(len(tolerances_bins))]
 
 
-def _score_chunk(args: tuple[np.ndarray, list[dict], tuple]) -> list[list[dict]]:
-    X, rows, tolerances_bins = args
-    return [window_scores(x, row, tolerances_bins) for x, row in zip(X, rows)]
-
-
-def score_windows(X: np.ndarray, meta: pd.DataFrame, workers: int | None = None,
+def score_windows(X: np.ndarray, meta: pd.DataFrame,
                   tolerances_bins: tuple[float | None, ...] = (None,)) -> list[pd.DataFrame]:
-    """window_scores of every window X (n, c, length), in parallel: one frame (n rows)
-    per tolerance."""
+    """window_scores of every window X (n, c, length): one frame (n rows) per tolerance."""
     rows = meta.to_dict("records")
-    chunks = [(X[i:i + 64], rows[i:i + 64], tuple(tolerances_bins))
-              for i in range(0, len(X), 64)]
-    workers = workers or max(1, os.cpu_count() or 1)
-    if workers == 1 or len(chunks) == 1:
-        results = [_score_chunk(c) for c in chunks]
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            results = list(pool.map(_score_chunk, chunks))
-    per_window = [r for chunk in results for r in chunk]
+    per_window = [window_scores(x, row, tolerances_bins) for x, row in zip(X, rows)]
     return [pd.DataFrame([r[k] for r in per_window]) for k in range(len(tolerances_bins))]
 
 
@@ -262,6 +246,7 @@ class EnvelopeMethod(Method):
     class) and ``tolerance_bins_``."""
 
     name = "envelope"
+    PARALLEL = True
     PARAMS = {"seed": SEED,
               "tolerance_bins": Param(None, check_positive_or_none,
                                       "search window's half-width at BPFI (bins)")}
@@ -305,10 +290,11 @@ class EnvelopeMethod(Method):
             raise MethodError("envelope: fits its thresholds on validation windows; none given")
         X_val, y_val, meta_val = validation
         given = self.params["tolerance_bins"]
-        candidates = (given,) if given is not None else TOLERANCE_GRID_BINS
+        self.candidates_ = candidates = (given,) if given is not None else TOLERANCE_GRID_BINS
+        parts = self.map_blocks("_candidate_scores", X_val, meta_val)
         fits = []
-        for tolerance, scores in zip(candidates, score_windows(np.asarray(X_val), meta_val,
-                                                               tolerances_bins=candidates)):
+        for k, tolerance in enumerate(candidates):
+            scores = pd.concat([part[k] for part in parts], ignore_index=True)
             thresholds = fit_thresholds(scores, y_val)
             fits.append((macro_f1(scores, y_val, thresholds), tolerance, thresholds))
         best = max(fits, key=lambda fit: fit[0])     # the first of equals: the grid's order
@@ -319,6 +305,10 @@ class EnvelopeMethod(Method):
             "val_macro_f1_by_tolerance": {"default" if t is None else f"{t:g}": round(q, 4)
                                           for q, t, _ in fits}}
         return self
+
+    def _candidate_scores(self, X: np.ndarray, meta: pd.DataFrame) -> list[pd.DataFrame]:
+        """Line prominences of windows X (n, c, length) at every candidate tolerance."""
+        return score_windows(X, meta, tolerances_bins=self.candidates_)
 
     def scores(self, X: np.ndarray, meta: pd.DataFrame) -> pd.DataFrame:
         """Line prominences of windows X (n, c, length) at the fitted tolerance."""

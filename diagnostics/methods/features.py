@@ -6,10 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from datagen.dataset import CLASSES, first_line
 
 from ..errors import ArgumentError, MethodError
+from ..windows import BLOCK_SAMPLES, iter_blocks
 from .base import SEED, Method, Param
 
 PIPELINE_FILE = "pipeline.joblib"
@@ -26,9 +28,13 @@ def _check_time_features(where: str, names):
 class FeatureMethod(Method):
     """Parameters: ``seed``, and ``time_features``, the time-domain statistics to use
     (default all of features.TIME_FEATURES). Fitted: ``pipeline_``, a scikit-learn
-    Pipeline (features, then the classifier)."""
+    Pipeline (features, then the classifier). The features of each block of windows
+    are computed in worker processes (or on Dask), the classifier on all of them here:
+    the same as the pipeline on every window at once, with memory flat in the split's
+    size."""
 
     KIND = ""
+    PARALLEL = True
     PARAMS = {"seed": SEED,
               "time_features": Param(None, lambda where, v: None if v is None
                                      else _check_time_features(where, v),
@@ -39,7 +45,9 @@ class FeatureMethod(Method):
         self.pipeline_ = make_pipeline(self.KIND, seed=self.params["seed"],
                                        time_features=self.params["time_features"]
                                        or TIME_FEATURES)
-        self.pipeline_.fit(window_frame(np.asarray(X), meta), y)
+        block, rows = next(iter_blocks(X, meta, block_samples=1))    # one record: the layout
+        self.pipeline_.named_steps["features"].fit(window_frame(block, rows))
+        self.pipeline_[1:].fit(self._feature_matrix(X, meta), y)
         self.fit_summary_ = {"train_windows": int(len(y))}
         if validation is not None:
             X_val, y_val, meta_val = validation
@@ -47,11 +55,20 @@ class FeatureMethod(Method):
             self.fit_summary_.update(val_windows=int(len(y_val)), val_accuracy=accuracy)
         return self
 
-    def _decide(self, X, meta):
+    def _features(self, X: np.ndarray, meta) -> np.ndarray:
+        """(k, n_features) of windows X (k, c, length): the fitted feature step."""
         from ..features import window_frame
-        scores = np.zeros((len(X), len(CLASSES)))
-        scores[:, self.pipeline_.classes_] = self.pipeline_.predict_proba(window_frame(X, meta))
-        return scores, None
+        return self.pipeline_.named_steps["features"].transform(window_frame(X, meta))
+
+    def _feature_matrix(self, X, meta) -> np.ndarray:
+        """The features of every window of X, block by block, in order."""
+        return np.concatenate(self.map_blocks("_features", X, meta))
+
+    def decide(self, X, meta, block_samples=BLOCK_SAMPLES):
+        scores = np.zeros((len(meta), len(CLASSES)))
+        scores[:, self.pipeline_.classes_] = self.pipeline_[1:].predict_proba(
+            np.concatenate(self.map_blocks("_features", X, meta, block_samples)))
+        return scores, pd.DataFrame()
 
     def save_files(self, rundir):
         import joblib
