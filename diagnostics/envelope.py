@@ -13,10 +13,12 @@ from typing import Sequence
 
 import numpy as np
 
-from datagen.dsp import SignalError, as_signal, check_band, demodulation_band, envelope_spectrum
+from datagen.dsp import (SignalError, as_signal, as_signals, check_band, demodulation_band,
+                         envelope_spectrum)
 
 __all__ = ["BpfiDetection", "LineDetection", "SignalError", "detect_bpfi", "detect_line",
-           "envelope_order_features", "fault_comb_peak", "squared_envelope_spectrum"]
+           "envelope_order_features", "envelope_order_features_stack", "fault_comb_peak",
+           "squared_envelope_spectrum"]
 
 DEFAULT_THRESHOLD_DB = 13.0  # BPFI prominence that decides a fault (see detect_bpfi)
 
@@ -294,23 +296,49 @@ def envelope_order_features(x, fs: float, shaft_hz: float, orders: Sequence[floa
     frequency).
     """
     x = as_signal(x, fs, min_samples=16)
-    shaft_hz = _positive("shaft_hz", shaft_hz)
-    orders = np.asarray(orders, dtype=float)
-    if orders.ndim != 1 or orders.size == 0 or not np.all(np.isfinite(orders) & (orders > 0)):
-        raise SignalError(f"orders={orders.tolist()!r}: expected a non-empty list of positive "
-                          "numbers")
+    return envelope_order_features_stack(x[None], fs, [shaft_hz], [orders], tolerance, band)[0]
+
+
+def envelope_order_features_stack(X, fs: float, shaft_hz: Sequence[float],
+                                  orders: Sequence[Sequence[float]], tolerance: float = 0.02,
+                                  band: tuple[float, float] | None = None) -> list[np.ndarray]:
+    """:func:`envelope_order_features` of every row of X (m, n) sampled at fs: row i
+    at shaft speed shaft_hz[i] (Hz) with its own orders[i]. The same values, the
+    kurtograms of the stack computed together and the rows that share a band filtered
+    together. Returns m arrays, each (len(orders[i]),)."""
+    X = as_signals(X, fs, min_samples=16)
+    shafts = [_positive("shaft_hz", s) for s in shaft_hz]
+    orders = [np.asarray(o, dtype=float) for o in orders]
+    if len(shafts) != len(X) or len(orders) != len(X):
+        raise SignalError(f"{len(X)} signals, {len(shafts)} shaft speeds and {len(orders)} "
+                          "order lists: expected one each")
+    for o in orders:
+        if o.ndim != 1 or o.size == 0 or not np.all(np.isfinite(o) & (o > 0)):
+            raise SignalError(f"orders={o.tolist()!r}: expected a non-empty list of positive "
+                              "numbers")
     if not (0 < tolerance < 1):
         raise SignalError(f"tolerance={tolerance!r}: expected a fraction in (0, 1)")
-    top_hz = orders.max() * shaft_hz * (1 + tolerance)
-    if top_hz >= fs / 2:
-        raise SignalError(f"order {orders.max():g} of {shaft_hz:g} Hz is beyond fs/2 = "
-                          f"{fs / 2:g}")
-    low, high = _resolve_band(x, fs, band, min(1.5 * top_hz, fs / 2))
-    freqs, spectrum = squared_envelope_spectrum(x, fs, (low, high))
-    support = spectrum[(freqs > 0) & (freqs <= high - low)]
-    scale = float(np.median(support)) if support.size else 0.0
-    half_bins = np.maximum(np.round(orders * shaft_hz * tolerance / _bin_width(freqs)), 1)
-    centres = np.round(orders * shaft_hz / _bin_width(freqs))
-    peaks = np.array([spectrum[max(int(c - h), 0):int(c + h) + 1].max()
-                      for c, h in zip(centres, half_bins)])
-    return peaks / scale if scale > 0 else np.zeros_like(peaks)
+    tops = np.array([o.max() * s * (1 + tolerance) for o, s in zip(orders, shafts)])
+    for top, o, s in zip(tops, orders, shafts):
+        if top >= fs / 2:
+            raise SignalError(f"order {o.max():g} of {s:g} Hz is beyond fs/2 = {fs / 2:g}")
+    if band is None:
+        lows, highs = demodulation_band(X, fs, np.minimum(1.5 * tops, fs / 2))
+    else:
+        low, high = _resolve_band(X[0], fs, band, 0.0)
+        lows, highs = np.full(len(X), low), np.full(len(X), high)
+    out: list[np.ndarray] = [np.zeros(0)] * len(X)
+    bands = np.column_stack([lows, highs])
+    for low, high in np.unique(bands, axis=0):
+        rows = np.flatnonzero((bands[:, 0] == low) & (bands[:, 1] == high))
+        freqs, spectra = envelope_spectrum(X[rows], fs, (float(low), float(high)))
+        support = (freqs > 0) & (freqs <= high - low)
+        scales = np.median(spectra[:, support], axis=1) if support.any() else np.zeros(len(rows))
+        bin_hz = _bin_width(freqs)
+        for row, spectrum, scale in zip(rows, spectra, scales):
+            half_bins = np.maximum(np.round(orders[row] * shafts[row] * tolerance / bin_hz), 1)
+            centres = np.round(orders[row] * shafts[row] / bin_hz)
+            peaks = np.array([spectrum[max(int(c - h), 0):int(c + h) + 1].max()
+                              for c, h in zip(centres, half_bins)])
+            out[row] = peaks / scale if scale > 0 else np.zeros_like(peaks)
+    return out

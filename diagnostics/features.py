@@ -134,14 +134,6 @@ class TimeFeatures(TransformerMixin, BaseEstimator):
                          for i in self._columns()])
 
 
-def _default_envelope_function() -> Callable:
-    try:
-        from .envelope import envelope_order_features
-    except ImportError as exc:
-        raise ImportError(f"EnvelopeOrderFeatures needs diagnostics.envelope: {exc}") from None
-    return envelope_order_features
-
-
 class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
     """Squared-envelope-spectrum amplitudes at the lines where bearing faults show:
     1x shaft, BPFI, BPFO, BSF and FTF, each with harmonics 1..``harmonics``, and
@@ -153,7 +145,8 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
     Input: a :func:`window_frame` DataFrame with the columns ``window``,
     ``window_fs`` (Hz), ``machine_bearings`` and ``hp_speed_hz``. Output: (n, c * n_lines), log10 of the amplitudes
     (floored at 1e-6) if ``log``. func: ``f(x (length,), fs, shaft_hz, orders) ->
-    (n_orders,)``; None uses :func:`diagnostics.envelope.envelope_order_features`.
+    (n_orders,)``; None uses :func:`diagnostics.envelope.envelope_order_features_stack` on
+    the windows of each rate at once (the same values).
     Lines above the window's Nyquist rate are left out of the lookup and read 0 (the
     floor, under ``log``).
     """
@@ -202,11 +195,11 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
         if windows.shape[1] != self.n_channels_:
             raise ValueError(f"windows with {windows.shape[1]} channels: fitted on "
                              f"{self.n_channels_}")
-        func = self.func or _default_envelope_function()
         fs = frame["window_fs"].to_numpy(dtype=float)
         n_lines = len(self._line_terms())
         out = np.zeros((len(windows), self.n_channels_, n_lines))
         lines: dict[tuple, tuple[float, np.ndarray]] = {}    # per machine: shaft, line_hz
+        rows = []           # (window, channel, fs, shaft, line_hz, usable) to look up
         for i, (window, machine, speed) in enumerate(zip(windows, frame[MACHINE_COLUMN],
                                                           frame[SPEED_COLUMN])):
             key = (machine_of(machine), float(speed))
@@ -219,13 +212,36 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
             shaft, line_hz = lines[key]
             usable = (line_hz > 0) & (line_hz * 1.05 < fs[i] / 2)
             if usable.any():
-                for c, x in enumerate(window):
-                    amps = np.zeros(line_hz.shape)
-                    amps[usable] = func(x, fs[i], shaft, line_hz[usable] / shaft)
-                    out[i, c] = amps.max(axis=0)
+                rows += [(i, c, fs[i], shaft, line_hz, usable) for c in range(len(window))]
+        for (i, c, _, _, line_hz, usable), found in zip(rows, self._look_up(windows, rows)):
+            amps = np.zeros(line_hz.shape)
+            amps[usable] = found
+            out[i, c] = amps.max(axis=0)
         if self.log:
             out = np.log10(np.maximum(out, 1e-6))
         return out.reshape(len(out), -1)
+
+    def _look_up(self, windows: np.ndarray, rows: list) -> list[np.ndarray]:
+        """The envelope amplitudes at the usable lines of every row (window, channel):
+        ``func`` row by row, or by default the stacked envelope_order_features of the
+        rows of each rate at once."""
+        def orders(row):
+            _, _, _, shaft, line_hz, usable = row
+            return line_hz[usable] / shaft
+
+        if self.func is not None:
+            return [self.func(windows[i, c], fs, shaft, orders(row))
+                    for row in rows for i, c, fs, shaft, _, _ in [row]]
+        from .envelope import envelope_order_features_stack
+        found: list = [None] * len(rows)
+        for rate in {row[2] for row in rows}:
+            picks = [k for k, row in enumerate(rows) if row[2] == rate]
+            stack = np.stack([windows[rows[k][0], rows[k][1]] for k in picks])
+            values = envelope_order_features_stack(stack, rate, [rows[k][3] for k in picks],
+                                                   [orders(rows[k]) for k in picks])
+            for k, value in zip(picks, values):
+                found[k] = value
+        return found
 
     def get_feature_names_out(self, input_features=None) -> np.ndarray:
         return np.array([f"ch{c}_env_{name}" for c in range(self.n_channels_)

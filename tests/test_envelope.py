@@ -178,3 +178,14 @@ def test_order_features_carry_across_speeds():
 def test_bad_input_raises_signal_error(call):
     with pytest.raises(SignalError):
         call()
+
+
+def test_order_features_of_a_stack_are_those_of_each_signal():
+    from diagnostics.envelope import envelope_order_features_stack
+    signals = np.stack([bearing_signal(seed) for seed in (1, 2, 3)])
+    shafts, orders = [30.0, 31.0, 29.0], [[4.9154, 3.0846], [4.9154, 2.0705, 1.0], [1.0]]
+    stacked = envelope_order_features_stack(signals, FS, shafts, orders)
+    for x, shaft, these, got in zip(signals, shafts, orders, stacked):
+        np.testing.assert_array_equal(got, envelope_order_features(x, FS, shaft, these))
+    with pytest.raises(SignalError, match="expected one each"):
+        envelope_order_features_stack(signals, FS, shafts[:2], orders)

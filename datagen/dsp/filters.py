@@ -1,10 +1,27 @@
 """Zero-phase Butterworth filters along an axis."""
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy import signal
 
 from .errors import as_signals, check_band
+
+
+@lru_cache(maxsize=256)
+def _butter_sos(order: int, low_hz: float, high_hz: float, fs: float) -> np.ndarray:
+    """Second-order sections of a Butterworth band-, high- or low-pass (an edge at 0 or
+    fs/2 leaves that side open), designed once per band and rate (callers must not
+    change them: scipy's filter takes a writable array)."""
+    nyquist = fs / 2
+    if low_hz <= 0:
+        sos = signal.butter(order, high_hz, "lowpass", fs=fs, output="sos")
+    elif high_hz >= nyquist:
+        sos = signal.butter(order, low_hz, "highpass", fs=fs, output="sos")
+    else:
+        sos = signal.butter(order, [low_hz, high_hz], "bandpass", fs=fs, output="sos")
+    return sos
 
 
 def bandpass(x, fs: float, low_hz: float, high_hz: float, order: int = 4,
@@ -22,15 +39,8 @@ def bandpass(x, fs: float, low_hz: float, high_hz: float, order: int = 4,
     """
     x = as_signals(x, fs, axis=axis)
     low_hz, high_hz = check_band(fs, low_hz, high_hz)
-    nyquist = fs / 2
-    if low_hz <= 0 and high_hz >= nyquist:
+    if low_hz <= 0 and high_hz >= fs / 2:
         out = x.copy()
     else:
-        if low_hz <= 0:
-            sos = signal.butter(order, high_hz, "lowpass", fs=fs, output="sos")
-        elif high_hz >= nyquist:
-            sos = signal.butter(order, low_hz, "highpass", fs=fs, output="sos")
-        else:
-            sos = signal.butter(order, [low_hz, high_hz], "bandpass", fs=fs, output="sos")
-        out = signal.sosfiltfilt(sos, x, axis=-1)
+        out = signal.sosfiltfilt(_butter_sos(order, low_hz, high_hz, float(fs)), x, axis=-1)
     return np.moveaxis(out, -1, axis)

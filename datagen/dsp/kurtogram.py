@@ -36,6 +36,7 @@ _TAPS_THIRD = 72  # FIR length of the three-band bank
 _MARGIN = _TAPS_HALF // 2
 _MIN_ROW = 2 * _MARGIN + 16  # shortest band a caller may ask for (samples)
 MIN_SIGNAL_SAMPLES = 2 * _MIN_ROW  # shortest signal with one level below the whole band
+CHUNK_SAMPLES = 1 << 16  # samples of the signals one pass of the filter banks takes
 
 
 @dataclass(frozen=True)
@@ -211,21 +212,12 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
         binary = max(j for j in range(n_levels + 1) if j == 0 or fs / 2 / 2**j >= need)
         thirds = max([j for j in range(n_levels - 1) if fs / 2 / (3 * 2**j) >= need],
                      default=-1)
-    # The record followed by its mirror image: no jump where the period wraps around.
-    # Level 0 is its analytic signal; the quasi-analytic filters split the real signal.
-    mirrored = np.concatenate([x, x[:, ::-1]], axis=-1)[:, None, :]
-    per_level: list[tuple[float, np.ndarray]] = [
-        (0.0, _band_kurtosis(signal.hilbert(mirrored, axis=-1)))]
-    spectra = sfft.fft(mirrored, axis=-1)          # the binary node at level 0
-    deepest = max(binary, thirds)
-    for j in range(deepest + 1):
-        if 1 <= j <= binary:
-            per_level.append((float(j), _band_kurtosis(sfft.ifft(spectra, axis=-1))))
-        if j <= thirds:
-            per_level.append((j + math.log2(3), _band_kurtosis(_thirds(spectra))))
-        if j < deepest:
-            spectra = _halves(spectra)
-    per_level.sort(key=lambda item: item[0])
+    # The rows go through in chunks of about CHUNK_SAMPLES: a stack that large stays in
+    # the cache, where one FFT over a huge stack is slower per sample than many.
+    step = max(1, CHUNK_SAMPLES // x.shape[-1])
+    chunks = [_levels(x[i:i + step], binary, thirds) for i in range(0, len(x), step)]
+    per_level = [(level, np.concatenate([chunk[k][1] for chunk in chunks]))
+                 for k, (level, _) in enumerate(chunks[0])]
 
     n_columns = 3 * 2**n_levels
     levels = np.array([lev for lev, _ in per_level])
@@ -261,6 +253,26 @@ def fast_kurtogram(x, fs: float, n_levels: int | None = None,
         best_bandwidth_hz=shaped(bandwidth[row]),
         best_kurtosis=shaped(matrix[np.arange(len(matrix)), row, col]),
     )
+
+
+def _levels(x: np.ndarray, binary: int, thirds: int) -> list[tuple[float, np.ndarray]]:
+    """(level, kurtosis (rows, bands)) of the signals x (rows, n), mean removed, sorted
+    by level: level 0, the binary levels 1..binary and the thirds of the binary nodes
+    0..thirds."""
+    # The record followed by its mirror image: no jump where the period wraps around.
+    # Level 0 is its analytic signal; the quasi-analytic filters split the real signal.
+    mirrored = np.concatenate([x, x[:, ::-1]], axis=-1)[:, None, :]
+    per_level = [(0.0, _band_kurtosis(signal.hilbert(mirrored, axis=-1)))]
+    spectra = sfft.fft(mirrored, axis=-1)          # the binary node at level 0
+    deepest = max(binary, thirds)
+    for j in range(deepest + 1):
+        if 1 <= j <= binary:
+            per_level.append((float(j), _band_kurtosis(sfft.ifft(spectra, axis=-1))))
+        if j <= thirds:
+            per_level.append((j + math.log2(3), _band_kurtosis(_thirds(spectra))))
+        if j < deepest:
+            spectra = _halves(spectra)
+    return sorted(per_level, key=lambda item: item[0])
 
 
 def _per_signal(name: str, value, lead: tuple[int, ...]) -> np.ndarray:
