@@ -4,6 +4,7 @@ rate in Hz float64, label int64[, record index int64]): a batch carries the rate
 its windows, as torchaudio's datasets carry their sample rate."""
 from __future__ import annotations
 
+import multiprocessing
 from typing import Iterator
 
 import numpy as np
@@ -48,15 +49,21 @@ class WindowDataset(IterableDataset):
         self.windows = windows
         self.shuffle, self.buffer_size, self.seed = shuffle, buffer_size, seed
         self.records_per_batch = records_per_batch
-        self.epoch = 0
+        # Shared memory: the epoch reaches the persistent worker processes of a
+        # DataLoader (whose copies of the dataset were made when they started).
+        self._epoch = multiprocessing.get_context("forkserver").Value("q", 0, lock=False)
 
     @property
     def n_records(self) -> int:
         return len(self.windows.records)
 
+    @property
+    def epoch(self) -> int:
+        return int(self._epoch.value)
+
     def set_epoch(self, epoch: int) -> None:
         """Reseed the shuffling for this epoch (call before iterating)."""
-        self.epoch = int(epoch)
+        self._epoch.value = int(epoch)
 
     def __iter__(self):
         info = get_worker_info()

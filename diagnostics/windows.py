@@ -343,7 +343,7 @@ class WindowArray:
         def read(unit) -> list:
             return list(self.dataset.unit_batches(unit, columns, self.split, batch_size))
 
-        for unit, batches in zip(chosen, _read_ahead(chosen, read)):
+        for unit, batches in zip(chosen, read_ahead(read(unit) for unit in chosen)):
             index = unit.first
             for batch in batches:
                 meta = batch.select([c for c in columns if c not in self.spec.channels]) \
@@ -400,19 +400,45 @@ def _block_ends(counts: np.ndarray, per_block: int) -> list[int]:
     return ends
 
 
-def _read_ahead(units: list, read: Callable) -> Iterator:
-    """read(unit) of every unit in order, the next one read in a thread while the
-    caller works on the current one (Parquet decoding lets the other core run)."""
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(1) as pool:
-        pending = None
-        for unit in units:
-            future = pool.submit(read, unit)
-            if pending is not None:
-                yield pending.result()
-            pending = future
-        if pending is not None:
-            yield pending.result()
+def read_ahead(items: Iterator, depth: int = 1) -> Iterator:
+    """The items of an iterator, the next ``depth`` of them produced in a thread while
+    the caller works on the current one (Parquet decoding, numpy and torch let the
+    other core run meanwhile). An error of the iterator comes out where its item would."""
+    import queue
+    import threading
+
+    slots: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def produce() -> None:
+        try:
+            for item in items:
+                while not stop.is_set():
+                    try:
+                        slots.put((item, None), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            slots.put((done, None))
+        except BaseException as err:      # handed to the consumer, raised there
+            slots.put((done, err))
+
+    worker = threading.Thread(target=produce, daemon=True)
+    worker.start()
+    try:
+        while True:
+            item, err = slots.get()
+            if err is not None:
+                raise err
+            if item is done:
+                return
+            yield item
+    finally:
+        stop.set()
+        worker.join()
 
 
 def load_windows(dataset: str | Path | DatasetInfo, split: str | Sequence[str] | None,
@@ -437,10 +463,11 @@ def load_windows(dataset: str | Path | DatasetInfo, split: str | Sequence[str] |
 
 def iter_blocks(X, meta: pd.DataFrame, block_samples: int | None = BLOCK_SAMPLES
                 ) -> Iterator[tuple[np.ndarray, pd.DataFrame]]:
-    """(X block, its meta rows) of windows X, a WindowArray (read block by block) or
-    an array (n, c, length) (one block)."""
+    """(X block, its meta rows) of windows X, a WindowArray (read block by block, the
+    next block read while the caller works on the current one) or an array (n, c,
+    length) (one block)."""
     if isinstance(X, WindowArray):
-        for start, stop, block in X.blocks(block_samples):
+        for start, stop, block in read_ahead(X.blocks(block_samples)):
             yield block, meta.iloc[start:stop].reset_index(drop=True)
     else:
         yield np.asarray(X), meta.reset_index(drop=True)

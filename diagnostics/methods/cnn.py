@@ -15,6 +15,19 @@ def _check_batch_size(where: str, value) -> int:
     return value
 
 
+# A split of more samples than this is read by a worker process by default.
+LOADER_SAMPLES = 1 << 27
+
+
+def _check_loader_workers(where: str, value) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 1:
+        raise ArgumentError(f"{where} = {value!r}: expected 0 or 1 (more than one reader "
+                            "would share the shards out and change the order of the windows)")
+    return value
+
+
 def _check_train(where: str, value) -> dict:
     from ..cnn import TrainConfig
     try:
@@ -25,8 +38,10 @@ def _check_train(where: str, value) -> dict:
 
 
 class CNNMethod(Method):
-    """Parameters: ``seed``, ``batch_size`` (training windows per batch) and
-    ``train``, a table of :class:`diagnostics.cnn.TrainConfig` keys. The network is
+    """Parameters: ``seed``, ``batch_size`` (training windows per batch),
+    ``loader_workers`` (1: a process reads the windows while the network trains, 0:
+    here, None: 1 for a split of more than LOADER_SAMPLES samples; the same windows in
+    the same order either way) and ``train``, a table of :class:`diagnostics.cnn.TrainConfig` keys. The network is
     tied to its inputs: training fixes the channels and the rate it learns at (the
     train split's own, unless the window resamples). Fitted: ``model_`` (the WDCNN)
     and ``history_`` (per epoch: losses and accuracies)."""
@@ -34,6 +49,9 @@ class CNNMethod(Method):
     name = "cnn"
     PARAMS = {"seed": SEED,
               "batch_size": Param(64, _check_batch_size, "training windows per batch"),
+              "loader_workers": Param(None, _check_loader_workers,
+                                      "processes that read the windows (0: here; None: "
+                                      "1 for a split of more than LOADER_SAMPLES)"),
               "train": Param({}, _check_train, "diagnostics.cnn.TrainConfig keys")}
     DEFAULT_WINDOW = WindowSpec(normalization="window")
 
@@ -56,7 +74,14 @@ class CNNMethod(Method):
         if isinstance(X, WindowArray):
             from torch.utils.data import DataLoader
             data = WindowDataset(X, shuffle=shuffle, seed=self.params["seed"])
-            return DataLoader(data, batch_size=size)
+            # One worker process reads while the network trains: the same windows in
+            # the same order as reading here (its shards, its shuffle seed: worker 0).
+            workers = self.params["loader_workers"]
+            if workers is None:      # a process pays for its start on a large split only
+                workers = int(X.shape[0] * X.shape[1] * X.shape[2] > LOADER_SAMPLES)
+            return DataLoader(data, batch_size=size, num_workers=workers,
+                              persistent_workers=bool(workers),
+                              multiprocessing_context="forkserver" if workers else None)
         return array_loader(X, meta["window_fs"].to_numpy(), y, batch_size=size,
                             shuffle=shuffle)
 
