@@ -1,39 +1,45 @@
-"""detect_bpfi on measured CWRU drive-end signals, with its default threshold.
+"""detect_bpfi on measured CWRU drive-end signals, imported through the built-in
+label table and read through the records layer, with its default threshold.
 
 The threshold was set on noise alone (see diagnostics.envelope.detect_bpfi), never
 on these files; they only check the method on real signals.
 """
-from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import io, signal
+from scipy import signal
 
+from datagen import cwru
+from datagen.bearings import machine_position
+from datagen.dataset import machine_of, open_dataset
 from diagnostics.envelope import detect_bpfi
 
-BPFI_ORDER = 5.4152  # SKF 6205 drive-end bearing (README of the data)
+NUMBERS = (97, 105, 169, 209)
 
 
-def load_drive_end(folder: Path, number: int) -> tuple[np.ndarray, float, float]:
-    """(DE acceleration in g, fs in Hz, shaft speed in Hz) of file ``number``; the
-    48 kHz normal baseline is decimated by 4 to 12 kHz."""
-    paths = sorted(folder.glob(f"{number}_*.mat"))
-    assert len(paths) == 1, f"file {number}: expected one .mat, found {paths}"
-    mat = io.loadmat(paths[0])
-    de = [key for key in mat if key.endswith("_DE_time")]
-    rpm = [key for key in mat if key.endswith("RPM")]
-    assert len(de) == 1 and len(rpm) == 1, f"{paths[0].name}: variables {sorted(mat)}"
-    x = np.asarray(mat[de[0]], dtype=float).ravel()
-    fs = 48000.0 if "_48k" in paths[0].name else 12000.0
-    if fs == 48000.0:
-        x, fs = signal.decimate(x, 4, ftype="fir", zero_phase=True), 12000.0
-    return x, fs, float(np.asarray(mat[rpm[0]]).ravel()[0]) / 60
+@pytest.fixture(scope="module")
+def drive_end(cwru_dir, tmp_path_factory) -> dict[int, tuple[np.ndarray, float, float, float]]:
+    """{file number: (DE acceleration in m/s^2, fs in Hz, BPFI in Hz, shaft speed in Hz)};
+    the 48 kHz normal baseline decimated by 4 to 12 kHz."""
+    paths = [next(cwru_dir.glob(f"{number}_*.mat")) for number in NUMBERS]
+    out = cwru.import_cwru(paths, tmp_path_factory.mktemp("cwru") / "dataset")
+    records = open_dataset(out).read(columns=["run_id", "fs", "hp_speed_hz", "machine_bearings",
+                                              "acc_DE"])
+    found = {}
+    for _, record in records.iterrows():
+        x, fs = np.asarray(record["acc_DE"], dtype=np.float64), record["fs"]
+        if fs == 48000.0:
+            x, fs = signal.decimate(x, 4, ftype="fir", zero_phase=True), 12000.0
+        bearing = machine_position(machine_of(record["machine_bearings"]), "drive_end")
+        found[int(record["run_id"].removeprefix("cwru-"))] = (
+            x, fs, bearing.line_hz("bpfi", record["hp_speed_hz"]),
+            bearing.inner_ring_hz(record["hp_speed_hz"]))
+    return found
 
 
 @pytest.mark.parametrize("number", [105, 169, 209])
-def test_inner_race_faults_are_detected(cwru_dir, number):
-    x, fs, shaft_hz = load_drive_end(cwru_dir, number)
-    bpfi_hz = BPFI_ORDER * shaft_hz
+def test_inner_race_faults_are_detected(drive_end, number):
+    x, fs, bpfi_hz, shaft_hz = drive_end[number]
     result = detect_bpfi(x, fs, bpfi_hz, shaft_hz)
     assert result.detected, f"file {number}: score {result.score_db:.1f} dB"
     lower, upper = result.sidebands
@@ -47,7 +53,7 @@ def test_inner_race_faults_are_detected(cwru_dir, number):
     assert abs(upper.estimated_hz - lower.estimated_hz - 2 * shaft_hz) <= 0.005 * 2 * shaft_hz
 
 
-def test_normal_baseline_is_not_detected(cwru_dir):
-    x, fs, shaft_hz = load_drive_end(cwru_dir, 97)
-    result = detect_bpfi(x, fs, BPFI_ORDER * shaft_hz, shaft_hz)
+def test_normal_baseline_is_not_detected(drive_end):
+    x, fs, bpfi_hz, shaft_hz = drive_end[97]
+    result = detect_bpfi(x, fs, bpfi_hz, shaft_hz)
     assert not result.detected, f"file 97: score {result.score_db:.1f} dB"

@@ -1,12 +1,13 @@
-"""The CWRU importer: the file table, the .mat reader, the dataset it writes, the
-errors it raises and the ``import`` command. Tests that need the measured files
-find them at $CWRU_DIR, /work/shared/realdata/cwru or ../shared/realdata/cwru and
-skip when they are absent; the files are copied into tmp_path only."""
+"""The CWRU importer: the built-in label table, the files matched to it, the dataset
+it writes (the same records as the importer before it became a label table: the
+samples of the files in m/s^2, their labels, speeds and bearings), the errors it
+raises and the ``import cwru`` command. Tests that need the measured files find them
+at $CWRU_DIR or ../shared/realdata/cwru and skip when they are absent; the files are
+copied into tmp_path only."""
 from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 from pathlib import Path
 import re
@@ -18,8 +19,8 @@ import pytest
 import scipy.io
 
 from datagen import cli_import, cwru
-from datagen.bearings import characteristic_frequencies
 from datagen.dataset import DatasetError, open_dataset, read_records, verify
+from datagen.importing import RecordingError, check_row, read_recording
 
 SHARED = ("105_IR007_0HP_12kDE.mat", "118_B007_0HP_12kDE.mat", "130_OR007at6_0HP_12kDE.mat",
           "169_IR014_0HP_12kDE.mat", "209_IR021_0HP_12kDE.mat", "222_B021_0HP_12kDE.mat",
@@ -49,34 +50,50 @@ def _save_mat(path: Path, n: int = 1000, seed: int = 0, **variables) -> Path:
     return path
 
 
+def _row(number: int) -> dict:
+    return cwru.builtin_table()[0][number]
+
+
+def _checked(number: int):
+    """The built-in row of a file number, validated with a file and a channel."""
+    raw = {**_row(number), "file": f"{number}.mat", "channels": {"acc_DE": "x"}}
+    return check_row(raw, "cwru", 1, Path("/data"))
+
+
 # The table and file names
 
 def test_table_holds_the_shared_files_with_their_labels():
     for number, label in LABELS.items():
-        entry = cwru.FILES[number]
-        assert entry.fault_type == label
-        assert entry.location == "drive_end" and entry.bearing_model == "6205-2RS"
-        assert entry.fs == (48000.0 if number == 97 else 12000.0)
-        assert entry.load_hp == 0
-    assert cwru.FILES[130].clock == 6 and cwru.FILES[130].phase_deg == -90.0
-    assert cwru.FILES[144].clock == 3 and cwru.FILES[144].phase_deg == 0.0
-    assert cwru.FILES[156].clock == 12 and cwru.FILES[156].phase_deg == 90.0
-    assert math.isnan(cwru.FILES[105].phase_deg)
-    assert cwru.FILES[209].diameter_mm == pytest.approx(0.021 * 25.4)
-    assert cwru.FILES[3001].diameter_in == 0.028 and cwru.FILES[3004].load_hp == 3
-    assert cwru.FILES[98].nominal_rpm == 1772.0
+        row = _checked(number)
+        assert row["fault_type"] == label and row["recording_id"] == f"cwru-{number}"
+        assert row["fault_location"] == "drive_end" and row.bearing_at_fault.bearing.name == "6205-2RS"
+        assert row["fs_hz"] == (48000.0 if number == 97 else 12000.0)
+        assert row["load"] == "0 hp" and row["machine_id"] == "cwru" and row["split"] == "test"
+        assert row.scale_to_m_per_s2 == 9.80665
+    assert _checked(130)["fault_phase_deg"] == -90.0       # 6 o'clock, the bottom
+    assert _checked(144)["fault_phase_deg"] == 0.0         # 3 o'clock
+    assert _checked(156)["fault_phase_deg"] == 90.0        # 12 o'clock
+    assert math.isnan(_checked(105)["fault_phase_deg"])
+    assert _checked(209)["fault_width_mm"] == 0.021 * 25.4
+    assert _checked(3001)["fault_width_mm"] == 0.028 * 25.4 and _checked(3004)["load"] == "3 hp"
+    assert _checked(98)["speed_rpm"] == 1772.0               # nominal at 1 hp
+    assert (_checked(97)["fault_width_mm"], _checked(97)["fault_depth_mm"]) == (0.0, 0.0)
+    assert math.isnan(_checked(105)["fault_depth_mm"])     # EDM depth not confirmed
 
 
 def test_table_sets_are_complete_and_consistent():
     by_set: dict[tuple, int] = {}
-    for entry in cwru.FILES.values():
-        assert entry.fault_type in ("normal", "inner", "outer", "rolling_element")
-        assert (entry.clock is not None) == (entry.fault_type == "outer")
-        key = (entry.fs, entry.sensor)
+    for number in cwru.builtin_table()[0]:
+        row = _checked(number)
+        assert row["fault_type"] in ("normal", "inner", "outer", "rolling_element")
+        assert (not math.isnan(row["fault_phase_deg"])) == (row["fault_type"] == "outer")
+        key = (row["fs_hz"], row["fault_location"])
         by_set[key] = by_set.get(key, 0) + 1
-    assert by_set == {(48000.0, "DE"): 4 + 52, (12000.0, "DE"): 60, (12000.0, "FE"): 45}
-    fan = cwru.FILES[278]
-    assert fan.location == "fan_end" and fan.bearing_model == "6203-2RS"
+    assert by_set == {(48000.0, "drive_end"): 4 + 52, (12000.0, "drive_end"): 60,
+                      (12000.0, "fan_end"): 45}
+    fan = _checked(278)
+    assert fan.bearing_at_fault.bearing.name == "6203-2RS"
+    assert cwru.builtin_table()[1]["version"] == "cwru-files-1"
 
 
 @pytest.mark.parametrize("name, number", [
@@ -88,10 +105,10 @@ def test_file_number_from_the_name(name, number):
 
 
 def test_fan_end_frequencies_use_the_6203_geometry():
-    freqs = characteristic_frequencies(cwru.bearing_at(cwru.FILES[278].sensor), 30.0, 0.0)
-    assert freqs["bpfi_order"] == pytest.approx(4.9469, abs=1e-3)
-    assert freqs["bpfo_order"] == pytest.approx(3.0530, abs=1e-3)
-    assert freqs["bpfi"] == pytest.approx(4.9469 * 30.0, rel=1e-3)
+    fan = _checked(278).bearing_at_fault.machine_bearing()
+    assert fan.bpfi_order == pytest.approx(4.9469, abs=1e-3)
+    assert fan.bpfo_order == pytest.approx(3.0530, abs=1e-3)
+    assert fan.line_hz("bpfi", 30.0) == pytest.approx(4.9469 * 30.0, rel=1e-3)
 
 
 # Importing the shared files
@@ -153,19 +170,21 @@ def test_import_reads_back_with_pandas_and_records_provenance(imported, manifest
     assert len(shard.loc[shard["run_id"] == "cwru-97", "acc_DE"].iloc[0]) == 243938
     assert data.manifest["source"] == "cwru"
     config = data.manifest["config"]
-    assert config["source"] == "cwru" and config["table_version"] == cwru.TABLE_VERSION
-    for entry in config["files"]:
+    assert config["source"] == "cwru" and config["table_version"] == "cwru-files-1"
+    assert config["warnings"] == []
+    for entry in config["recordings"]:
         assert entry["sha256"] == manifest_rows[entry["number"]]["sha256"]
-        assert entry["rpm_source"] == "file"
-        assert entry["variables"] == f"X{entry['number']:03d}"
+        assert entry["rpm_source"] == "file" and entry["speed_source"] == f"X{entry['number']:03d}RPM"
+        assert entry["variable_set"] == f"X{entry['number']:03d}"
     assert data.manifest["counts"]["fault_type"] == {"inner": 3, "normal": 1, "outer": 2,
                                                      "rolling_element": 2}
 
 
 def test_read_one_file_keeps_its_base_channel(cwru_dir):
-    recording = cwru.read_cwru_mat(cwru_dir / SHARED[0])
+    raw, extra = cwru.label_row(cwru_dir / SHARED[0])
+    recording = read_recording(check_row(raw, "cwru", 1, Path.cwd()))
     assert list(recording.channels) == ["acc_DE", "acc_FE", "acc_BA"]
-    assert recording.rpm == 1797.0 and recording.rpm_source == "file"
+    assert recording.speed_hz == 1797.0 / 60 and extra["rpm_source"] == "file"
     assert recording.n_samples == 121265
 
 
@@ -181,74 +200,94 @@ def test_import_refuses_a_non_empty_dir_without_overwrite(cwru_dir, tmp_path):
 
 # Bad input
 
+def _import(paths, out):
+    return cwru.import_cwru(paths, out)
+
+
 def test_malformed_mat_names_the_file(tmp_path):
     path = tmp_path / "105.mat"
     path.write_bytes(np.random.default_rng(1).bytes(4096))
-    with pytest.raises(cwru.CwruError, match="105.mat: not a readable MATLAB file") as err:
-        cwru.read_cwru_mat(path)
-    assert "\n" not in str(err.value)
+    with pytest.raises(RecordingError, match="105.mat: not a readable MATLAB file") as err:
+        _import([path], tmp_path / "out")
+    assert "\n" not in str(err.value) and not (tmp_path / "out").exists()
 
 
 def test_unknown_file_number(cwru_dir, tmp_path):
     path = tmp_path / "9999.mat"
     shutil.copy(cwru_dir / SHARED[0], path)
     with pytest.raises(cwru.CwruError, match=r"9999.mat: file number 9999 is not in the CWRU table"):
-        cwru.import_cwru([path], tmp_path / "out")
+        _import([path], tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
 
 def test_name_without_a_number(tmp_path):
     path = _save_mat(tmp_path / "baseline.mat", X097_DE_time=None)
     with pytest.raises(cwru.CwruError, match="baseline.mat: no CWRU file number"):
-        cwru.read_cwru_mat(path)
+        _import([path], tmp_path / "out")
 
 
 def test_missing_path(tmp_path):
-    with pytest.raises(cwru.CwruError, match="105.mat: no such file"):
-        cwru.import_cwru([tmp_path / "105.mat"], tmp_path / "out")
+    with pytest.raises(RecordingError, match="105.mat: no such file"):
+        _import([tmp_path / "105.mat"], tmp_path / "out")
 
 
 def test_missing_drive_end_signal(tmp_path):
     path = _save_mat(tmp_path / "105.mat", X105_FE_time=None, X105RPM=np.array([[1797]]))
     with pytest.raises(cwru.CwruError, match="105.mat: no drive-end signal X105_DE_time"):
-        cwru.read_cwru_mat(path)
+        _import([path], tmp_path / "out")
 
 
 @pytest.mark.parametrize("variables, needle", [
     ({"X105_DE_time": np.array([[0.1], [np.nan], [np.inf]])},
      "X105_DE_time holds 2 NaN or infinite sample(s)"),
     ({"X105_DE_time": np.ones((4, 1)) * (1 + 1j)}, "X105_DE_time is not a real numeric vector"),
-    ({"X105_DE_time": None, "X105RPM": np.array(["abc"])}, "X105RPM holds <U3 values"),
+    ({"X105_DE_time": None, "X105RPM": np.array(["abc"])},
+     "X105RPM is not a real numeric vector (shape (1,), <U3)"),
+    # a stored speed of 0 or one that gives a BPFI of 9e10 Hz: refused with the range
+    ({"X105_DE_time": None, "X105RPM": np.array([[0]])},
+     "X105RPM: speed 0 Hz: expected a number in [0.1, 2000] Hz"),
+    ({"X105_DE_time": None, "X105RPM": np.array([[1e12]])},
+     "X105RPM: speed 1.66667e+10 Hz: expected a number in [0.1, 2000] Hz"),
+    # in range, but 3 x BPFI at 60000 rpm lies above fs/2 = 6 kHz
+    ({"X105_DE_time": None, "X105RPM": np.array([[60000]])},
+     "3 x BPFI of drive_end (6205-2RS) at 1000 Hz is 16245.6 Hz, not below fs/2 = 6000 Hz"),
 ])
 def test_a_signal_or_speed_that_is_no_measurement_is_named(tmp_path, variables, needle):
     path = _save_mat(tmp_path / "105.mat", **variables)
-    with pytest.raises(cwru.CwruError, match=re.escape(needle)):
-        cwru.read_cwru_mat(path)
+    with pytest.raises(RecordingError, match=re.escape(needle)) as err:
+        _import([path], tmp_path / "out")
+    assert str(err.value).startswith("cwru row 1 (cwru-105): ")
+    assert not (tmp_path / "out").exists()
 
 
 def test_variables_of_another_number_are_used_when_they_are_the_only_set(tmp_path):
     # Documented fallback (the data center's 174.mat holds X173_*): the single set present.
     path = _save_mat(tmp_path / "105.mat", X106_DE_time=None)
-    recording = cwru.read_cwru_mat(path)
-    assert recording.variable_number == 106 and recording.info.number == 105
-    assert recording.rpm == 1797.0 and recording.rpm_source == "nominal"
-    assert list(recording.channels) == ["acc_DE"]
+    out = _import([path], tmp_path / "out")
+    entry = open_dataset(out).manifest["config"]["recordings"][0]
+    assert entry["variable_set"] == "X106" and entry["number"] == 105
+    assert entry["rpm_source"] == "nominal" and entry["speed_source"] == "speed_rpm"
+    assert entry["notes"] == ["nominal rpm: the file stores none",
+                              "holds X106_* instead of X105_*"]
+    meta = read_records(out).iloc[0]
+    assert meta["hp_speed_hz"] == 1797.0 / 60 and open_dataset(out).channels == ["acc_DE"]
 
 
 def test_own_number_wins_over_other_sets_and_two_foreign_sets_are_an_error(tmp_path):
     own = _save_mat(tmp_path / "105.mat", X105_DE_time=np.ones((10, 1)),
                     X106_DE_time=np.zeros((10, 1)))
-    np.testing.assert_allclose(cwru.read_cwru_mat(own).channels["acc_DE"], 9.80665)
+    df = read_records(_import([own], tmp_path / "out"), columns=["acc_DE"])
+    np.testing.assert_allclose(df["acc_DE"].iloc[0], 9.80665, rtol=1e-6)
     foreign = _save_mat(tmp_path / "107.mat", X105_DE_time=None, X106_DE_time=None)
     with pytest.raises(cwru.CwruError, match=r"107.mat: no X107_\* variables.*X105, X106"):
-        cwru.read_cwru_mat(foreign)
+        _import([foreign], tmp_path / "out2")
 
 
 def test_channels_missing_from_one_file_are_dropped(tmp_path):
     full = _save_mat(tmp_path / "105.mat", X105_DE_time=None, X105_FE_time=None,
                      X105_BA_time=None, X105RPM=np.array([[1797]]))
     bare = _save_mat(tmp_path / "3001.mat", X3001_DE_time=None)
-    out = cwru.import_cwru([full, bare], tmp_path / "ds")
+    out = _import([full, bare], tmp_path / "ds")
     data = open_dataset(out)
     assert data.channels == ["acc_DE"]
     assert data.manifest["config"]["dropped_channels"] == ["acc_FE", "acc_BA"]
@@ -261,7 +300,7 @@ def test_channels_missing_from_one_file_are_dropped(tmp_path):
 def test_fan_end_record(tmp_path):
     path = _save_mat(tmp_path / "294.mat", X294_DE_time=None, X294_FE_time=None,
                      X294RPM=np.array([[1797]]))
-    record = cwru.cwru_record(cwru.read_cwru_mat(path), ["acc_DE", "acc_FE"])
+    record = read_records(_import([path], tmp_path / "out")).iloc[0]
     assert record["fault_location"] == "fan_end" and record["bearing_model"] == "6203-2RS"
     assert record["fault_type"] == "outer" and record["fault_phase_deg"] == -90.0
     assert record["bpfi_order"] == pytest.approx(4.9469, abs=1e-3)
@@ -272,7 +311,7 @@ def test_duplicate_file_number(tmp_path):
     first = _save_mat(tmp_path / "105.mat", X105_DE_time=None)
     second = _save_mat(tmp_path / "a" / "105_copy.mat", X105_DE_time=None)
     with pytest.raises(cwru.CwruError, match="file number 105 given twice"):
-        cwru.import_cwru([first, second], tmp_path / "out")
+        _import([first, second], tmp_path / "out")
 
 
 # The command
@@ -291,9 +330,9 @@ def test_import_command_prints_one_line_per_file(tmp_path, capsys):
     args = _parser().parse_args(["import", "cwru", *map(str, files), "--out", str(out)])
     args.func(args)
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].split()[:2] == ["105", "inner"]
-    assert "fs 12000 Hz, 1797 rpm, BPFI 162.19 Hz" in lines[0]
-    assert lines[1].split()[:2] == ["97", "normal"] and "nominal rpm" in lines[1]
+    assert lines[0].split()[:2] == ["cwru-105", "inner"]
+    assert "fs 12000 Hz, 1797 rpm, BPFI 162.19 Hz, 1 record(s)" in lines[0]
+    assert lines[1].split()[:2] == ["cwru-97", "normal"] and "nominal rpm" in lines[1]
     assert lines[-1].startswith(f"{out}: 2 records")
     with pytest.raises(SystemExit):
         _parser().parse_args(["import", "nasa", str(files[0]), "--out", str(out)])

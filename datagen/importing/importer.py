@@ -1,0 +1,85 @@
+"""A label table's recordings into a dataset: read and check every row, then write
+the records once (datagen.dataset.write_records: atomic, manifest last), so that a
+bad row leaves nothing written.
+
+``import_rows(rows, out)`` takes validated rows (datagen.importing.table), and
+``import_table(path, out)`` a label table file; both return the dataset's root.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from ..dataset import check_output_dir, sha256_file, write_records
+from .errors import RecordingError
+from .recording import MAX_SAMPLES, Recording, read_recording
+from .records import nyquist_problem, record_samples, records_of
+from .table import Row, raw_rows, check_rows
+
+NYQUIST_POLICIES = ("refuse", "warn")
+
+
+def common_channels(recordings: list[Recording]) -> tuple[list[str], list[str]]:
+    """(the channels every recording has, in first-seen order; those some lack)."""
+    seen = list(dict.fromkeys(name for r in recordings for name in r.channels))
+    kept = [c for c in seen if all(c in r.channels for r in recordings)]
+    return kept, [c for c in seen if c not in kept]
+
+
+def _entry(recording: Recording, records: list[dict], extra: dict) -> dict:
+    """A recording's provenance in the manifest."""
+    row = recording.row
+    return {"recording_id": row["recording_id"], "file": Path(row["file"]).name,
+            "sha256": recording.sha256, "format": row["format"],
+            "variables": recording.variables, "fs_hz": recording.fs_hz,
+            "fs_source": recording.fs_source, "speed_source": recording.speed_source,
+            "speed_varies": recording.varies,
+            "scale_to_m_per_s2": row.scale_to_m_per_s2, "records": len(records),
+            "record_samples": record_samples(recording), **extra}
+
+
+def import_rows(rows: Sequence[Row], out: str | Path, *, config: dict | None = None,
+                source: str = "label-table", overwrite: bool = False,
+                max_samples: int = MAX_SAMPLES, nyquist: str = "refuse",
+                extras: dict[str, dict] | None = None) -> Path:
+    """Write the recordings of ``rows`` as a dataset at ``out``: the channels every
+    recording has, records cut as each row says. config: what the manifest's config
+    holds besides the recordings; extras: {recording_id: more of its manifest entry}.
+    nyquist: "refuse" a recording whose lines up to 3 x BPFI of the faulted bearing
+    do not lie below fs/2, or "warn" (the manifest lists the warnings)."""
+    out = Path(out)
+    check_output_dir(out, overwrite)
+    recordings = [read_recording(row, max_samples) for row in rows]
+    if not recordings:
+        raise RecordingError("no recordings to import")
+    warnings = []
+    for recording in recordings:
+        problem = nyquist_problem(recording)
+        if problem and nyquist == "refuse":
+            raise RecordingError(problem + "; --nyquist warn imports it anyway")
+        warnings += [problem] if problem else []
+    channels, dropped = common_channels(recordings)
+    per_recording = [records_of(r, channels) for r in recordings]
+    extras = extras or {}
+    manifest_config = {
+        **(config or {}), "source": source, "channels": channels,
+        "dropped_channels": dropped, "max_samples": max_samples, "nyquist": nyquist,
+        "warnings": warnings,
+        "recordings": [_entry(r, records, extras.get(r.row["recording_id"], {}))
+                       for r, records in zip(recordings, per_recording)],
+    }
+    records = [record for group in per_recording for record in group]
+    return write_records(out, records, manifest_config, source=source, overwrite=overwrite)
+
+
+def import_table(path: str | Path, out: str | Path, *, root: str | Path | None = None,
+                 **options) -> Path:
+    """Import the recordings of a label table (CSV or TOML) into a dataset at ``out``;
+    files relative to ``root`` (default: the table's folder). ``options``: those of
+    :func:`import_rows`."""
+    path = Path(path)
+    raws, top = raw_rows(path)
+    rows = check_rows(raws, path.name, Path(root) if root is not None else path.parent)
+    config = {"table": path.name, "table_sha256": sha256_file(path),
+              **{k: top[k] for k in ("description", "version") if k in top}}
+    return import_rows(rows, out, config=config, **options)
