@@ -1,15 +1,21 @@
-"""Sim-to-real: methods trained on simulated data alone (configs/cwru_like.toml),
-evaluated on measured CWRU recordings.
+"""Sim-to-real: methods trained on simulated data alone, evaluated on measured
+recordings (CWRU by default, or any imported dataset).
 
     .venv/bin/python benchmarks/bench_sim_to_real.py [--cwru DIR] [--methods envelope cnn]
+    .venv/bin/python benchmarks/bench_sim_to_real.py --measured data/mine \
+        --sim-config configs/my_rig_like.toml
 
-Generates data/cwru_like (unless it verifies), imports the CWRU .mat files of
---cwru (default $CWRU_DIR or ../shared/realdata/cwru) into data/cwru, trains each
-method on the simulated train split resampled to 12 kHz (thresholds and early
-stopping on the simulated val split only), evaluates it on every CWRU record, and prints per
-method: inner-race recall (windows, and records by majority vote), the false
-alarms on the normal recordings, and for the envelope method whether BPFI was
-found in each inner-race recording and its frequency error.
+Generates the sweep of --sim-config (default configs/cwru_like.toml) into
+data/<its name> (unless it verifies); takes the measured dataset of --measured (one
+that `datagen import table` or `datagen import cwru` wrote), or else imports the
+CWRU .mat files of --cwru (default $CWRU_DIR or ../shared/realdata/cwru) into
+data/cwru; trains each method on the simulated train split resampled to the lowest
+rate of the measured records (thresholds and early stopping on the simulated val
+split only), evaluates it on every measured record, and prints per method:
+inner-race recall (windows, and records by majority vote), the false alarms on the
+normal recordings, and for the envelope method whether BPFI was found in each
+inner-race recording and its frequency error. The sweep should hold the measured
+machine's bearings at its speeds and rates, as configs/cwru_like.toml does CWRU's.
 """
 from __future__ import annotations
 
@@ -22,11 +28,11 @@ import sys
 import pandas as pd
 
 REPO = Path(__file__).resolve().parent.parent
-# Every method works at one rate, the lowest of the recordings, so that a window
-# lasts as long at 12 and at 48 kHz. The simulated val split prefers it: the
-# envelope's record macro-F1 0.917 against 0.881 at the records' own rates, the
-# random forest's window accuracy 0.990 against 0.945 (the CNN needs one rate).
-TARGET_FS_HZ = 12000
+# Every method works at one rate, the lowest of the measured recordings (12 kHz for
+# CWRU), so that a window lasts as long at 12 and at 48 kHz. On CWRU the simulated
+# val split prefers it: the envelope's record macro-F1 0.917 against 0.881 at the
+# records' own rates, the random forest's window accuracy 0.990 against 0.945 (the
+# CNN needs one rate).
 
 
 def _run(argv: list[str], entry) -> None:
@@ -35,41 +41,63 @@ def _run(argv: list[str], entry) -> None:
         sys.exit(f"failed ({code}): {' '.join(argv)}")
 
 
+def _measured(args: argparse.Namespace, out: Path, datagen_main) -> Path:
+    """The measured dataset: --measured as it is, else the CWRU files imported."""
+    from datagen.dataset import DatasetError, verify
+    if args.measured:
+        try:
+            problems = verify(args.measured)
+        except DatasetError as err:
+            sys.exit(f"--measured {args.measured}: {err}")
+        if problems:
+            sys.exit(f"--measured {args.measured}: {problems[0]}")
+        return Path(args.measured)
+    mats = sorted(Path(args.cwru).glob("*.mat"))
+    if not mats:
+        sys.exit(f"{args.cwru}: no CWRU .mat files")
+    real = out / "cwru"
+    _run(["import", "cwru", *map(str, mats), "--out", str(real), "--overwrite"], datagen_main)
+    return real
+
+
 def main() -> None:
     from datagen.cli import main as datagen_main
-    from datagen.dataset import DatasetError, verify
+    from datagen.dataset import DatasetError, open_dataset, verify
     from diagnostics.cli import main as diagnostics_main
     from diagnostics.methods import METHODS
     from diagnostics.methods.envelope import bpfi_found
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--measured", metavar="DIR",
+                        help="an imported dataset to evaluate on (default: the CWRU files of "
+                             "--cwru, imported into OUT/cwru)")
     parser.add_argument("--cwru", default=os.environ.get("CWRU_DIR",
                                                          REPO.parent / "shared/realdata/cwru"))
+    parser.add_argument("--sim-config", default=str(REPO / "configs/cwru_like.toml"),
+                        help="the sweep the methods are trained on")
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     parser.add_argument("--out", default=str(REPO / "data"))
     parser.add_argument("--epochs", type=int, default=15, help="cnn: at most this many epochs")
     args = parser.parse_args()
     out = Path(args.out)
-    sim, real, runs = out / "cwru_like", out / "cwru", out / "s2r"
+    sim, runs = out / Path(args.sim_config).stem, out / "s2r"
 
     try:
         fresh = bool(verify(sim))
     except DatasetError:
         fresh = True
     if fresh:
-        _run(["generate", str(REPO / "configs/cwru_like.toml"), "--out", str(sim), "--overwrite",
-              "--no-progress"], datagen_main)
-    mats = sorted(Path(args.cwru).glob("*.mat"))
-    if not mats:
-        sys.exit(f"{args.cwru}: no CWRU .mat files")
-    _run(["import", "cwru", *map(str, mats), "--out", str(real), "--overwrite"], datagen_main)
+        _run(["generate", args.sim_config, "--out", str(sim), "--overwrite", "--no-progress"],
+             datagen_main)
+    real = _measured(args, out, datagen_main)
+    target_fs = open_dataset(real).read(columns=["fs"])["fs"].min()
 
     rows, bpfi_rows = [], []
     for name in args.methods:
         extra = ["--epochs", str(args.epochs)] if name == "cnn" else []
         _run(["train", str(sim), "--method", name, "--out", str(runs / name), "--overwrite",
-              "--target-fs", str(TARGET_FS_HZ), *extra], diagnostics_main)
-        evaluation = runs / name / "eval-cwru"
+              "--target-fs", f"{target_fs:g}", *extra], diagnostics_main)
+        evaluation = runs / name / f"eval-{real.name}"
         _run(["evaluate", str(runs / name), str(real), "--out", str(evaluation)], diagnostics_main)
         report = json.loads((evaluation / "metrics.json").read_text())
         alarms = report["alarms"]
@@ -83,17 +111,18 @@ def main() -> None:
             threshold = json.loads((runs / name / "method.json").read_text())[
                 "fitted"]["thresholds_db"]["inner"]
             windows = pd.read_csv(evaluation / "predictions.csv")
-            for record_id, group in windows[windows["true"] == "inner"].groupby("record_id"):
+            # per recording: the records cut from one recording share its run_id
+            for recording, group in windows[windows["true"] == "inner"].groupby("run_id"):
                 error_bins = (group["estimated_fault_hz"] - group["bpfi_hz"]).abs() / group["bin_hz"]
                 found = bpfi_found(group, threshold, group["fault_location"])
-                bpfi_rows.append({"record": record_id, "BPFI (Hz)": group["bpfi_hz"].iloc[0],
+                bpfi_rows.append({"recording": recording, "BPFI (Hz)": group["bpfi_hz"].iloc[0],
                                   "windows found": f"{found.sum()}/{len(group)}",
                                   "median error (bins)": error_bins[found].median(),
                                   "bin (Hz)": group["bin_hz"].iloc[0]})
 
     pd.set_option("display.width", 160)
-    print("\nMethods trained on data/cwru_like only (thresholds on its val split), "
-          "evaluated on every CWRU record:")
+    print(f"\nMethods trained on {sim} only (thresholds on its val split, at "
+          f"{target_fs:g} Hz), evaluated on every record of {real}:")
     table = pd.DataFrame(rows)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     if bpfi_rows:
