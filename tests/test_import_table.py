@@ -310,3 +310,28 @@ def test_the_command_prints_one_line_per_recording(tmp_path, capsys):
     assert out[-1] == f"{tmp_path / 'ds'}: 5 records, channels acc_x"
     config = json.loads((tmp_path / "ds" / "manifest.json").read_text())["config"]
     assert config["table"] == "labels.csv" and len(config["table_sha256"]) == 64
+
+
+def test_the_ims_table_imports_files_laid_out_like_the_set(tmp_path, capsys):
+    """configs/labels/ims_set2.toml on files written like the IMS set's: tab-separated
+    text without a header or a suffix, four columns, under 2nd_test/."""
+    from datagen.config import config_dir
+    table = config_dir() / "labels" / "ims_set2.toml"
+    rows = read_table(table, root=tmp_path)
+    (tmp_path / "2nd_test").mkdir()
+    rng = np.random.default_rng(0)
+    for row in rows:
+        np.savetxt(row["file"], rng.normal(0.0, 0.1, (400, 4)), delimiter="\t", fmt="%.3f")
+    code, out, err = run_cli(["import", "table", table, "--root", tmp_path,
+                              "--out", tmp_path / "ds"], capsys)
+    assert code == 0 and err == [], err
+    meta = read_records(tmp_path / "ds").set_index("record_id")
+    assert len(meta) == 20 and open_dataset(tmp_path / "ds").channels == \
+        ["acc_b1", "acc_b2", "acc_b3", "acc_b4"]
+    last = meta.loc["ims2-984"]
+    assert (last["fault_type"], last["fault_location"], last["fs"]) == ("outer", "bearing_1", 20000.0)
+    # the set's published lines at 2000 rpm: BPFO 236.4 Hz, BPFI 296.9 Hz
+    assert last["bpfo_hz"] == pytest.approx(236.4, abs=0.05)
+    assert last["bpfi_hz"] == pytest.approx(296.9, abs=0.05)
+    assert meta.loc["ims2-001", "fault_type"] == "normal"
+    assert [b["position"] for b in last["machine_bearings"]] == [f"bearing_{k}" for k in range(1, 5)]
