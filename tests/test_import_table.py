@@ -335,3 +335,25 @@ def test_the_ims_table_imports_files_laid_out_like_the_set(tmp_path, capsys):
     assert last["bpfi_hz"] == pytest.approx(296.9, abs=0.05)
     assert meta.loc["ims2-001", "fault_type"] == "normal"
     assert [b["position"] for b in last["machine_bearings"]] == [f"bearing_{k}" for k in range(1, 5)]
+
+
+@pytest.mark.parametrize("suffix", [".mat", ".parquet", ".csv"])
+def test_a_variable_or_column_of_text_is_named(tmp_path, suffix):
+    import h5py
+    import pandas as pd
+    path = tmp_path / f"a{suffix}"
+    if suffix == ".mat":             # MATLAB 7.3 stores text as uint16 codes, class char
+        write_channels("mat73", path, {"x": np.ones(100)}, FS, RPM)
+        with h5py.File(path, "a") as f:
+            f.create_dataset("label", data=np.frombuffer(b"i\0r\0", "<u2")[:, None]) \
+                .attrs["MATLAB_class"] = np.bytes_("char")
+        needle = "label holds MATLAB char, not numbers"
+    else:
+        frame = pd.DataFrame({"x": np.ones(100), "label": ["ir"] * 100})
+        frame.to_parquet(path) if suffix == ".parquet" else frame.to_csv(path, index=False)
+        needle = "column label holds large_string, not numbers" if suffix == ".parquet" else \
+            "label is not a real numeric vector"
+    row = {"file": path.name, "fault_type": "normal", "bearings": {"de": "6205-2RS"},
+           "channels": {"acc_x": "x", "acc_y": "label"}, "fs_hz": FS, "speed_rpm": RPM}
+    with pytest.raises(RecordingError, match=needle):
+        import_table(_table(tmp_path, [row]), tmp_path / "ds")

@@ -16,6 +16,7 @@ import wave
 import zipfile
 import zlib
 
+import h5py
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -83,8 +84,6 @@ class Hdf5Source(Source):
 
     def __init__(self, path: Path):
         super().__init__(path)
-        import h5py
-        self._h5py = h5py
         self._shapes: dict[str, tuple[int, ...]] = {}
         try:
             with h5py.File(path, "r") as f:
@@ -93,7 +92,7 @@ class Hdf5Source(Source):
             raise self.fail(f"not a readable HDF5 file ({err})") from None
 
     def _visit(self, name: str, node) -> None:
-        if isinstance(node, self._h5py.Dataset) and not name.startswith("#"):
+        if isinstance(node, h5py.Dataset) and not name.startswith("#"):
             self._shapes[name] = tuple(node.shape)
 
     def names(self) -> list[str]:
@@ -104,14 +103,15 @@ class Hdf5Source(Source):
 
     def read(self, names: list[str]) -> dict[str, np.ndarray]:
         out = {}
-        with self._h5py.File(self.path, "r") as f:
+        with h5py.File(self.path, "r") as f:
             for name in names:
                 node = f[name]
                 kind = node.attrs.get("MATLAB_class", b"")
                 kind = kind.decode() if isinstance(kind, bytes) else str(kind)
-                value = np.asarray(node[()])
                 # MATLAB text (char) is stored as uint16 codes: not a measurement.
-                out[name] = np.array([kind]) if kind in ("char", "cell", "struct") else value
+                if kind in ("char", "cell", "struct"):
+                    raise self.fail(f"{name} holds MATLAB {kind}, not numbers")
+                out[name] = np.asarray(node[()])
         return out
 
 
@@ -288,14 +288,14 @@ class ParquetSource(Source):
         out = {}
         for name in names:
             column = table.column(name)
-            out[name] = (column.to_numpy() if not pa.types.is_nested(column.type)
-                         else np.array([str(column.type)]))
+            if not (pa.types.is_integer(column.type) or pa.types.is_floating(column.type)):
+                raise self.fail(f"column {name} holds {column.type}, not numbers")
+            out[name] = column.to_numpy()
         return out
 
 
 def _mat(path: Path) -> Source:
     """MATLAB 7.3 files are HDF5; older ones MATLAB 5."""
-    import h5py
     return Hdf5Source(path) if h5py.is_hdf5(path) else MatSource(path)
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass, replace
+from functools import lru_cache
 import math
 from pathlib import Path
 import re
@@ -165,7 +166,9 @@ class BearingSpec:
         return MachineBearing.of(self.position, self.bearing, *self.ring_orders)
 
 
+@lru_cache(maxsize=1)
 def _catalog() -> dict:
+    """The packaged bearing catalog (read once)."""
     return load_config()["catalog"]
 
 
