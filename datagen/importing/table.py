@@ -34,7 +34,7 @@ from .errors import TableError
 MIN_SPEED_HZ, MAX_SPEED_HZ = 0.1, 2000.0
 G = 9.80665                 # m/s^2 per g
 MM_PER_INCH = 25.4
-UNITS = {"m/s^2": 1.0, "g": G, "mV": math.nan, "V": math.nan}   # mV, V: by the sensitivity
+UNITS = ("m/s^2", "g", "mV", "V")     # mV and V with the sensor's sensitivity
 FORMATS = ("mat", "h5", "npy", "npz", "csv", "txt", "wav", "parquet")
 SUFFIX_FORMATS = {".mat": "mat", ".h5": "h5", ".hdf5": "h5", ".npy": "npy", ".npz": "npz",
                   ".csv": "csv", ".txt": "txt", ".wav": "wav", ".parquet": "parquet"}
@@ -139,9 +139,10 @@ def _profile(value: Any, where: str) -> tuple[tuple[float, float], ...]:
 BEARING: dict[str, Column] = {
     "model": Column(_name, None, "a catalog name, or the name of this geometry"),
     "n_balls": Column(_scalar(Field(int, 3, 200)), None, "number of rolling elements"),
-    "ball_diameter_mm": Column(_scalar(Field(float, 0.1, 1000.0)), None, ""),
-    "pitch_diameter_mm": Column(_scalar(Field(float, 0.5, 10000.0)), None, ""),
-    "contact_angle_deg": Column(_scalar(Field(float, 0.0, 80.0)), 0.0, ""),
+    "ball_diameter_mm": Column(_scalar(Field(float, 0.1, 1000.0)), None, "of a rolling element"),
+    "pitch_diameter_mm": Column(_scalar(Field(float, 0.5, 10000.0)), None,
+                                "of the circle of their centres"),
+    "contact_angle_deg": Column(_scalar(Field(float, 0.0, 80.0)), 0.0, "0: deep groove"),
     "rotating_ring": Column(_scalar(Field(str, choices=("inner", "outer"))), "inner",
                             "the ring that turns with the shaft; the other stands still"),
 }
@@ -220,7 +221,6 @@ def _bearings(value: Any, where: str) -> tuple[BearingSpec, ...]:
     return tuple(out)
 
 
-_SPEED_HZ = Field(float, MIN_SPEED_HZ, MAX_SPEED_HZ)
 ROW: dict[str, Column] = {
     "file": Column(_text, None, "the recording's file, relative to the table's folder"),
     "format": Column(_scalar(Field(str, choices=FORMATS)), None,
@@ -228,24 +228,28 @@ ROW: dict[str, Column] = {
     "recording_id": Column(_name, None, "unique; default: the file's stem"),
     "machine_id": Column(_name, "measured", "the machine or rig"),
     "load": Column(_text, "", "the load it ran under, as its source names it"),
-    "split": Column(_scalar(Field(str, choices=SPLITS)), "test", ""),
+    "split": Column(_scalar(Field(str, choices=SPLITS)), "test", "every record of the row's"),
     "fault_type": Column(_scalar(Field(str, choices=FAULT_TYPES, canonical=canonical_fault_type)),
-                         None, ""),
+                         None, "the simulator's vocabulary (none, ball read too)"),
     "fault_location": Column(_name, None, "a bearing position; default: the first"),
-    "fault_width_mm": Column(_scalar(Field(float, 0.0, 1000.0)), None, ""),
-    "fault_width_in": Column(_scalar(Field(float, 0.0, 40.0)), None, ""),
-    "fault_depth_mm": Column(_scalar(Field(float, 0.0, 1000.0)), None, ""),
-    "fault_phase_deg": Column(_scalar(Field(float, -360.0, 360.0)), math.nan, ""),
+    "fault_width_mm": Column(_scalar(Field(float, 0.0, 1000.0)), None,
+                             "the defect's size; 0 for normal, else unknown (NaN) by default"),
+    "fault_width_in": Column(_scalar(Field(float, 0.0, 40.0)), None, "the same in inches"),
+    "fault_depth_mm": Column(_scalar(Field(float, 0.0, 1000.0)), None, "as fault_width_mm"),
+    "fault_phase_deg": Column(_scalar(Field(float, -360.0, 360.0)), math.nan,
+                              "the defect's angle, counterclockwise from 3 o'clock"),
     "bearings": Column(_bearings, None, "{position: catalog name or geometry}"),
     "channels": Column(_channels, None, "{acc_NAME: variable, column or [index]}"),
     "fs_hz": Column(_scalar(Field(float, 1.0, 1e8)), None, "sampling rate"),
     "fs_from": Column(_text, None, "the variable or column holding the sampling rate"),
-    "unit": Column(_scalar(Field(str, choices=tuple(UNITS))), None, "default m/s^2"),
+    "unit": Column(_scalar(Field(str, choices=UNITS)), None, "of the file's values; default m/s^2"),
     "sensitivity_mv_per_g": Column(_scalar(Field(float, 1e-6, 1e6)), None, "for mV and V"),
     "scale_to_m_per_s2": Column(_scalar(Field(float, 1e-12, 1e12)), None,
                                 "a factor instead of a unit (WAV: m/s^2 at full scale)"),
-    "speed_hz": Column(_scalar(_SPEED_HZ), None, "a constant shaft speed"),
-    "speed_rpm": Column(_scalar(Field(float, 60 * MIN_SPEED_HZ, 60 * MAX_SPEED_HZ)), None, ""),
+    "speed_hz": Column(_scalar(Field(float, MIN_SPEED_HZ, MAX_SPEED_HZ)), None,
+                       "a constant shaft speed"),
+    "speed_rpm": Column(_scalar(Field(float, 60 * MIN_SPEED_HZ, 60 * MAX_SPEED_HZ)), None,
+                        "the same in rpm"),
     "speed_from": Column(_text, None, "a variable or column of the speed (one value or "
                                       "one per sample)"),
     "speed_unit": Column(_scalar(Field(str, choices=("hz", "rpm"))), None, "of speed_from"),
@@ -253,7 +257,7 @@ ROW: dict[str, Column] = {
     "pulses_per_rev": Column(_scalar(Field(int, 1, 10000)), 1, "of tacho_from"),
     "speed_profile_hz": Column(_profile, None, "time_s:speed_hz points"),
     "record_s": Column(_scalar(Field(float, 1e-4, 1e5)), None, "cut into records this long"),
-    "record_samples": Column(_scalar(Field(int, 16, 10 ** 10)), None, ""),
+    "record_samples": Column(_scalar(Field(int, 16, 10 ** 10)), None, "the same in samples"),
 }
 # (keys, required): exactly one of the keys (required) or at most one.
 ONE_OF = (
@@ -293,7 +297,7 @@ class Row:
         unit = self["unit"] or "m/s^2"
         if unit in ("mV", "V"):
             return (1.0 if unit == "mV" else 1000.0) / self["sensitivity_mv_per_g"] * G
-        return UNITS[unit]
+        return G if unit == "g" else 1.0
 
     @property
     def bearing_at_fault(self) -> BearingSpec:
