@@ -9,29 +9,9 @@ import argparse
 from pathlib import Path
 import sys
 
+from .cli_runner import positive_int, positive_seconds, seed_number
 from .dataset import PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
 from .generation import generate
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text}: expected an integer >= 1")
-    return value
-
-
-def _seed(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text}: expected an integer >= 0")
-    return value
-
-
-def _positive_seconds(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text}: expected a positive number of seconds")
-    return value
 
 
 def _generate(args: argparse.Namespace) -> None:
@@ -88,17 +68,17 @@ def add_commands(subparsers) -> None:
                      help="sweep TOML (default: the packaged quick.toml; with --resume, "
                           "the config stored in DIR)")
     gen.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    gen.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    gen.add_argument("--workers", type=positive_int, default=None, metavar="N",
                      help="local worker processes (default: all cores)")
     gen.add_argument("--scheduler", default=None, metavar="ADDR",
                      help="run on a Dask distributed cluster, e.g. tcp://host:8786")
-    gen.add_argument("--connect-timeout", type=_positive_seconds, default=5.0, metavar="S",
+    gen.add_argument("--connect-timeout", type=positive_seconds, default=5.0, metavar="S",
                      help="seconds to wait for the scheduler (default 5)")
     mode = gen.add_mutually_exclusive_group()
     mode.add_argument("--resume", action="store_true",
                       help="complete an interrupted generation in DIR")
     mode.add_argument("--overwrite", action="store_true", help="replace the dataset in DIR")
-    gen.add_argument("--seed", type=_seed, default=None, help="replace the config's seed")
+    gen.add_argument("--seed", type=seed_number, default=None, help="replace the config's seed")
     gen.add_argument("--no-progress", action="store_true", help="no progress bar")
     gen.set_defaults(func=_generate)
 

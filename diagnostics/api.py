@@ -29,8 +29,11 @@ def _dataset(dataset: str | Path | DatasetInfo) -> DatasetInfo:
     return dataset if isinstance(dataset, DatasetInfo) else open_dataset(dataset)
 
 
-def _method(run: str | Path | Method) -> Method:
-    return run if isinstance(run, Method) else load_method(run)
+def _method(run: str | Path | Method, workers: int | None, client) -> Method:
+    method = run if isinstance(run, Method) else load_method(run)
+    if workers is not None or client is not None:
+        method.set_execution(workers, client)
+    return method
 
 
 def _swap_names(rundir: Path) -> tuple[Path, Path]:
@@ -78,7 +81,8 @@ def save_run(method: Method, rundir: Path, trained_on: dict) -> None:
 
 def train(dataset: str | Path | DatasetInfo, method: str | Method,
           out: str | Path | None = None, *, window: WindowSpec | None = None,
-          overwrite: bool = False, **params) -> Method:
+          overwrite: bool = False, workers: int | None = None, client=None,
+          **params) -> Method:
     """Fit a method on a dataset's train split, choosing on its val split.
 
     method: a registered name (diagnostics.METHODS) built with ``window`` (default:
@@ -86,8 +90,9 @@ def train(dataset: str | Path | DatasetInfo, method: str | Method,
     chooses what its window leaves open from the dataset (Method.choose_window),
     then fits on the train windows with the val windows as validation. With ``out``,
     the run folder is written (replacing an earlier run there only with
-    ``overwrite``, and only once the new one is saved). Returns the fitted method,
-    ``trained_on_`` describing what it was trained on.
+    ``overwrite``, and only once the new one is saved). ``workers`` and ``client``
+    say where its blocks of windows run (Method.set_execution). Returns the fitted
+    method, ``trained_on_`` describing what it was trained on.
     """
     data = _dataset(dataset)
     if isinstance(method, Method):
@@ -96,6 +101,7 @@ def train(dataset: str | Path | DatasetInfo, method: str | Method,
                                 "train, when giving a built method")
     else:
         method = make_method(method, window, **params)
+    method = _method(method, workers, client)
     rundir = None if out is None else Path(out)
     if rundir is not None:
         check_rundir(rundir, overwrite)
@@ -113,16 +119,18 @@ def train(dataset: str | Path | DatasetInfo, method: str | Method,
 
 
 def predictions(run: str | Path | Method, dataset: str | Path | DatasetInfo,
-                split: str = "test") -> Predictions:
+                split: str = "test", *, workers: int | None = None,
+                client=None) -> Predictions:
     """Per-window predictions of a trained method (a run folder or a Method) on a split."""
-    return predict_split(_method(run), _dataset(dataset), split)
+    return predict_split(_method(run, workers, client), _dataset(dataset), split)
 
 
 def evaluate(run: str | Path | Method, dataset: str | Path | DatasetInfo, split: str = "test",
-             out: str | Path | None = None) -> dict:
+             out: str | Path | None = None, *, workers: int | None = None,
+             client=None) -> dict:
     """Every figure of a trained method on a split (metrics.json's content); with
     ``out``, metrics.json, metrics.csv and predictions.csv are written there."""
-    method, data = _method(run), _dataset(dataset)
+    method, data = _method(run, workers, client), _dataset(dataset)
     pred = predict_split(method, data, split)
     report = evaluation_report(method, pred, data, split,
                                None if isinstance(run, Method) else Path(run))
@@ -132,10 +140,11 @@ def evaluate(run: str | Path | Method, dataset: str | Path | DatasetInfo, split:
 
 
 def predict(run: str | Path | Method, dataset: str | Path | DatasetInfo,
-            split: str = "test") -> pd.DataFrame:
+            split: str = "test", *, workers: int | None = None, client=None) -> pd.DataFrame:
     """One row per record of the split: the majority vote of its windows and their
     mean class scores."""
-    return record_predictions(predictions(run, dataset, split))
+    return record_predictions(predictions(run, dataset, split, workers=workers,
+                                          client=client))
 
 
 __all__ = ["EVALUATION_FILE", "evaluate", "predict", "predictions", "save_run", "train"]

@@ -15,6 +15,7 @@ longer than every record).
 from __future__ import annotations
 
 import argparse
+from contextlib import contextmanager
 import json
 from pathlib import Path
 import sys
@@ -23,7 +24,9 @@ import tomllib
 
 import datagen
 from datagen import ConfigError, run_command
+from datagen.cli_runner import positive_int, positive_seconds
 from datagen.dataset import SPLITS, DatasetError, open_dataset
+from datagen.executors import connect_scheduler
 
 from . import api
 from .errors import ArgumentError, DiagnosticsError, MethodError
@@ -94,10 +97,25 @@ def _train_method(args: argparse.Namespace) -> Method:
     return method
 
 
+@contextmanager
+def _execution(args: argparse.Namespace):
+    """The workers and the Dask client (or None) that --workers and --scheduler ask
+    for, the client closed after the command."""
+    client = (connect_scheduler(args.scheduler, args.connect_timeout)
+              if getattr(args, "scheduler", None) else None)
+    try:
+        yield {"workers": getattr(args, "workers", None), "client": client}
+    finally:
+        if client is not None:
+            client.close()
+
+
 def cmd_train(args: argparse.Namespace) -> None:
     open_dataset(args.dataset)
     method = _train_method(args)
-    method = api.train(args.dataset, method, args.out, overwrite=args.overwrite)
+    with _execution(args) as where:
+        method = api.train(args.dataset, method.set_execution(**where), args.out,
+                           overwrite=args.overwrite)
     print(f"{method.name}: trained in {method.trained_on_['train_seconds']:.1f} s; "
           + json.dumps(method.fit_summary_))
     print(f"run folder: {args.out}")
@@ -158,7 +176,8 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     name = Path(args.dataset).resolve().name
     out = Path(args.out) if args.out else Path(args.rundir) / f"eval-{name}-{args.split}"
     _check_evaluation_dir(out, args.dataset, chosen=bool(args.out))
-    report = api.evaluate(args.rundir, args.dataset, args.split, out)
+    with _execution(args) as where:
+        report = api.evaluate(args.rundir, args.dataset, args.split, out, **where)
     _print_headline(report)
     _warn_short_records(report["records_without_window"], args.split, method.window.length)
     print(f"metrics: {out / 'metrics.json'}, {out / 'metrics.csv'}; "
@@ -178,7 +197,8 @@ def cmd_predict(args: argparse.Namespace) -> None:
     out = Path(args.out) if args.out else Path(args.rundir) / "predictions.csv"
     _check_output_file(out, ".csv")
     method = load_method(args.rundir)
-    pred = api.predictions(method, args.dataset, args.split)
+    with _execution(args) as where:
+        pred = api.predictions(method, args.dataset, args.split, **where)
     frame = record_predictions(pred)
     _warn_short_records(pred.records_without_window, args.split, method.window.length)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -212,13 +232,24 @@ def cmd_demo(args: argparse.Namespace) -> None:
                                      channels=None, length=None, overlap=0, normalization=None,
                                      target_fs=None, samples_per_rev=None, highpass_hz=None,
                                      epochs=None, config=None, seed=args.seed,
-                                     overwrite=True))
+                                     overwrite=True, workers=None, scheduler=None))
         evaluation = rundir / "eval-test"
         cmd_evaluate(argparse.Namespace(rundir=str(rundir), dataset=str(dataset), split="test",
                                         out=str(evaluation)))
         evaluations.append(evaluation)
     report = write_report(evaluations, out / "report.html")
     print(f"done in {time.perf_counter() - start:.0f} s; report: {report}")
+
+
+def _add_execution(parser: argparse.ArgumentParser) -> None:
+    """--workers, --scheduler and --connect-timeout: where the blocks of windows of the
+    envelope and the feature baselines are scored (the CNN uses torch's threads)."""
+    parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                        help="local worker processes (default: every core)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
+    parser.add_argument("--connect-timeout", type=positive_seconds, default=5.0, metavar="S",
+                        help="seconds to wait for the scheduler (default 5)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -253,6 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "the --config's seed, or 0)")
     train.add_argument("--overwrite", action="store_true",
                        help="replace an earlier run in --out, once the new one is saved")
+    _add_execution(train)
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="metrics of a trained method on a split")
@@ -260,6 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("dataset", help="dataset folder")
     evaluate.add_argument("--split", default="test", choices=SPLITS, help="default test")
     evaluate.add_argument("--out", help="output folder (default RUNDIR/eval-<dataset>-<split>)")
+    _add_execution(evaluate)
     evaluate.set_defaults(func=cmd_evaluate)
 
     predict = sub.add_parser("predict", help="per-record predictions with scores")
@@ -267,6 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("dataset", help="dataset folder")
     predict.add_argument("--split", default="test", choices=SPLITS, help="default test")
     predict.add_argument("--out", help="CSV file (default RUNDIR/predictions.csv)")
+    _add_execution(predict)
     predict.set_defaults(func=cmd_predict)
 
     report = sub.add_parser("report", help="one HTML report over evaluations")

@@ -9,8 +9,10 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 # What diagnostics may import of datagen: its public API (the package itself), the
-# records layer, the bearings and the DSP.
-DIAGNOSTICS_MAY_IMPORT = ("datagen", "datagen.dataset", "datagen.bearings", "datagen.dsp")
+# records layer, the bearings, the DSP, where work runs (local processes or Dask) and
+# the command-line runner.
+DIAGNOSTICS_MAY_IMPORT = ("datagen", "datagen.dataset", "datagen.bearings", "datagen.dsp",
+                          "datagen.executors", "datagen.cli_runner")
 
 
 def module_name(path: Path) -> str:

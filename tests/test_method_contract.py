@@ -79,3 +79,21 @@ def test_a_new_method_is_one_class_and_one_registry_line(quick, monkeypatch):
     assert report["windows"]["overall"]["accuracy"] > 0.5
     with pytest.raises(ArgumentError, match="k = 0"):
         diagnostics.make_method("envelope-knn", k=0)
+
+
+@pytest.mark.parametrize("name", ["envelope", "features-rf"])
+def test_blocks_scored_in_processes_or_on_dask_give_the_same_results(name, trained, quick):
+    """--workers and --scheduler move where the blocks of windows are scored, not what
+    they score: in this process, in two worker processes, on a Dask LocalCluster."""
+    from distributed import Client, LocalCluster
+
+    method = load_method(trained / name)
+    X, _, meta = diagnostics.load_windows(quick, "test", method.window_for(open_dataset(quick)))
+    here = method.set_execution(workers=1).decision_function(X, meta)
+    block = 4 * int(np.prod(X.shape[1:]))          # four windows a block: many blocks
+    processes = method.set_execution(workers=2).decide(X, meta, block_samples=block)[0]
+    np.testing.assert_array_equal(processes, here)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        on_dask = method.set_execution(client=client).decide(X, meta, block_samples=block)[0]
+    np.testing.assert_array_equal(on_dask, here)

@@ -399,3 +399,17 @@ def test_methods_trained_on_simulation_run_unchanged_on_measured_data(trained, c
         assert set(report["alarms"]["records"]) == {"inner_recall", "normal_false_alarm_rate",
                                                     "normal_as_inner_rate"}
         assert report["channels"] == ["acc_DE"]
+
+
+def test_evaluate_on_a_dask_cluster_writes_the_same_figures(trained, quick, tmp_path):
+    from distributed import LocalCluster
+
+    rundir = trained / "envelope"
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "local"),
+                 "--workers", "1"]) == 0
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster:
+        assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "dask"),
+                     "--scheduler", cluster.scheduler_address]) == 0
+    for name in ("predictions.csv", "metrics.csv"):
+        assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes()
