@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from .cli_runner import positive_int, positive_seconds, seed_number
+from .cli_runner import add_execution_arguments, seed_number
 from .dataset import PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
 from .generation import generate
 
@@ -68,12 +68,7 @@ def add_commands(subparsers) -> None:
                      help="sweep TOML (default: the packaged quick.toml; with --resume, "
                           "the config stored in DIR)")
     gen.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    gen.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                     help="local worker processes (default: all cores)")
-    gen.add_argument("--scheduler", default=None, metavar="ADDR",
-                     help="run on a Dask distributed cluster, e.g. tcp://host:8786")
-    gen.add_argument("--connect-timeout", type=positive_seconds, default=5.0, metavar="S",
-                     help="seconds to wait for the scheduler (default 5)")
+    add_execution_arguments(gen)
     mode = gen.add_mutually_exclusive_group()
     mode.add_argument("--resume", action="store_true",
                       help="complete an interrupted generation in DIR")

@@ -52,6 +52,17 @@ def positive_seconds(text: str) -> float:
     return value
 
 
+def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
+    """--workers, --scheduler and --connect-timeout: where a command's jobs run
+    (datagen.executors)."""
+    parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                        help="local worker processes (default: every core)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
+    parser.add_argument("--connect-timeout", type=positive_seconds, default=5.0, metavar="S",
+                        help="seconds to wait for the scheduler (default 5)")
+
+
 def _terminate(signum, frame):
     raise Terminated
 

@@ -24,7 +24,7 @@ import tomllib
 
 import datagen
 from datagen import ConfigError, run_command
-from datagen.cli_runner import positive_int, positive_seconds
+from datagen.cli_runner import add_execution_arguments
 from datagen.dataset import SPLITS, DatasetError, open_dataset
 from datagen.executors import connect_scheduler
 
@@ -241,17 +241,6 @@ def cmd_demo(args: argparse.Namespace) -> None:
     print(f"done in {time.perf_counter() - start:.0f} s; report: {report}")
 
 
-def _add_execution(parser: argparse.ArgumentParser) -> None:
-    """--workers, --scheduler and --connect-timeout: where the blocks of windows of the
-    envelope and the feature baselines are scored (the CNN uses torch's threads)."""
-    parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                        help="local worker processes (default: every core)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDR",
-                        help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
-    parser.add_argument("--connect-timeout", type=positive_seconds, default=5.0, metavar="S",
-                        help="seconds to wait for the scheduler (default 5)")
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="diagnostics", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -284,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "the --config's seed, or 0)")
     train.add_argument("--overwrite", action="store_true",
                        help="replace an earlier run in --out, once the new one is saved")
-    _add_execution(train)
+    add_execution_arguments(train)
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="metrics of a trained method on a split")
@@ -292,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("dataset", help="dataset folder")
     evaluate.add_argument("--split", default="test", choices=SPLITS, help="default test")
     evaluate.add_argument("--out", help="output folder (default RUNDIR/eval-<dataset>-<split>)")
-    _add_execution(evaluate)
+    add_execution_arguments(evaluate)
     evaluate.set_defaults(func=cmd_evaluate)
 
     predict = sub.add_parser("predict", help="per-record predictions with scores")
@@ -300,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("dataset", help="dataset folder")
     predict.add_argument("--split", default="test", choices=SPLITS, help="default test")
     predict.add_argument("--out", help="CSV file (default RUNDIR/predictions.csv)")
-    _add_execution(predict)
+    add_execution_arguments(predict)
     predict.set_defaults(func=cmd_predict)
 
     report = sub.add_parser("report", help="one HTML report over evaluations")
