@@ -1,133 +1,76 @@
-"""Accuracy and speed of the four diagnostic methods on the default dataset.
+"""Accuracy, speed and memory of every diagnostic method on the default dataset.
 
 Generates the dataset of a sweep config if its folder does not hold a verified one
-(``configs/default.toml`` into ``data/default``: ~1980 runs, ~10 GB, minutes on 2
-cores), trains every method with ``diagnostics train`` on its train/val splits
-(the envelope fits its thresholds and search window on val, the CNN early-stops
-on val), evaluates each with ``diagnostics evaluate`` on the test split, and prints:
+(``configs/default.toml`` into ``data/default``: 1980 runs, ~10 GB, minutes on 2
+cores), then, for every registered method, runs ``diagnostics train`` on its
+train/val splits and ``diagnostics evaluate`` on the test split, each in a process of
+its own whose wall time and peak memory (with every worker process) are measured,
+and prints:
 
 - accuracy per method per SNR (windows) on five parts of the split: the test
   records at the speeds trained on; the same without the faults narrower than
   0.2 mm (a ball of the support bearings drops 68 nm into a 0.05 mm inner-race
   defect, 1.1 um into a 0.2 mm one: MODEL.md 4); the held-out speeds, with and
   without those; the whole split (also at record level, majority vote); and at
-  SNR >= 0 dB by true class and fault width, on the trained and the held-out speeds
-  (where each method's errors lie);
-- the healthy signal's RMS by speed and how much of the clean signal a fault makes
-  (inner race by width, outer race and rolling element at 0.2 mm), by speed: the
-  ground truth behind the accuracy by width, and behind the held-out speed (the
-  healthy response grows 2.5x from 50 to 60 Hz, and keeps rising steeply above, so
-  that the 0.2 mm faults sink 7.5-10 dB further under it);
-- training time per method, and windows per second at inference on this machine's
-  cores: end to end (``diagnostics evaluate``: read the split from Parquet, cut,
-  score, write the outputs) and compute only (windows already in memory);
-- for the envelope: the share of inner-race records of width >= 0.2 mm at SNR >= 0 dB
-  (clean included) in which BPFI is found (evaluation.bpfi_found: the inner-race
-  score and the line located near BPFI, searched within 2 % of it whatever the
-  decision's window, both reach the fitted inner threshold, method.json
-  params.thresholds_db.inner, and the fault is located on the faulted bearing), and
-  the share of those whose estimated fault frequency is within one spectral bin of
-  the record's BPFI;
-- PASS/FAIL against the targets, on the trained speeds with and without the
-  narrow faults: CNN >= 99 % at SNR >= 0 dB and >= 90 % at -6 dB (windows); the
-  CNN ahead of every baseline at every SNR below 0 dB; then the envelope finding
-  BPFI within one bin in >= 95 % of those inner-race records; every method >= 95 %
-  on the held-out speeds (hp_speed_hz > 55, test only), with and without the
-  narrow faults, at every SNR and at SNR >= 0 dB.
+  SNR >= 0 dB by true class and fault width, on the trained and the held-out speeds;
+- the healthy signal's RSS by speed and how much of the clean signal a fault makes
+  (the ground truth behind the accuracy by width and by speed);
+- per method: training and evaluation time, windows per second end to end
+  (``diagnostics evaluate``: read the split from Parquet, cut, score, write) and
+  compute only (windows already in memory), and peak memory of train and evaluate on
+  the whole dataset and on a view of every ``--memory-view``-th shard: flat in the
+  dataset's size where the two agree;
+- where a method reports BPFI findings (metrics.json ``bpfi``): the share of
+  inner-race records of width >= 0.2 mm at SNR >= 0 dB in which BPFI is found on the
+  faulted bearing, and within one bin;
+- PASS/FAIL against the targets: the ``--target-method`` (default cnn) >= 99 % at
+  SNR >= 0 dB and >= 90 % at -6 dB on the trained speeds, with and without the
+  narrow faults, and ahead of every other method below 0 dB; BPFI within one bin in
+  >= 95 % of those inner-race records; every method >= 95 % on the held-out speeds;
+  the whole bench within 60 minutes.
 
-Runs go to ``OUT/runs/<method>`` (default ``data/bench``), the printed summary also
-to ``OUT/summary-<split>.json``. Run it from the repository root:
+Every method runs with the CLI's defaults unless ``--options METHOD=FLAGS`` adds
+``diagnostics train`` flags for it, e.g. the CNN of the report's table:
 
-    export NUMBA_CACHE_DIR=$PWD/.numba_cache
-    nice -n 5 .venv/bin/python benchmarks/bench_diagnostics.py        # the full bench
-    .venv/bin/python benchmarks/bench_diagnostics.py --config configs/quick.toml \\
-        --dataset data/quick --out data/bench-quick --epochs 2        # a small one
+    .venv/bin/python benchmarks/bench_diagnostics.py --options "cnn=--epochs 8 \
+        --length 8192 --channels acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y \
+        --config configs/bench/cnn.toml"
+    .venv/bin/python benchmarks/bench_diagnostics.py --config configs/quick.toml \
+        --dataset data/quick --out data/bench-quick --options "cnn=--epochs 2"   # small
 
-``--methods envelope,cnn`` picks methods; ``--epochs`` and ``--max-minutes`` bound
-the CNN's training (the cap in minutes turns into epochs from the seconds per epoch
-of a previous CNN run in OUT, or of a one-epoch probe); ``--cnn-*`` options and
-``--cnn-config`` (a TOML of method parameters: diagnostics.cnn.TrainConfig keys in a
-[train] table, e.g. num_threads = 1, which on a shared machine trains ~20x faster
-than two threads fighting for the cores) set the CNN's inputs and training;
-``--features-config`` passes a TOML of parameters to both
-feature methods (``time_features = [...]``: the statistics they use); ``--threads``
-sets torch's threads at inference. ``--train-every K`` trains the
-methods of ``--train-every-methods`` (default the two feature baselines, whose
-kurtogram per 2048-sample window costs ~10-20 ms on one core, serially) on a view
-of every K-th record shard (OUT/view-everyK: links and a restricted manifest;
-shards hold whole runs in run order, so every group and split keeps about its
-share); ``--test-every K`` evaluates every method on that view's test split, the
-same records for all, into RUNDIR/eval-test-everyK. ``--eval-split val`` evaluates
-on the validation split instead, for choosing options without looking at the test
-split; ``--reuse`` keeps trained run folders and finished evaluations.
-
-The bench as run for the report (2 shared cores, under an hour):
-
-    B="nice -n 5 .venv/bin/python benchmarks/bench_diagnostics.py --threads 1"
-    $B --methods envelope                                          # full train/val/test
-    C="--methods cnn --epochs 8 --cnn-config configs/bench/cnn.toml \\
-       --cnn-channels acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y"
-    $B $C --cnn-length 8192                                        # seed 0
-    $B $C --cnn-length 8192 --seed 1 --out data/bench-seed1        # the seeds' spread
-    $B --methods features-rf --train-every 4 --test-every 4
-    $B --methods features-linear --train-every 4 --test-every 4
-    $B --train-every 4 --test-every 4 --reuse     # all four on the same test records
-    $B --methods envelope,cnn --reuse             # the full test split
-    $B --methods features-rf,features-linear --train-every 4 --test-every 4 \\
-       --features-config configs/bench/ratios.toml --out data/bench_ratios
-
-The CNN's window length was chosen on the validation split, trained on every fourth
-shard (``L`` in 2048, 8192, 16384):
-
-    $B $C --cnn-length L --train-every 4 --train-every-methods cnn --eval-split val \\
-       --out data/bench-lenL
-
-How much of the held-out gap is the extrapolation: the same sweep without its
-holdout (the 60 Hz runs split 70/15/15 like the others, the same records), the CNN
-and the envelope trained on it, and the runs above evaluated on its 60 Hz test runs:
-
-    sed -e '/^.*split.holdout/,/^above/d' configs/default.toml > data/all_speeds.toml
-    A="--config data/all_speeds.toml --dataset data/default_all_speeds"
-    $B $A $C --cnn-length 8192 --out data/bench-all-speeds        # and --seed 1
-    $B $A --methods envelope --out data/bench-all-speeds-env
-    .venv/bin/diagnostics evaluate data/bench/runs/cnn data/default_all_speeds \\
-       --out data/bench/runs/cnn/eval-all-speeds-test
-
-Only the 60 Hz rows of that last evaluation compare: the other speeds' runs are split
-anew in the sweep without its holdout, so some of its test runs were in the default
-dataset's train and val splits.
-
-configs/bench/cnn.toml trains on one thread without a progress bar;
-configs/bench/ratios.toml keeps only the six ratio statistics (the baselines without
-those that grow with the signal's level).
+Runs go to ``OUT/runs/<method>``, the printed summary also to
+``OUT/summary-<split>.json``. ``--eval-split val`` evaluates on the validation split
+instead (for choosing options without looking at the test split); ``--reuse`` keeps
+trained run folders and finished evaluations. The speed of each method against the
+code it replaced is measured by benchmarks/bench_diagnostics_speed.py.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import os
 from pathlib import Path
+import shlex
 import sys
 import time
 
 import numpy as np
 import pandas as pd
-import torch
 
-from datagen.dataset import (CLASSES, JOURNAL, MANIFEST, RUNS, DatasetError, open_dataset,
+from datagen.dataset import (CLASSES, JOURNAL, MANIFEST, DatasetError, open_dataset,
                              read_records, verify)
 from datagen.generation import generate
 from datagen.simulation import simulate
-from diagnostics import cli
 from diagnostics.methods import METHOD_FILE, METHODS, load_method
 from diagnostics.methods.envelope import bpfi_found
 from diagnostics.metrics import aggregate_records
 from diagnostics.windows import load_windows
+from peak_memory import run_measured
 
 HELD_OUT_SPEED_HZ = 55.0          # default.toml: operating.hp_speed_hz above 55 -> test
 BPFI_MIN_WIDTH_MM = 0.2
-TARGETS = {"cnn_high_snr": 0.99, "cnn_minus6": 0.90, "bpfi": 0.95, "held_out": 0.95}
+TARGETS = {"high_snr": 0.99, "minus6": 0.90, "bpfi": 0.95, "held_out": 0.95,
+           "bench_minutes": 60.0}
 COMPUTE_SAMPLE = 2048             # windows timed in memory, for compute-only speed
 
 
@@ -137,52 +80,40 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--dataset", default="data/default", help="dataset folder")
     p.add_argument("--out", default="data/bench", help="folder of the runs and the summary")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    p.add_argument("--options", action="append", default=[], metavar="METHOD=FLAGS",
+                   help="diagnostics train flags for one method (repeatable)")
     p.add_argument("--eval-split", default="test", choices=("val", "test"))
-    p.add_argument("--epochs", type=int, default=None, help="cnn: at most this many epochs")
-    p.add_argument("--max-minutes", type=float, default=None,
-                   help="cnn: cap the epochs so that training takes about this long")
-    p.add_argument("--cnn-channels", help="comma-separated channel columns")
-    p.add_argument("--cnn-length", type=int, help="window length in samples")
-    p.add_argument("--cnn-overlap", type=int, help="window overlap in samples")
-    p.add_argument("--cnn-normalization", help="none, window or record")
-    p.add_argument("--cnn-target-fs", type=float, help="resample to this rate (Hz)")
-    p.add_argument("--cnn-samples-per-rev", type=float,
-                   help="order-track to this many samples per HP revolution")
-    p.add_argument("--cnn-highpass-hz", type=float, help="high-pass records above this (Hz)")
-    p.add_argument("--cnn-config", help="TOML of cnn method parameters ([train] table)")
-    p.add_argument("--features-channels", help="comma-separated channels of the feature methods")
-    p.add_argument("--features-config",
-                   help="TOML of the feature methods' parameters (e.g. time_features = [...])")
-    p.add_argument("--envelope-channels", help="channel of the envelope method")
-    p.add_argument("--train-every", type=int, default=1, metavar="K",
-                   help="the methods of --train-every-methods train on a view of every K-th "
-                        "record shard (its train and val splits)")
-    p.add_argument("--train-every-methods", default="features-rf,features-linear")
-    p.add_argument("--test-every", type=int, default=1, metavar="K",
-                   help="evaluate every method on the split of a view of every K-th shard")
-    p.add_argument("--threads", type=int, default=None,
-                   help="torch threads at inference (default: torch's own, every core); the "
-                        "CNN's training threads are [train] num_threads of --cnn-config")
+    p.add_argument("--target-method", default="cnn",
+                   help="the method the accuracy targets are about")
+    p.add_argument("--memory-view", type=int, default=4, metavar="K",
+                   help="also train and evaluate on every K-th shard, for peak memory at a "
+                        "second size (0: skip)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reuse", action="store_true", help="keep trained runs and evaluations")
     p.add_argument("--regenerate", action="store_true", help="regenerate the dataset")
     args = p.parse_args(argv)
     args.methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    args.train_every_methods = [m.strip() for m in args.train_every_methods.split(",")]
-    unknown = [m for m in args.methods + args.train_every_methods if m not in METHODS]
-    if args.train_every < 1 or args.test_every < 1:
-        p.error("--train-every and --test-every: expected integers >= 1")
+    unknown = [m for m in args.methods if m not in METHODS]
     if unknown:
         p.error(f"--methods: unknown {unknown[0]!r}; expected some of " + ", ".join(METHODS))
+    flags = {}
+    for option in args.options:
+        name, sep, text = option.partition("=")
+        if not sep or name not in METHODS:
+            p.error(f"--options {option!r}: expected METHOD=FLAGS with METHOD one of "
+                    + ", ".join(METHODS))
+        flags[name] = shlex.split(text)
+    args.flags = flags
     return args
 
 
 # --------------------------------------------------------------------------- dataset
 
 
-def ensure_dataset(config: str, root: Path, regenerate: bool) -> None:
+def ensure_dataset(config: str, root: Path, regenerate: bool) -> float:
     """A verified dataset in root: kept when it verifies, resumed when a generation
-    was interrupted, generated when absent (or with regenerate)."""
+    was interrupted, generated when absent (or with regenerate). Returns the seconds
+    it took to generate (0 when kept)."""
     if (root / MANIFEST).is_file() and not regenerate:
         start = time.perf_counter()
         try:
@@ -192,134 +123,77 @@ def ensure_dataset(config: str, root: Path, regenerate: bool) -> None:
         if problems:
             sys.exit(f"bench: {root} does not verify ({problems[0]}); pass --regenerate")
         print(f"dataset {root}: verified in {time.perf_counter() - start:.0f} s")
-        return
+        return 0.0
     resume = (root / JOURNAL).is_file() and not regenerate
     start = time.perf_counter()
     generate(config, root, resume=resume, overwrite=not resume, progress=False)
+    seconds = time.perf_counter() - start
     print(f"dataset {root}: {'resumed' if resume else 'generated'} from {config} in "
-          f"{time.perf_counter() - start:.0f} s")
+          f"{seconds:.0f} s")
+    return seconds
 
 
 def shard_view(root: Path, every: int, out: Path) -> Path:
-    """root itself (every 1) or a dataset folder in out that holds every ``every``-th
-    record shard of root (links) and root's manifest restricted to them. Shards hold
-    whole runs, in run order (group, grid point, realization), so the view keeps every
-    group and split in about the same shares."""
-    if every == 1:
-        return root
+    """A dataset folder in out that holds every ``every``-th record shard of root
+    (links) and root's manifest restricted to them, its counts those of the shards.
+    Shards hold whole runs, in run order, so the view keeps every group and split in
+    about the same shares."""
     view = out / f"view-every{every}"
     manifest = json.loads((root / MANIFEST).read_text())
     manifest["shards"] = manifest["shards"][::every]
-    manifest["counts"] = {**manifest["counts"], "shards": len(manifest["shards"]),
-                          "records": sum(s["rows"] for s in manifest["shards"])}
-    manifest["view_of"] = {"dataset": str(root.resolve()), "every_shard": every}
     (view / "records").mkdir(parents=True, exist_ok=True)
-    for name in [RUNS] + [s["path"] for s in manifest["shards"]]:
+    for name in [manifest["runs"]["path"]] + [s["path"] for s in manifest["shards"]]:
         link = view / name
         if not link.is_symlink():
-            try:
-                link.symlink_to((root / name).resolve())
-            except FileExistsError:     # another bench made it meanwhile
-                pass
-    text = json.dumps(manifest, indent=2) + "\n"
-    path = view / MANIFEST
-    if not path.is_file() or path.read_text() != text:
-        tmp = view / f"{MANIFEST}.{os.getpid()}.tmp"
-        tmp.write_text(text)
-        tmp.replace(path)
+            link.symlink_to((root / name).resolve())
+    (view / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    records = open_dataset(view).read(columns=["split", "fault_type"])
+    manifest["counts"] = {**manifest["counts"], "shards": len(manifest["shards"]),
+                          "records": len(records),
+                          **{c: records[c].value_counts().sort_index().to_dict()
+                             for c in ("split", "fault_type")}}
+    (view / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
     return view
 
 
-# --------------------------------------------------------------------------- training
+# --------------------------------------------------------------------------- runs
 
 
-def _cli(argv: list[str]) -> None:
+def diagnostics(argv: list[str]):
+    """``diagnostics ARGV`` in a process of its own, timed and its memory measured."""
     print("$ diagnostics " + " ".join(argv), flush=True)
-    code = cli.main(argv)
-    if code:
-        sys.exit(f"bench: diagnostics {argv[0]} failed (exit {code})")
+    run = run_measured([sys.executable, "-m", "diagnostics.cli", *argv])
+    if run.returncode:
+        sys.exit(f"bench: diagnostics {argv[0]} failed (exit {run.returncode})")
+    return run
 
 
-def train_argv(method: str, dataset: Path, rundir: Path, args: argparse.Namespace,
-               epochs: int | None) -> list[str]:
-    argv = ["train", str(dataset), "--method", method, "--out", str(rundir), "--overwrite",
-            "--seed", str(args.seed)]
-    if method == "cnn":
-        for flag, value in (("--channels", args.cnn_channels), ("--length", args.cnn_length),
-                            ("--overlap", args.cnn_overlap),
-                            ("--normalization", args.cnn_normalization),
-                            ("--target-fs", args.cnn_target_fs),
-                            ("--samples-per-rev", args.cnn_samples_per_rev),
-                            ("--highpass-hz", args.cnn_highpass_hz),
-                            ("--config", args.cnn_config),
-                            ("--epochs", epochs)):
-            if value is not None:
-                argv += [flag, str(value)]
-    elif method == "envelope" and args.envelope_channels:
-        argv += ["--channels", args.envelope_channels]
-    elif method.startswith("features"):
-        for flag, value in (("--channels", args.features_channels),
-                            ("--config", args.features_config)):
-            if value is not None:
-                argv += [flag, value]
-    return argv
-
-
-def cnn_epochs(dataset: Path, out: Path, args: argparse.Namespace) -> int | None:
-    """--epochs, lowered to what --max-minutes allows at the seconds per epoch of a
-    previous CNN run in out (or of a one-epoch probe)."""
-    if args.max_minutes is None:
-        return args.epochs
-    per_epoch = None
-    for previous in (out / "runs" / "cnn", out / "runs" / "cnn-probe"):
-        if (previous / METHOD_FILE).is_file():
-            trained = json.loads((previous / METHOD_FILE).read_text())["trained_on"]
-            per_epoch = trained["train_seconds"] / trained["epochs"]
-            break
-    if per_epoch is None:
-        probe = out / "runs" / "cnn-probe"
-        _cli(train_argv("cnn", dataset, probe, args, 1))
-        trained = json.loads((probe / METHOD_FILE).read_text())["trained_on"]
-        per_epoch = trained["train_seconds"]
-    allowed = max(1, int(args.max_minutes * 60 // per_epoch))
-    epochs = allowed if args.epochs is None else min(args.epochs, allowed)
-    print(f"cnn: {per_epoch:.0f} s per epoch; --max-minutes {args.max_minutes:g} -> "
-          f"at most {epochs} epochs")
-    return epochs
-
-
-def train(method: str, dataset: Path, out: Path, args: argparse.Namespace) -> dict:
-    """Train (or reuse) the run folder of one method; returns its trained_on."""
-    rundir = out / "runs" / method
-    if not (args.reuse and (rundir / METHOD_FILE).is_file()):
-        epochs = cnn_epochs(dataset, out, args) if method == "cnn" else None
-        _cli(train_argv(method, dataset, rundir, args, epochs))
-    return json.loads((rundir / METHOD_FILE).read_text())["trained_on"]
-
-
-# --------------------------------------------------------------------------- evaluation
-
-
-def evaluate(method: str, dataset: Path, out: Path, split: str, reuse: bool, tag: str) -> dict:
-    """Run ``diagnostics evaluate`` into RUNDIR/eval-<split><tag> (or reuse its output);
-    returns metrics.json with the seconds it took and the per-window predictions."""
-    rundir = out / "runs" / method
-    folder = rundir / f"eval-{split}{tag}"
-    timing = folder / "bench_timing.json"
-    if not (reuse and timing.is_file()):
-        start = time.perf_counter()
-        _cli(["evaluate", str(rundir), str(dataset), "--split", split, "--out", str(folder)])
-        timing.write_text(json.dumps({"seconds": time.perf_counter() - start}) + "\n")
-    report = json.loads((folder / "metrics.json").read_text())
-    report["eval_seconds"] = json.loads(timing.read_text())["seconds"]
-    report["predictions"] = pd.read_csv(folder / "predictions.csv")
+def train_and_evaluate(method: str, dataset: Path, rundir: Path, split: str,
+                       args: argparse.Namespace) -> dict:
+    """Train (or reuse) a method's run folder and evaluate it on ``split``; its
+    trained_on, metrics.json (with the evaluation's seconds and peak memory) and
+    per-window predictions."""
+    measured = rundir / "bench_measured.json"
+    evaluation = rundir / f"eval-{split}"
+    if not (args.reuse and measured.is_file()):
+        fit = diagnostics(["train", str(dataset), "--method", method, "--out", str(rundir),
+                           "--overwrite", "--seed", str(args.seed), *args.flags.get(method, [])])
+        run = diagnostics(["evaluate", str(rundir), str(dataset), "--split", split,
+                           "--out", str(evaluation)])
+        measured.write_text(json.dumps({
+            "train_seconds": fit.seconds, "train_peak_mb": fit.total_mb,
+            "eval_seconds": run.seconds, "eval_peak_mb": run.total_mb}) + "\n")
+    report = json.loads((evaluation / "metrics.json").read_text())
+    report.update(json.loads(measured.read_text()))
+    report["predictions"] = pd.read_csv(evaluation / "predictions.csv")
+    report["trained_on"] = json.loads((rundir / METHOD_FILE).read_text())["trained_on"]
     return report
 
 
-def compute_speed(method: str, dataset: Path, out: Path, split: str) -> float:
+def compute_speed(rundir: Path, dataset: Path, split: str) -> float:
     """Windows per second of the method's scoring alone, over an evenly spaced sample
     of up to COMPUTE_SAMPLE windows of the split held in memory."""
-    model = load_method(out / "runs" / method)
+    model = load_method(rundir)
     X, _, meta = load_windows(dataset, split, model.window_for(open_dataset(dataset)))
     pick = np.linspace(0, len(X) - 1, min(COMPUTE_SAMPLE, len(X))).astype(int)
     X, meta = np.asarray(X)[pick], meta.iloc[pick].reset_index(drop=True)
@@ -505,30 +379,8 @@ def class_width_table(levels: dict, methods: list[str], scope: str, keep, split:
               + "  " + "/".join(counts))
 
 
-def accuracy_checks(summary: dict, methods: list[str], scope: str) -> list:
-    """(text, pass) of the CNN's accuracy targets on one scope (windows)."""
-    if "cnn" not in methods:
-        return []
-    cnn = summary["methods"]["cnn"]["windows"][scope]
-    checks = [(f"CNN >= 99 % at SNR >= 0 dB ({scope}): {pct(cnn['>=0 dB'])} %",
-               cnn[">=0 dB"] >= TARGETS["cnn_high_snr"])]
-    if "-6 dB" in cnn:
-        checks.append((f"CNN >= 90 % at -6 dB ({scope}): {pct(cnn['-6 dB'])} %",
-                       cnn["-6 dB"] >= TARGETS["cnn_minus6"]))
-    baselines = [m for m in methods if m != "cnn"]
-    for label in (g for g in cnn if g.endswith(" dB") and not g.startswith(">=")
-                  and float(g.split()[0]) < 0):
-        if not baselines:
-            checks.append((f"CNN ahead of every baseline at {label}: no baseline run", None))
-            continue
-        best = max((summary["methods"][m]["windows"][scope][label], m) for m in baselines)
-        checks.append((f"CNN ahead of every baseline at {label} ({scope}): {pct(cnn[label])} % "
-                       f"vs best baseline {best[1]} {pct(best[0])} %", cnn[label] > best[0]))
-    return checks
-
-
-def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
-              split: str) -> dict:
+def summarize(methods: list[str], reports: dict, speeds: dict, memory: dict, split: str,
+              target: str) -> dict:
     """Print the tables and the targets; returns the figures as a dict."""
     summary: dict = {"split": split, "methods": {m: {} for m in methods}}
     levels = {m: {"windows": reports[m]["predictions"],
@@ -539,38 +391,47 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
     for scope, keep in (SCOPES[0], SCOPES[2]):
         class_width_table(levels, methods, scope, keep, split, summary)
 
-    print("\ntiming (this machine's cores)")
-    print(f"{'method':>16} {'train s':>9} {'eval s':>8} {'win/s e2e':>10} {'win/s compute':>14}")
+    print("\ntiming and memory (this machine's cores; peak RSS of the process and its "
+          "workers)")
+    print(f"{'method':>16} {'train s':>9} {'eval s':>8} {'win/s e2e':>10} {'win/s compute':>14}"
+          f" {'e2e/compute':>12} {'train MB':>9} {'eval MB':>8}" + (
+              f" {'train MB view':>14} {'eval MB view':>13}" if memory else ""))
     for m in methods:
+        r = reports[m]
         n = len(levels[m]["windows"])
-        e2e = n / reports[m]["eval_seconds"]
-        summary["methods"][m]["timing"] = {"train_seconds": trained[m]["train_seconds"],
-                                           "eval_seconds": reports[m]["eval_seconds"],
-                                           "windows_per_s_end_to_end": e2e,
-                                           "windows_per_s_compute": speeds[m]}
-        print(f"{m:>16} {trained[m]['train_seconds']:9.1f} {reports[m]['eval_seconds']:8.1f}"
-              f" {e2e:10.1f} {speeds[m]:14.1f}")
-        options = reports[m]["window"]
-        extra = {k: v for k, v in trained[m].items() if k in ("epochs", "best_epoch",
-                                                               "val_accuracy", "thresholds_db",
-                                                               "train_windows")}
-        print(f"{'':>16} " + ", ".join(f"{k} {v}" for k, v in options.items()) + "; "
-              + json.dumps(extra))
+        e2e = n / r["eval_seconds"]
+        timing = {"train_seconds": r["train_seconds"], "eval_seconds": r["eval_seconds"],
+                  "windows_per_s_end_to_end": e2e, "windows_per_s_compute": speeds[m],
+                  "train_peak_mb": r["train_peak_mb"], "eval_peak_mb": r["eval_peak_mb"],
+                  **({f"view_{k}": v for k, v in memory[m].items()} if memory else {})}
+        summary["methods"][m]["timing"] = timing
+        line = (f"{m:>16} {r['train_seconds']:9.1f} {r['eval_seconds']:8.1f} {e2e:10.1f} "
+                f"{speeds[m]:14.1f} {e2e / speeds[m]:12.2f} {r['train_peak_mb']:9.0f} "
+                f"{r['eval_peak_mb']:8.0f}")
+        if memory:
+            line += f" {memory[m]['train_peak_mb']:14.0f} {memory[m]['eval_peak_mb']:13.0f}"
+        print(line)
+        print(f"{'':>16} window " + json.dumps(r["window"]) + "; "
+              + json.dumps({k: v for k, v in r["trained_on"].items()
+                            if k not in ("dataset", "dataset_name")}))
 
     print("\ntargets")
-    checks = accuracy_checks(summary, methods, SCOPES[0][0]) \
-        + accuracy_checks(summary, methods, SCOPES[1][0])
-    if "envelope" in methods:
-        env = reports["envelope"]
-        threshold = trained["envelope"]["thresholds_db"]["inner"]   # fit_summary_
-        bpfi = bpfi_figures(env["predictions"], threshold)
-        summary["bpfi"] = bpfi
-        print(f"envelope: inner threshold {threshold:g} dB; inner-race records, width >= "
-              f"{BPFI_MIN_WIDTH_MM:g} mm, SNR >= 0 dB: {bpfi['n_records']}; BPFI found in "
+    checks = []
+    if target in methods:
+        checks += accuracy_checks(summary, methods, SCOPES[0][0], target)
+        checks += accuracy_checks(summary, methods, SCOPES[1][0], target)
+    for m in methods:
+        findings = reports[m].get("bpfi")
+        if not findings or not findings.get("n_inner_windows"):
+            continue
+        bpfi = bpfi_figures(reports[m]["predictions"], findings["threshold_db"])
+        summary["methods"][m]["bpfi"] = bpfi
+        print(f"{m}: inner threshold {findings['threshold_db']:g} dB; inner-race records, width "
+              f">= {BPFI_MIN_WIDTH_MM:g} mm, SNR >= 0 dB: {bpfi['n_records']}; BPFI found in "
               f"{pct(bpfi['found_rate'])} %, of those within one bin {pct(bpfi['in_bin_of_found'])}"
               f" %; found by width (windows): {bpfi['by_width']}")
         if bpfi["n_records"]:
-            checks.append((f"envelope finds BPFI within one bin in >= 95 % of inner records "
+            checks.append((f"{m} finds BPFI within one bin in >= 95 % of inner records "
                            f"(width >= 0.2 mm, SNR >= 0 dB): {pct(bpfi['found_in_bin_rate'])} %",
                            bpfi["found_in_bin_rate"] >= TARGETS["bpfi"]))
     for m in methods:
@@ -583,42 +444,68 @@ def summarize(methods: list[str], reports: dict, trained: dict, speeds: dict,
                 snr = "every SNR" if label == "all" else "SNR >= 0 dB"
                 checks.append((f"{m} >= 95 % on the {scope} ({snr}): {pct(held[label])} %",
                                held[label] >= TARGETS["held_out"]))
-    summary["targets"] = []
-    for text, ok in checks:
-        print(f"  {'n/a ' if ok is None else verdict(bool(ok))}  {text}")
-        summary["targets"].append({"target": text, "pass": None if ok is None else bool(ok)})
+    summary["checks"] = checks
     return summary
+
+
+def accuracy_checks(summary: dict, methods: list[str], scope: str, target: str) -> list:
+    """(text, pass) of the target method's accuracy targets on one scope (windows)."""
+    got = summary["methods"][target]["windows"][scope]
+    checks = [(f"{target} >= 99 % at SNR >= 0 dB ({scope}): {pct(got['>=0 dB'])} %",
+               got[">=0 dB"] >= TARGETS["high_snr"])]
+    if "-6 dB" in got:
+        checks.append((f"{target} >= 90 % at -6 dB ({scope}): {pct(got['-6 dB'])} %",
+                       got["-6 dB"] >= TARGETS["minus6"]))
+    others = [m for m in methods if m != target]
+    for label in (g for g in got if g.endswith(" dB") and not g.startswith(">=")
+                  and float(g.split()[0]) < 0):
+        if not others:
+            checks.append((f"{target} ahead of every other method at {label}: none run", None))
+            continue
+        best = max((summary["methods"][m]["windows"][scope][label], m) for m in others)
+        checks.append((f"{target} ahead of every other method at {label} ({scope}): "
+                       f"{pct(got[label])} % vs {best[1]} {pct(best[0])} %", got[label] > best[0]))
+    return checks
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    start = time.perf_counter()
     dataset, out = Path(args.dataset), Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    ensure_dataset(args.config, dataset, args.regenerate)
-    train_view = shard_view(dataset, args.train_every, out)
-    test_view = shard_view(dataset, args.test_every, out)
-    tag = "" if args.test_every == 1 else f"-every{args.test_every}"
-    trained, reports, speeds = {}, {}, {}
+    generation_seconds = ensure_dataset(args.config, dataset, args.regenerate)
+    reports, speeds, memory = {}, {}, {}
     for method in args.methods:
-        source = train_view if method in args.train_every_methods else dataset
-        trained[method] = train(method, source, out, args)
-        reports[method] = evaluate(method, test_view, out, args.eval_split, args.reuse, tag)
-        speeds[method] = compute_speed(method, test_view, out, args.eval_split)
-    print(f"\nevaluated on {test_view} ({args.eval_split} split); trained on: "
-          + ", ".join(f"{m} {trained[m]['dataset']}" for m in args.methods))
+        reports[method] = train_and_evaluate(method, dataset, out / "runs" / method,
+                                             args.eval_split, args)
+        speeds[method] = compute_speed(out / "runs" / method, dataset, args.eval_split)
+    if args.memory_view:
+        view = shard_view(dataset, args.memory_view, out)
+        for method in args.methods:
+            small = train_and_evaluate(method, view, out / f"runs-every{args.memory_view}"
+                                       / method, args.eval_split, args)
+            memory[method] = {k: small[k] for k in ("train_peak_mb", "eval_peak_mb")}
+    print(f"\nevaluated on {dataset} ({args.eval_split} split)"
+          + (f"; memory also on {args.memory_view and view} (every {args.memory_view}-th "
+             "shard)" if memory else ""))
     if args.eval_split == "val":
-        print("note: the val split chose the envelope's thresholds and the CNN's best epoch; "
-              "its figures compare options of one method, not methods")
+        print("note: the val split chose the thresholds and the best epochs; its figures "
+              "compare options of one method, not methods")
     if not holds_out_speeds(dataset):
         print(f"note: {dataset} holds no speed out of training; its 'held-out speeds' are the "
               f"speeds above {HELD_OUT_SPEED_HZ:g} Hz, trained on like the others")
-    summary = summarize(args.methods, reports, trained, speeds, args.eval_split)
+    summary = summarize(args.methods, reports, speeds, memory, args.eval_split,
+                        args.target_method)
+    minutes = (time.perf_counter() - start) / 60
+    summary["checks"].append((f"the whole bench within {TARGETS['bench_minutes']:g} minutes: "
+                              f"{minutes:.1f} (generation {generation_seconds / 60:.1f} of them)",
+                              minutes <= TARGETS["bench_minutes"]))
+    summary["targets"] = []
+    for text, ok in summary.pop("checks"):
+        print(f"  {'n/a ' if ok is None else verdict(bool(ok))}  {text}")
+        summary["targets"].append({"target": text, "pass": None if ok is None else bool(ok)})
     summary["clean_signal"] = fault_visibility()
-    summary["test_dataset"] = str(test_view)
-    summary["trained_on"] = {m: trained[m]["dataset"] for m in args.methods}
-    path = out / f"summary-{args.eval_split}{tag}.json"
+    path = out / f"summary-{args.eval_split}.json"
     path.write_text(json.dumps(summary, indent=2, default=str) + "\n")
     print(f"\nsummary: {path}")
     return 0

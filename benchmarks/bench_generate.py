@@ -15,11 +15,11 @@ import argparse
 import json
 import os
 from pathlib import Path
-import subprocess
 import sys
 import tempfile
-import threading
 import time
+
+from peak_memory import run_measured
 
 SWEEP = """
 seed = 1
@@ -42,40 +42,6 @@ max_shard_mb = 3.8
 """
 
 
-def _children() -> dict[int, list[int]]:
-    tree: dict[int, list[int]] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                stat = Path(f"/proc/{entry}/stat").read_text()
-            except OSError:
-                continue
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            tree.setdefault(ppid, []).append(int(entry))
-    return tree
-
-
-def _hwm_kb(pid: int) -> int:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
-
-
-def _watch(root_pid: int, peaks: dict[int, int], stop: threading.Event) -> None:
-    """Record the peak RSS of root_pid and every descendant until stopped."""
-    while not stop.is_set():
-        tree, todo = _children(), [root_pid]
-        while todo:
-            pid = todo.pop()
-            peaks[pid] = max(peaks.get(pid, 0), _hwm_kb(pid))
-            todo += tree.get(pid, [])
-        stop.wait(0.02)
-
-
 def child(config: str, out: str, workers: int) -> None:
     """Time one generation in this process; print its figures as JSON."""
     from datagen.generation import generate
@@ -94,21 +60,11 @@ def child(config: str, out: str, workers: int) -> None:
 
 
 def measure(config: Path, out: Path, workers: int) -> dict:
-    proc = subprocess.Popen([sys.executable, __file__, "--child", str(config), str(out),
-                             str(workers)], stdout=subprocess.PIPE, text=True)
-    peaks: dict[int, int] = {}
-    stop = threading.Event()
-    watcher = threading.Thread(target=_watch, args=(proc.pid, peaks, stop), daemon=True)
-    watcher.start()
-    stdout, _ = proc.communicate()
-    stop.set()
-    watcher.join()
-    if proc.returncode != 0:
-        raise SystemExit(f"generation failed (exit {proc.returncode})")
-    result = json.loads(stdout.strip().splitlines()[-1])
-    main = peaks.pop(proc.pid, 0)
-    result.update(main_mb=main / 1024, worker_mb=max(peaks.values(), default=0) / 1024,
-                  total_mb=(main + sum(peaks.values())) / 1024)
+    run = run_measured([sys.executable, __file__, "--child", str(config), str(out), str(workers)])
+    if run.returncode != 0:
+        raise SystemExit(f"generation failed (exit {run.returncode})")
+    result = json.loads(run.stdout.strip().splitlines()[-1])
+    result.update(main_mb=run.main_mb, worker_mb=run.worker_mb, total_mb=run.total_mb)
     return result
 
 

@@ -225,7 +225,7 @@ def bpfi_findings(y_true: np.ndarray, meta: pd.DataFrame, extra: pd.DataFrame,
     by_width = (pd.DataFrame({"width": meta["fault_width_mm"].to_numpy(), "found": found})
                 .groupby("width")["found"].agg(["mean", "size"]).reset_index())
     return {
-        "n_inner_windows": int(inner.sum()),
+        "n_inner_windows": int(inner.sum()), "threshold_db": float(threshold_db),
         "found_rate": float(found.mean()),
         "median_error_hz": float(np.median(error_hz[found])) if found.any() else None,
         "median_error_bins": float(np.median(error_bins)) if found.any() else None,
