@@ -13,9 +13,11 @@ from __future__ import annotations
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+import ctypes
 import itertools
 import multiprocessing
 import os
+import signal
 import socket
 from typing import Any, Callable, Iterable, Iterator
 
@@ -38,8 +40,21 @@ def available_cores() -> int:
 _SHARED: Any = None     # in a local worker: the shared object run_jobs sent it
 
 
+def die_with_parent() -> None:
+    """Have this process killed when the process that started it dies, however that
+    dies (Linux; elsewhere nothing): a killed generation leaves no worker behind."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)       # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:                   # the parent died before the call
+        os._exit(1)
+
+
 def _set_shared(shared: Any) -> None:
     global _SHARED
+    die_with_parent()
     _SHARED = shared
 
 
@@ -88,7 +103,9 @@ def run_jobs(fn: Callable[[Any, Any], Any], jobs: Iterable, *, shared: Any = Non
             yield fn(shared, job)
         return
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["datagen.executors", *preload])
+    # The forkserver imports forkserver_guard first: it dies with this process, and
+    # its workers with it.
+    context.set_forkserver_preload(["datagen.forkserver_guard", "datagen.executors", *preload])
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_set_shared,
                                initargs=(shared,))
     try:

@@ -27,7 +27,7 @@ from . import __version__
 from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VERSION,
                       TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
-                      is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
+                      folder_lock, is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
                       simulated_record, table_bytes, write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
 from .executors import WorkerDied, available_cores, connect_scheduler, run_jobs
@@ -211,6 +211,15 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     if config is None and not (resume and is_dataset_dir(root)):
         config = config_dir() / "quick.toml"
     sweep = None if config is None else load_sweep(config, seed)
+    with folder_lock(root):
+        return _generate_into(root, sweep, config, seed, resume, overwrite, workers,
+                              scheduler, connect_timeout_s, progress)
+
+
+def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | None,
+                   resume: bool, overwrite: bool, workers: int | None, scheduler: str | None,
+                   connect_timeout_s: float, progress: bool) -> dict:
+    """generate's work on root, whose lock the caller holds."""
     entries: list[dict] | None = []
     if resume and root.is_dir() and not is_empty_dir(root):
         sweep, entries = _resume_state(root, sweep, config, seed)

@@ -16,7 +16,7 @@ import time
 
 import pandas as pd
 
-from datagen.dataset import DatasetInfo, open_dataset
+from datagen.dataset import DatasetInfo, folder_lock, open_dataset
 
 from .errors import ArgumentError, MethodError
 from .evaluation import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
@@ -102,9 +102,18 @@ def train(dataset: str | Path | DatasetInfo, method: str | Method,
     else:
         method = make_method(method, window, **params)
     method = _method(method, workers, client)
-    rundir = None if out is None else Path(out)
-    if rundir is not None:
+    if out is None:
+        return _fit(data, method)
+    rundir = Path(out)
+    with folder_lock(rundir, "trained into"):
         check_rundir(rundir, overwrite)
+        _fit(data, method)
+        save_run(method, rundir, method.trained_on_)
+    return method
+
+
+def _fit(data: DatasetInfo, method: Method) -> Method:
+    """Choose the window, fit on train with val as validation, note what it took."""
     start = time.perf_counter()
     spec = method.choose_window(data)
     X, y, meta = load_windows(data, "train", spec)
@@ -113,8 +122,6 @@ def train(dataset: str | Path | DatasetInfo, method: str | Method,
     method.trained_on_ = {"dataset": str(data.root.resolve()),
                           "dataset_name": (data.manifest or {}).get("config", {}).get("name"),
                           "train_seconds": round(seconds, 2), **method.fit_summary_}
-    if rundir is not None:
-        save_run(method, rundir, method.trained_on_)
     return method
 
 
@@ -131,10 +138,12 @@ def evaluate(run: str | Path | Method, dataset: str | Path | DatasetInfo, split:
     """Every figure of a trained method on a split (metrics.json's content); with
     ``out``, metrics.json, metrics.csv and predictions.csv are written there."""
     method, data = _method(run, workers, client), _dataset(dataset)
-    pred = predict_split(method, data, split)
-    report = evaluation_report(method, pred, data, split,
-                               None if isinstance(run, Method) else Path(run))
-    if out is not None:
+    rundir = None if isinstance(run, Method) else Path(run)
+    if out is None:
+        return evaluation_report(method, predict_split(method, data, split), data, split, rundir)
+    with folder_lock(out):
+        pred = predict_split(method, data, split)
+        report = evaluation_report(method, pred, data, split, rundir)
         write_evaluation(report, pred, Path(out))
     return report
 

@@ -8,6 +8,7 @@ from .errors import DatasetError, first_line
 from .files import (check_output_dir, clear_output_dir, is_dataset_dir, is_empty_dir,
                     sha256_file, write_atomic, write_json_atomic)
 from .info import describe
+from .locks import FolderBusy, folder_lock
 from .reader import (DatasetInfo, RecordUnit, channel_names, open_dataset, read_records,
                      read_runs, record_signals, split_names)
 from .schema import (CHANNEL_PREFIX, CLASSES, JOURNAL, MACHINE_BEARINGS, MANIFEST,
@@ -20,7 +21,7 @@ from .verify import verify
 from .writer import shard_entry, write_manifest, write_records
 
 __all__ = [
-    "CHANNEL_PREFIX", "CLASSES", "DatasetError", "DatasetInfo", "JOURNAL", "MACHINE_BEARINGS",
+    "CHANNEL_PREFIX", "CLASSES", "DatasetError", "DatasetInfo", "FolderBusy", "folder_lock", "JOURNAL", "MACHINE_BEARINGS",
     "MANIFEST", "METADATA_COLUMNS", "METADATA_NAMES", "PARQUET_FORMAT", "PER_SAMPLE_COLUMNS",
     "PREVIOUS",
     "RECORD_LEVEL", "RECORDS_DIR", "REQUIRED_COLUMNS", "RUNS", "RecordUnit", "SCHEMA_VERSION",

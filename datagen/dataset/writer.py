@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 from .. import __version__
 from .errors import DatasetError
 from .files import check_output_dir, clear_output_dir, write_atomic, write_json_atomic
+from .locks import folder_lock
 from .schema import (MANIFEST, METADATA_NAMES, RECORD_LEVEL, RUNS, SCHEMA_VERSION, SPLITS,
                      UNIT, channels_of, encode_shard, record_schema, records_table, shard_name,
                      table_bytes)
@@ -78,8 +79,15 @@ def write_records(root: str | Path, records: Iterable[dict], config: dict, *,
     Returns the root.
     """
     root = Path(root)
+    with folder_lock(root):
+        return _write_records_into(root, list(records), config, seed, max_shard_mb, overwrite,
+                                   source)
+
+
+def _write_records_into(root: Path, records: list[dict], config: dict, seed: int | None,
+                        max_shard_mb: float, overwrite: bool, source: str) -> Path:
+    """write_records' work on root, whose lock the caller holds."""
     check_output_dir(root, overwrite)
-    records = list(records)
     if not records:
         raise DatasetError("write_records: no records")
     channels = channels_of(records[0])
