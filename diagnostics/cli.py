@@ -206,6 +206,11 @@ def cmd_predict(args: argparse.Namespace) -> None:
     print(f"{len(frame)} record predictions written to {out}")
 
 
+def cmd_trust_pickle(args: argparse.Namespace) -> None:
+    from .methods.features import trust_pickle
+    print(f"converted: {trust_pickle(Path(args.rundir))}")
+
+
 def cmd_report(args: argparse.Namespace) -> None:
     _check_output_file(Path(args.out), ".html")
     out = write_report(args.rundirs, args.out)
@@ -291,6 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--out", help="CSV file (default RUNDIR/predictions.csv)")
     add_execution_arguments(predict)
     predict.set_defaults(func=cmd_predict)
+
+    trust = sub.add_parser("trust-pickle",
+                           help="convert a feature baseline's pipeline.joblib (a pickle: only "
+                                "one you trust) to pipeline.skops")
+    trust.add_argument("rundir", help="run folder")
+    trust.set_defaults(func=cmd_trust_pickle)
 
     report = sub.add_parser("report", help="one HTML report over evaluations")
     report.add_argument("rundirs", nargs="+",

@@ -207,8 +207,8 @@ def _edit_method_json(edit):
 
 
 @pytest.mark.parametrize("name, damage, command, needle", [
-    ("features-rf", lambda d: (d / "pipeline.joblib").write_bytes(b"not a pickle"),
-     "evaluate", "pipeline.joblib: unreadable"),
+    ("features-rf", lambda d: (d / "pipeline.skops").write_bytes(b"not a zip"),
+     "evaluate", "pipeline.skops: unreadable"),
     ("envelope", _edit_method_json(lambda i: i["fitted"].pop("thresholds_db")), "evaluate",
      "no fitted thresholds_db"),
     ("envelope", _edit_method_json(lambda i: i["fitted"]["thresholds_db"].update(inner="a")),
@@ -415,3 +415,50 @@ def test_evaluate_on_a_dask_cluster_writes_the_same_figures(trained, quick, tmp_
                      "--scheduler", cluster.scheduler_address]) == 0
     for name in ("predictions.csv", "metrics.csv"):
         assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes()
+
+
+class _Planted:
+    """Unpickled, it would create the file it names."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (Path.touch, (Path(self.path),))
+
+
+def test_a_crafted_model_file_runs_no_code(trained, quick, tmp_path, capsys):
+    import pickle
+
+    import skops.io
+
+    planted = tmp_path / "it-ran"
+    rundir = tmp_path / "rf"
+    shutil.copytree(trained / "features-rf", rundir)
+    (rundir / "pipeline.skops").unlink()
+    (rundir / "pipeline.joblib").write_bytes(pickle.dumps(_Planted(planted)))
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "e")]) == 1
+    err = capsys.readouterr().err
+    assert "a pickle, which runs code as it loads" in err and "trust-pickle" in err
+    assert not planted.exists()
+    skops.io.dump({"model": _Planted(planted)}, rundir / "pipeline.skops")   # skops, untrusted
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "e")]) == 1
+    assert "which a fitted feature pipeline does not; not loaded" in capsys.readouterr().err
+    assert not planted.exists()
+    skops.io.dump({"not": "a pipeline"}, rundir / "pipeline.skops")         # the wrong object
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "e")]) == 1
+    assert "holds a dict, not a fitted feature pipeline" in capsys.readouterr().err
+
+
+def test_a_trusted_pickle_converts_to_the_safe_format(trained, quick, tmp_path):
+    import joblib
+
+    from diagnostics.methods.features import load_pipeline
+
+    rundir = tmp_path / "rf"
+    shutil.copytree(trained / "features-rf", rundir)
+    joblib.dump(load_pipeline(rundir), rundir / "pipeline.joblib")
+    (rundir / "pipeline.skops").unlink()
+    assert main(["trust-pickle", str(rundir)]) == 0
+    assert (rundir / "pipeline.skops").is_file() and not (rundir / "pipeline.joblib").exists()
+    assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "e")]) == 0

@@ -14,7 +14,12 @@ from ..errors import ArgumentError, MethodError
 from ..windows import BLOCK_SAMPLES, iter_blocks
 from .base import SEED, Method, Param
 
-PIPELINE_FILE = "pipeline.joblib"
+PIPELINE_FILE = "pipeline.skops"
+PICKLE_FILE = "pipeline.joblib"      # how runs were saved before: a pickle, never loaded
+# The types of a fitted pipeline that skops does not trust by itself: loading refuses
+# any other (a file holding anything else runs no code, it is an error).
+TRUSTED_TYPES = ["diagnostics.features.TimeFeatures", "diagnostics.features.EnvelopeOrderFeatures",
+                 "sklearn.tree._tree.Tree"]
 
 
 def _check_time_features(where: str, names):
@@ -71,19 +76,60 @@ class FeatureMethod(Method):
         return scores, pd.DataFrame()
 
     def save_files(self, rundir):
-        import joblib
-        joblib.dump(self.pipeline_, rundir / PIPELINE_FILE)
+        import skops.io
+        skops.io.dump(self.pipeline_, rundir / PIPELINE_FILE)
 
     def load_state(self, state, rundir):
-        import joblib
-        path = Path(rundir) / PIPELINE_FILE
-        if not path.is_file():
-            raise MethodError(f"{path}: missing (an incomplete run folder)")
-        try:
-            self.pipeline_ = joblib.load(path)
-        except Exception as err:   # unpickling fails in many ways: name the file, once
-            raise MethodError(f"{path}: unreadable ({type(err).__name__}: {first_line(err)})") \
-                from None
+        self.pipeline_ = load_pipeline(Path(rundir))
+
+
+def load_pipeline(rundir: Path):
+    """The fitted Pipeline of a run folder, read with skops from the types it trusts:
+    a file holding any other type, or not a Pipeline, is a MethodError, and so is a
+    pickle (which would run code as it loads)."""
+    import skops.io
+    from sklearn.pipeline import Pipeline
+
+    path = rundir / PIPELINE_FILE
+    if not path.is_file():
+        if (rundir / PICKLE_FILE).is_file():
+            raise MethodError(f"{rundir / PICKLE_FILE}: a pickle, which runs code as it loads; "
+                              f"it is not read. If you trust it: diagnostics trust-pickle "
+                              f"{rundir} (converts it to {PIPELINE_FILE})")
+        raise MethodError(f"{path}: missing (an incomplete run folder)")
+    try:
+        untrusted = [t for t in skops.io.get_untrusted_types(file=path) if t not in TRUSTED_TYPES]
+        if untrusted:
+            raise MethodError(f"{path}: holds {', '.join(untrusted[:3])}, which a fitted "
+                              "feature pipeline does not; not loaded")
+        pipeline = skops.io.load(path, trusted=TRUSTED_TYPES)
+    except MethodError:
+        raise
+    except Exception as err:       # a damaged file fails in many ways: name it, once
+        raise MethodError(f"{path}: unreadable ({type(err).__name__}: {first_line(err)})") \
+            from None
+    if not isinstance(pipeline, Pipeline) or "features" not in pipeline.named_steps:
+        raise MethodError(f"{path}: holds a {type(pipeline).__name__}, not a fitted feature "
+                          "pipeline")
+    return pipeline
+
+
+def trust_pickle(rundir: Path) -> Path:
+    """Convert a run folder's pickled pipeline (pipeline.joblib, which runs code as it
+    loads: only for a file its user trusts) to pipeline.skops; returns the new file."""
+    import joblib
+    import skops.io
+    from sklearn.pipeline import Pipeline
+
+    source = rundir / PICKLE_FILE
+    if not source.is_file():
+        raise MethodError(f"{source}: no such file")
+    pipeline = joblib.load(source)
+    if not isinstance(pipeline, Pipeline):
+        raise MethodError(f"{source}: holds a {type(pipeline).__name__}, not a pipeline")
+    skops.io.dump(pipeline, rundir / PIPELINE_FILE)
+    source.unlink()
+    return rundir / PIPELINE_FILE
 
 
 class RandomForestMethod(FeatureMethod):
