@@ -27,8 +27,9 @@ from . import __version__
 from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VERSION,
                       TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
-                      folder_lock, is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
-                      simulated_record, table_bytes, write_atomic, write_manifest)
+                      first_line, folder_lock, is_dataset_dir, is_empty_dir, records_table,
+                      sha256_file, shard_entry, shard_name, simulated_record, table_bytes,
+                      write_atomic, write_manifest)
 from .equilibrium import EquilibriumError
 from .executors import WorkerDied, available_cores, connect_scheduler, run_jobs
 from .model import CHANNELS
@@ -115,33 +116,65 @@ def model_digest() -> str:
                           .encode()).hexdigest()
 
 
+_ENTRY_FIELDS = {"index": int, "path": str, "rows": int, "bytes": int, "sha256": str}
+
+
+def _damaged(path: Path, what: str) -> GenerationError:
+    return GenerationError(f"{path}: {what}; it cannot be resumed: run again with --overwrite "
+                           "to start the generation anew")
+
+
 def _read_journal(root: Path) -> tuple[dict, list[dict]]:
-    """The journal's header and the complete shard lines (a torn last line is dropped)."""
-    lines = (root / JOURNAL).read_text().splitlines()
+    """The journal's header and its complete shard lines (a torn last line, cut by a
+    kill, is dropped); GenerationError naming whatever else is damaged."""
+    path = root / JOURNAL
     try:
-        header = json.loads(lines[0])
-    except (IndexError, json.JSONDecodeError):
-        raise GenerationError(f"{root / JOURNAL}: unreadable journal; use --overwrite") from None
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as err:
+        raise _damaged(path, f"unreadable ({first_line(err)})") from None
+    header = _json_line(path, lines[0] if lines else "", 1)
+    if not isinstance(header, dict):
+        raise _damaged(path, "line 1 is not the generation's header")
     entries = []
-    for line in lines[1:]:
+    for number, line in enumerate(lines[1:], start=2):
         try:
-            entries.append(json.loads(line))
+            entry = json.loads(line)
         except json.JSONDecodeError:
-            break
+            if number == len(lines):
+                break                   # the last line, cut by a kill
+            raise _damaged(path, f"line {number} is not JSON") from None
+        if not (isinstance(entry, dict) and all(
+                isinstance(entry.get(k), t) and not isinstance(entry.get(k), bool)
+                for k, t in _ENTRY_FIELDS.items())
+                and entry["index"] >= 0 and entry["path"] == shard_name(entry["index"])):
+            raise _damaged(path, f"line {number} is not a shard of the dataset "
+                                 f"({str(line)[:80]})")
+        entries.append(entry)
     return header, entries
+
+
+def _json_line(path: Path, text: str, number: int):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        raise _damaged(path, f"line {number} is not JSON") from None
 
 
 def _recover(root: Path, entries: list[dict]) -> dict[int, dict]:
     """Shards of the journal that are intact on disk; every other file under
-    records/ (temporary, unjournaled or damaged) is removed."""
+    records/ (temporary, unjournaled or damaged) is removed. Nothing outside the
+    folder is read or removed: a link is no shard, and it is the link that goes."""
+    records = root / RECORDS_DIR
+    if records.is_symlink():
+        raise _damaged(records, "a symbolic link, not the dataset's own folder")
     done = {}
     for entry in entries:
         path = root / entry["path"]
-        if path.is_file() and sha256_file(path) == entry["sha256"]:
+        if path.is_file() and not path.is_symlink() and sha256_file(path) == entry["sha256"]:
             done[entry["index"]] = entry
     keep = {root / e["path"] for e in done.values()}
-    for path in [*(root / RECORDS_DIR).glob("*"), *root.glob("*" + TMP_SUFFIX)]:
-        if path.is_file() and path not in keep:
+    for path in [*records.glob("*"), *root.glob("*" + TMP_SUFFIX)]:
+        if (path.is_file() or path.is_symlink()) and path not in keep:
             path.unlink()
     return done
 
@@ -169,9 +202,17 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
     if (root / JOURNAL).is_file():
         header, entries = _read_journal(root)
     elif (root / MANIFEST).is_file():
-        header, entries = json.loads((root / MANIFEST).read_text()), None
+        try:
+            header, entries = json.loads((root / MANIFEST).read_text()), None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise _damaged(root / MANIFEST, f"unreadable ({first_line(err)})") from None
+        if not isinstance(header, dict):
+            raise _damaged(root / MANIFEST, "not a table")
     else:
         raise GenerationError(f"{root}: no generation to resume (no {JOURNAL} or {MANIFEST})")
+    source = root / (JOURNAL if entries is not None else MANIFEST)
+    if not isinstance(header.get("config"), dict):
+        raise _damaged(source, "it holds no config of the generation")
     if header.get("schema_version") != SCHEMA_VERSION:
         raise GenerationError(f"{root}: written with schema version "
                               f"{header.get('schema_version')!r}, this is {SCHEMA_VERSION}; "
@@ -181,7 +222,10 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
         raise GenerationError(f"{root}: begun with other model defaults (configs/paper.toml or "
                               "its catalog changed since); finish it with the version that "
                               "began it, or use --overwrite")
-    stored = load_sweep(header["config"])
+    try:
+        stored = load_sweep(header["config"])
+    except ConfigError as err:
+        raise _damaged(source, f"its config is not valid ({err})") from None
     if sweep is None:
         if seed is not None and seed != stored.seed:
             raise GenerationError(f"{root}: was generated with seed {stored.seed}, not {seed}; "

@@ -25,7 +25,7 @@ import tomllib
 import datagen
 from datagen import ConfigError, run_command
 from datagen.cli_runner import add_execution_arguments
-from datagen.dataset import SPLITS, DatasetError, open_dataset
+from datagen.dataset import SPLITS, DatasetError, open_dataset, write_atomic
 from datagen.executors import connect_scheduler
 
 from . import api
@@ -201,8 +201,7 @@ def cmd_predict(args: argparse.Namespace) -> None:
         pred = api.predictions(method, args.dataset, args.split, **where)
     frame = record_predictions(pred)
     _warn_short_records(pred.records_without_window, args.split, method.window.length)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(out, index=False)
+    write_atomic(out, frame.to_csv(index=False).encode())
     print(f"{len(frame)} record predictions written to {out}")
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from datagen.bearings import machine_position
-from datagen.dataset import CLASSES, machine_of, open_dataset
+from datagen.dataset import CLASSES, machine_of, open_dataset, write_atomic
 from datagen.dsp import demodulation_band, envelope_spectrum
 
 from .errors import MethodError
@@ -239,6 +239,5 @@ source column gives the metrics file (written by <code>diagnostics evaluate</cod
             "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;"
             "padding:3px 6px}img{margin:4px}</style></head><body>" + body + "</body></html>")
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page)
+    write_atomic(out, page.encode())
     return out

@@ -241,3 +241,32 @@ def test_describe_bins_many_speeds(tmp_path):
     write_records(tmp_path / "speeds", records, {})
     text = describe(tmp_path / "speeds")
     assert "  [20, 30) Hz: 5\n  [30, 40) Hz: 5\n  [40, 50) Hz: 4" in text
+
+
+def _edited(measured, tmp_path, edit) -> "Path":
+    import shutil
+    root = tmp_path / "edited"
+    shutil.copytree(measured[0], root)
+    manifest = json.loads((root / "manifest.json").read_text())
+    edit(manifest)
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    return root
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda m: m["shards"].append(dict(m["shards"][0])), "listed 2 times"),
+    (lambda m: m["shards"].pop(), "not in manifest.json"),
+    (lambda m: m["counts"].update(records=m["counts"]["records"] + 1), "counts.records ="),
+    (lambda m: m["counts"]["split"].update(train=99), "counts.split ="),
+])
+def test_readers_refuse_and_verify_reports_a_manifest_that_disagrees_with_its_shards(
+        measured, tmp_path, edit, needle):
+    """A shard listed twice counted its records twice, a shard left out of the manifest
+    gave fewer windows, edited counts passed verify: every reader of windows refuses
+    such a dataset, verify names the problem and info notes it."""
+    from diagnostics.windows import WindowSpec, load_windows
+    root = _edited(measured, tmp_path, edit)
+    assert any(needle in problem for problem in verify(root))
+    with pytest.raises(DatasetError, match="its manifest and its shards disagree"):
+        load_windows(root, "train", WindowSpec(channels=["acc_DE"], length=100))
+    assert "note:" in describe(root)

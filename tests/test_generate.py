@@ -377,3 +377,64 @@ def test_jobs_run_in_processes_with_a_shared_object_in_order_or_as_they_finish(o
     results = list(run_jobs(_square, range(20), shared=100, workers=2, ordered=ordered))
     expected = [100 + x * x for x in range(20)]
     assert results == expected if ordered else sorted(results) == expected
+
+
+def _unfinished(local: Path, out: Path) -> Path:
+    """A copy of a dataset made to look like a generation killed after its shards were
+    written: the journal instead of the manifest."""
+    shutil.copytree(local, out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").unlink()
+    (out / "runs.parquet").unlink()
+    header = {"config": manifest["config"], "schema_version": manifest["schema_version"],
+              "model_digest": datagen.generation.model_digest()}
+    (out / JOURNAL).write_text("\n".join([json.dumps(header)] + [
+        json.dumps(s, sort_keys=True) for s in manifest["shards"]]) + "\n")
+    return out
+
+
+@pytest.mark.parametrize("damage, needle", [
+    (lambda j: "[1, 2]\n", "line 1 is not the generation's header"),
+    (lambda j: json.dumps({"schema_version": 3}) + "\n", "holds no config"),
+    (lambda j: j.split("\n")[0] + "\n{not json\n" + "\n".join(j.split("\n")[1:]),
+     "line 2 is not JSON"),
+    (lambda j: j.replace('"records/part-00000.parquet"', '"../x.parquet"'),
+     "is not a shard of the dataset"),
+    (lambda j: json.dumps({"config": {"seed": "x"}, "schema_version": 3}) + "\n",
+     "its config is not valid"),
+])
+def test_a_damaged_journal_is_named_and_resume_says_how_to_start_again(local, tmp_path, capsys,
+                                                                       damage, needle):
+    out = _unfinished(local, tmp_path / "killed")
+    journal = out / JOURNAL
+    journal.write_text(damage(journal.read_text()))
+    code, _, err = _cli(["generate", "--out", str(out), "--resume", "--no-progress"], capsys)
+    assert code == 1 and "\n" not in err and needle in err and "--overwrite" in err
+    assert not (tmp_path / "x.parquet").exists()
+
+
+def test_a_damaged_manifest_is_named_on_resume(local, tmp_path, capsys):
+    out = tmp_path / "done"
+    shutil.copytree(local, out)
+    (out / "manifest.json").write_text((local / "manifest.json").read_text()[:100])
+    code, _, err = _cli(["generate", "--out", str(out), "--resume", "--no-progress"], capsys)
+    assert code == 1 and "\n" not in err and "manifest.json: unreadable" in err
+
+
+def test_resume_and_overwrite_never_reach_through_a_link_out_of_the_folder(local, tmp_path,
+                                                                           capsys):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "part-00099.parquet").write_bytes(b"not the dataset's")
+    (elsewhere / "mine.txt").write_text("keep me")
+    out = _unfinished(local, tmp_path / "killed")
+    shutil.rmtree(out / "records")
+    (out / "records").symlink_to(elsewhere, target_is_directory=True)
+    code, _, err = _cli(["generate", "--out", str(out), "--resume", "--no-progress"], capsys)
+    assert code == 1 and "a symbolic link, not the dataset's own folder" in err
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["mine.txt", "part-00099.parquet"]
+    config = tmp_path / "tiny.toml"
+    config.write_text(TINY)
+    generate(config, out, overwrite=True, workers=1, progress=False)
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["mine.txt", "part-00099.parquet"]
+    assert verify(out) == [] and not (out / "records").is_symlink()

@@ -86,6 +86,9 @@ def clear_output_dir(root: Path, keep: tuple[str, ...] = ()) -> None:
     named in ``keep``, then create it."""
     if root.exists():
         for child in root.iterdir():
-            if child.name not in keep:
-                shutil.rmtree(child) if child.is_dir() else child.unlink()
+            if child.name not in keep:      # a link goes, never what it points to
+                if child.is_dir() and not child.is_symlink():
+                    shutil.rmtree(child)
+                else:
+                    child.unlink()
     root.mkdir(parents=True, exist_ok=True)

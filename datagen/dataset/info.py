@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 
 from .reader import open_dataset
+from .verify import count_problems
 from .schema import UNIT
 
 
@@ -27,7 +28,7 @@ def describe(root: str | Path) -> str:
     data = open_dataset(root)
     meta = data.read(columns=["run_id", "split", "fault_type", "fault_location", "fault_width_mm",
                               "fault_depth_mm", "hp_speed_hz", "snr_db", "noise_kind"])
-    counts = data.manifest["counts"]
+    problems = count_problems(data.manifest, meta)
     size = sum(p.stat().st_size for p in data.root.rglob("*") if p.is_file())
     faulted = meta[meta["fault_type"] != "normal"]
     severity = (faulted["fault_type"] + " " + faulted["fault_width_mm"].map("{:g}".format) + " x "
@@ -37,7 +38,8 @@ def describe(root: str | Path) -> str:
     lines = [f"dataset {data.root} (schema {data.manifest['schema_version']}, "
              f"{data.manifest['source']}, rotorbench {data.manifest['package_version']}, "
              f"seed {data.manifest['seed']})",
-             f"{counts['runs']} runs, {counts['records']} records, {counts['shards']} shards, "
+             f"{meta['run_id'].nunique()} runs, {len(meta)} records, {len(data.shard_paths)} "
+             "shards, "
              f"{size / 1e6:.1f} MB on disk",
              "records per split:", *_value_counts(meta["split"]),
              "records per class:", *_value_counts(meta["fault_type"]),
@@ -49,4 +51,5 @@ def describe(root: str | Path) -> str:
              "schema:", *(f"  {f.name}: {f.type}"
                           + (f" [{UNIT}]" if f.name in data.channels else "")
                           for f in data.schema)]
+    lines += [f"note: {problem}; run datagen verify" for problem in problems]
     return "\n".join(lines)

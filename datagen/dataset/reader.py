@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.dataset as ds
+import pyarrow.parquet as pq
 
 from .errors import DatasetError, first_line
 from .schema import (CHANNEL_PREFIX, JOURNAL, MANIFEST, METADATA_NAMES, PARQUET_FORMAT,
@@ -137,7 +138,43 @@ class DatasetInfo:
             self._units[names] = self._list_units(names)
         return self._units[names]
 
+    def check_shards(self) -> None:
+        """DatasetError unless the manifest's shards are the folder's: each listed once,
+        each there with the rows the manifest gives it, none there but those, and the
+        manifest's count of records their sum. Reads the files' footers only (``datagen
+        verify`` checks their bytes)."""
+        if self.manifest is None:
+            return
+        from .verify import listed_twice
+        problems = listed_twice(self.manifest)
+        listed = {self.root / s["path"] for s in self.manifest["shards"]}
+        problems += [f"{path.relative_to(self.root)}: not in {MANIFEST}"
+                     for path in sorted((self.root / RECORDS_DIR).glob("*.parquet"))
+                     if path not in listed]
+        for shard in self.manifest["shards"]:
+            path = self.root / shard["path"]
+            if not path.is_file():
+                problems.append(f"{path}: listed in {MANIFEST} but missing")
+                continue
+            try:
+                rows = pq.read_metadata(path).num_rows
+            except (OSError, pa.ArrowException) as exc:
+                problems.append(f"{path}: cannot read the shard: {first_line(exc)}")
+                continue
+            if rows != shard["rows"]:
+                problems.append(f"{path}: {rows} records, {MANIFEST} says {shard['rows']}")
+        total = sum(s["rows"] for s in self.manifest["shards"])
+        if not problems and self.manifest["counts"]["records"] != total:
+            problems.append(f"{MANIFEST}: counts.records = {self.manifest['counts']['records']},"
+                            f" its shards hold {total}")
+        if problems:
+            more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+            raise DatasetError(f"{self.root}: its manifest and its shards disagree: "
+                               f"{problems[0]}{more}; run datagen verify")
+
     def _list_units(self, names: tuple[str, ...] | None) -> list[RecordUnit]:
+        if not self._units:             # the first listing of this reader
+            self.check_shards()
         expr = _filter_expression(None, names)
         units, total = [], 0
         for path in self.shard_paths:
@@ -158,6 +195,12 @@ class DatasetInfo:
         if total == 0:
             what = "records" if names is None else f"records in split {'/'.join(names)}"
             raise DatasetError(f"{self.root}: no {what}")
+        if self.manifest is not None and names is not None:
+            listed = sum(self.manifest["counts"]["split"].get(name, 0) for name in names)
+            if listed != total:
+                raise DatasetError(f"{self.root}: its manifest and its shards disagree: "
+                                   f"{MANIFEST} counts {listed} records in split "
+                                   f"{'/'.join(names)}, the shards {total}; run datagen verify")
         return units
 
     def unit_batches(self, unit: RecordUnit, columns: list[str],

@@ -16,7 +16,7 @@ def verify(root: str | Path) -> list[str]:
     """Check checksums, row counts, schema and splits; a list of problems, one line
     each, naming the file (empty when the dataset is sound)."""
     data = open_dataset(root)
-    problems = []
+    problems = listed_twice(data.manifest)
     runs = data.manifest["runs"]
     problems += _check_file(data.root, runs["path"], runs["sha256"], runs["rows"], None)
     expected = data.schema
@@ -32,16 +32,42 @@ def verify(root: str | Path) -> list[str]:
                  if path.relative_to(data.root) not in listed]
     if readable and not problems:
         meta = ds.dataset([str(p) for p in readable], format="parquet").to_table(
-            columns=["record_id", "run_id", "split"]).to_pandas()
-        total = data.manifest["counts"]["records"]
-        if len(meta) != total:
-            problems.append(f"{MANIFEST}: counts.records = {total}, the shards hold {len(meta)}")
+            columns=["record_id", "run_id", "split", "fault_type"]).to_pandas()
+        problems += count_problems(data.manifest, meta)
         twice = meta["record_id"][meta["record_id"].duplicated()]
         if len(twice):
             problems.append(f"record_id {twice.iloc[0]!r} appears twice")
         splits = meta.groupby("run_id")["split"].nunique()
         if (splits > 1).any():
             problems.append(f"run {splits[splits > 1].index[0]!r} is in two splits")
+    return problems
+
+
+def listed_twice(manifest: dict) -> list[str]:
+    """A problem for each shard the manifest lists more than once."""
+    paths = [s["path"] for s in manifest["shards"]]
+    return [f"{MANIFEST}: {path} listed {paths.count(path)} times"
+            for path in sorted(set(p for p in paths if paths.count(p) > 1))]
+
+
+def count_problems(manifest: dict, meta) -> list[str]:
+    """Where the manifest's counts disagree with the records of its shards (meta: their
+    split and fault_type, one row a record)."""
+    counts, problems = manifest["counts"], []
+    if counts["records"] != len(meta):
+        problems.append(f"{MANIFEST}: counts.records = {counts['records']}, the shards hold "
+                        f"{len(meta)}")
+    if counts["shards"] != len(manifest["shards"]):
+        problems.append(f"{MANIFEST}: counts.shards = {counts['shards']}, it lists "
+                        f"{len(manifest['shards'])}")
+    if counts["runs"] != manifest["runs"]["rows"]:
+        problems.append(f"{MANIFEST}: counts.runs = {counts['runs']}, runs.parquet holds "
+                        f"{manifest['runs']['rows']}")
+    for column in ("split", "fault_type"):
+        held = {k: int(v) for k, v in meta[column].value_counts().items()}
+        if counts.get(column) != held:
+            problems.append(f"{MANIFEST}: counts.{column} = {counts.get(column)}, the shards "
+                            f"hold {held}")
     return problems
 
 
