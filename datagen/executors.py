@@ -10,6 +10,7 @@ diagnostics run their work through it.
 """
 from __future__ import annotations
 
+import asyncio
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -155,7 +156,10 @@ _END = object()
 
 
 def connect_scheduler(address: str, timeout_s: float):
-    """A dask.distributed Client on ``address``, or SchedulerError in one line."""
+    """A dask.distributed Client on ``address``, or SchedulerError in one line. A TCP
+    address is first asked who it is, so that a server that answers with anything but
+    a Dask scheduler's identity is refused before a Client is built on it (a Client
+    that fails half-built complains again when it is collected)."""
     from distributed import Client
     from distributed.comm import parse_address
     from distributed.comm.addressing import parse_host_port
@@ -163,10 +167,19 @@ def connect_scheduler(address: str, timeout_s: float):
     try:
         protocol, location = parse_address(address)
         if protocol == "tcp":
-            # A plain connection first: a Client that fails half-built complains again
-            # when it is collected.
             socket.create_connection(parse_host_port(location), timeout=timeout_s).close()
+            identity = asyncio.run(asyncio.wait_for(_identity(address, timeout_s), timeout_s))
+            if not (isinstance(identity, dict) and identity.get("type") == "Scheduler"):
+                raise ValueError(f"it answers {str(identity)[:60]}, not a Dask scheduler's "
+                                 "identity")
         return Client(address, timeout=timeout_s, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as err:
-        raise SchedulerError(f"cannot reach the Dask scheduler at {address!r} within "
-                             f"{timeout_s:g} s ({type(err).__name__}: {err})") from None
+    except Exception as err:     # a peer that is no scheduler fails in many ways: name it
+        raise SchedulerError(f"cannot reach the Dask scheduler at {address[:80]!r} within "
+                             f"{timeout_s:g} s ({type(err).__name__}: "
+                             f"{str(err)[:120]})") from None
+
+
+async def _identity(address: str, timeout_s: float) -> Any:
+    from distributed.core import rpc
+    async with rpc(address, timeout=timeout_s) as scheduler:
+        return await scheduler.identity()

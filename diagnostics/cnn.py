@@ -29,6 +29,8 @@ from datagen.dataset import CLASSES, first_line
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
 CHECKPOINT_VERSION = 1
 MONITORS = ("val_loss", "val_accuracy")
+MAX_THREADS = 1024
+MAX_EPOCHS = 100_000
 
 
 class CheckpointError(ValueError):
@@ -129,16 +131,20 @@ class TrainConfig:
     def __post_init__(self) -> None:
         for name in ("epochs", "patience"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} = {value!r}: expected an integer >= 1")
+            if isinstance(value, bool) or not isinstance(value, int) \
+                    or not 1 <= value <= MAX_EPOCHS:
+                raise ValueError(f"{name} = {value!r}: expected an integer from 1 to "
+                                 f"{MAX_EPOCHS}")
         if not (math.isfinite(self.lr) and self.lr > 0) or not self.weight_decay >= 0:
             raise ValueError(f"lr = {self.lr!r}, weight_decay = {self.weight_decay!r}: expected "
                              "lr > 0 and weight_decay >= 0")
         if self.monitor not in MONITORS:
             raise ValueError(f"monitor = {self.monitor!r}: expected one of " + ", ".join(MONITORS))
-        if self.num_threads is not None and (not isinstance(self.num_threads, int)
-                                             or self.num_threads < 1):
-            raise ValueError(f"num_threads = {self.num_threads!r}: expected an integer >= 1")
+        if self.num_threads is not None and (isinstance(self.num_threads, bool)
+                                             or not isinstance(self.num_threads, int)
+                                             or not 1 <= self.num_threads <= MAX_THREADS):
+            raise ValueError(f"num_threads = {self.num_threads!r}: expected an integer from 1 "
+                             f"to {MAX_THREADS}")
         if self.class_weights is not None:
             weights = tuple(float(w) for w in self.class_weights)
             if len(weights) != self.model.n_classes or not all(math.isfinite(w) and w > 0

@@ -438,3 +438,32 @@ def test_resume_and_overwrite_never_reach_through_a_link_out_of_the_folder(local
     generate(config, out, overwrite=True, workers=1, progress=False)
     assert sorted(p.name for p in elsewhere.iterdir()) == ["mine.txt", "part-00099.parquet"]
     assert verify(out) == [] and not (out / "records").is_symlink()
+
+
+def test_a_scheduler_address_that_answers_garbage_is_one_line(tiny_config, tmp_path):
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+
+    def answer_garbage():
+        while True:
+            try:
+                peer, _ = server.accept()
+            except OSError:
+                return
+            with peer:
+                peer.sendall(b"\xff" * 64 + b"HTTP/1.1 200 OK\r\n\r\n" * 10)
+
+    threading.Thread(target=answer_garbage, daemon=True).start()
+    try:
+        proc = subprocess.run([sys.executable, "-m", "datagen.cli", "generate", str(tiny_config),
+                               "--out", str(tmp_path / "out"), "--scheduler",
+                               f"tcp://127.0.0.1:{server.getsockname()[1]}",
+                               "--connect-timeout", "3"], capture_output=True, text=True,
+                              timeout=60)
+    finally:
+        server.close()
+    assert proc.returncode == 1
+    assert proc.stderr.strip().count("\n") == 0 and "cannot reach the Dask scheduler" in proc.stderr
+    assert not (tmp_path / "out").exists()
