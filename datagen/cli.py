@@ -14,7 +14,7 @@ import sys
 
 from . import cli_dataset, cli_import
 from .bearings import machine_position
-from .cli_runner import run_command
+from .cli_runner import Parser, run_command
 from .config import ConfigError, default_config_path, load_config, parse_assignment
 from .dataset import DatasetError, encode_shard, records_table, simulated_record, write_atomic
 from .equilibrium import EquilibriumError
@@ -74,7 +74,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="datagen", description=__doc__.splitlines()[0])
+    parser = Parser(prog="datagen", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="run one scenario and write one record")
     sim.add_argument("--config", help="scenario TOML, read on top of the paper defaults "

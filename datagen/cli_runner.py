@@ -13,6 +13,15 @@ from .dataset.errors import first_line
 EXIT_USAGE, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_TERMINATED = 2, 1, 130, 143
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (argparse prints its usage first),
+    naming the command and pointing to --help; exit 2. Its subcommands' parsers are
+    of this class too."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message[:300]} (see {self.prog} --help)\n")
+
+
 class Terminated(BaseException):
     """SIGTERM, raised in the main thread so that the work stops as on Ctrl-C: the
     worker processes are shut down and what is written stays consistent."""

@@ -24,7 +24,7 @@ import tomllib
 
 import datagen
 from datagen import ConfigError, run_command
-from datagen.cli_runner import add_execution_arguments
+from datagen.cli_runner import Parser, add_execution_arguments
 from datagen.dataset import SPLITS, DatasetError, open_dataset, write_atomic
 from datagen.executors import connect_scheduler
 
@@ -246,7 +246,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="diagnostics", description=__doc__.splitlines()[0])
+    parser = Parser(prog="diagnostics", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     train = sub.add_parser("train", help="fit a method on a dataset's train/val splits")
