@@ -1,0 +1,113 @@
+"""Interference that is not a bearing fault (MODEL.md §10.4): tones at the shaft
+harmonics, a gear-mesh-like tone with shaft sidebands, the mains line frequency and
+its harmonics, and impulses at Poisson times, each a decaying resonance.
+
+Amplitudes are relative to a reference RMS (the clean signal's); every random
+choice (amplitudes, phases, impulse times, frequencies, decays) comes from a numpy
+Generator. Tones that follow a shaft take its angle per sample, so that they follow
+a varying speed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .errors import SignalError, check_rate
+
+TWO_PI = 2 * math.pi
+IMPULSE_SPAN_DECAYS = 12    # an impulse is cut after this many decay times
+
+
+@dataclass(frozen=True)
+class InterferenceSpec:
+    """What to add, amplitudes relative to the reference RMS.
+
+    shaft_harmonics: tones at k f_HP and k f_LP for k = 1..shaft_harmonics, each of
+    amplitude shaft_rel x U(0, 1); mesh_teeth: a tone at mesh_teeth x f_LP (0: none)
+    of amplitude mesh_rel, with sidebands at +-f_LP of mesh_sideband_rel times it;
+    line_hz (0: none): line_harmonics tones at h line_hz, each line_rel x U(0, 1);
+    impulse_rate_hz: Poisson rate of impulses (per s), each a decaying sinusoid of
+    peak impulse_rel x U(0.5, 1), frequency log-uniform in impulse_hz (capped at
+    0.4 fs) and decay time uniform in impulse_decay_ms. Every phase is uniform.
+    """
+
+    shaft_harmonics: int = 0
+    shaft_rel: float = 0.0
+    mesh_teeth: int = 0
+    mesh_rel: float = 0.0
+    mesh_sideband_rel: float = 0.0
+    line_hz: float = 0.0
+    line_harmonics: int = 1
+    line_rel: float = 0.0
+    impulse_rate_hz: float = 0.0
+    impulse_rel: float = 0.0
+    impulse_hz: tuple[float, float] = (1000.0, math.inf)
+    impulse_decay_ms: tuple[float, float] = (1.0, 5.0)
+
+
+def tones(angle_rad: np.ndarray, amplitudes: np.ndarray, phases_rad: np.ndarray,
+          fs: float) -> np.ndarray:
+    """sum_k amplitudes[k] cos(angle_rad[k] + phases_rad[k]) over the tones whose mean
+    frequency lies below fs / 2 (the others would alias): angle_rad (k, n), the
+    others (k,); (n,) out."""
+    n = angle_rad.shape[-1]
+    mean_hz = (angle_rad[:, -1] - angle_rad[:, 0]) / max(n - 1, 1) * fs / TWO_PI
+    keep = np.abs(mean_hz) < fs / 2
+    return np.einsum("k,kn->n", amplitudes[keep],
+                     np.cos(angle_rad[keep] + phases_rad[keep, None]))
+
+
+def impulses(n: int, fs: float, rate_hz: float, peak: float, freq_hz: tuple[float, float],
+             decay_ms: tuple[float, float], rng: np.random.Generator) -> np.ndarray:
+    """(n,) decaying sinusoids at Poisson times of ``rate_hz``, drawn as InterferenceSpec
+    says; every impulse starts at a sample."""
+    out = np.zeros(n)
+    count = rng.poisson(rate_hz * n / fs)
+    starts = np.sort(rng.integers(0, n, count))
+    low, high = freq_hz[0], min(freq_hz[1], 0.4 * fs)
+    if count and not 0 < low <= high:
+        raise SignalError(f"impulse frequencies from {low:g} Hz: expected above 0 and at most "
+                          f"0.4 fs = {0.4 * fs:g} Hz")
+    for start in starts:
+        f = math.exp(rng.uniform(math.log(low), math.log(high)))
+        tau = rng.uniform(*decay_ms) * 1e-3
+        amplitude = peak * rng.uniform(0.5, 1.0)
+        t = np.arange(min(n - start, math.ceil(IMPULSE_SPAN_DECAYS * tau * fs))) / fs
+        out[start:start + len(t)] += amplitude * np.exp(-t / tau) * np.sin(
+            TWO_PI * f * t + rng.uniform(0, TWO_PI))
+    return out
+
+
+def interference(shaft_angles_rad: np.ndarray, fs: float, rms: float, spec: InterferenceSpec,
+                 rng: np.random.Generator) -> np.ndarray:
+    """(n,) interference for one channel.
+
+    shaft_angles_rad (2, n): the HP and LP shaft angles at each sample (rad); rms: the
+    reference the relative amplitudes multiply.
+    """
+    fs = check_rate(fs)
+    hp, lp = np.asarray(shaft_angles_rad, dtype=float)
+    n = hp.shape[-1]
+    out = np.zeros(n)
+    k = np.arange(1, spec.shaft_harmonics + 1, dtype=float)
+    if len(k):
+        angles = np.concatenate([k[:, None] * hp, k[:, None] * lp])
+        out += tones(angles, spec.shaft_rel * rms * rng.uniform(0, 1, 2 * len(k)),
+                     rng.uniform(0, TWO_PI, 2 * len(k)), fs)
+    if spec.mesh_teeth:
+        side = spec.mesh_sideband_rel
+        angles = np.stack([(spec.mesh_teeth + s) * lp for s in (0, -1, 1)])
+        out += tones(angles, spec.mesh_rel * rms * np.array([1.0, side, side]),
+                     rng.uniform(0, TWO_PI, 3), fs)
+    if spec.line_hz:
+        h = np.arange(1, spec.line_harmonics + 1, dtype=float)
+        t = np.arange(n) / fs
+        out += tones(TWO_PI * spec.line_hz * h[:, None] * t,
+                     spec.line_rel * rms * rng.uniform(0, 1, len(h)), rng.uniform(0, TWO_PI, len(h)),
+                     fs)
+    if spec.impulse_rate_hz:
+        out += impulses(n, fs, spec.impulse_rate_hz, spec.impulse_rel * rms, spec.impulse_hz,
+                        spec.impulse_decay_ms, rng)
+    return out

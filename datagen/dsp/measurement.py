@@ -1,0 +1,104 @@
+"""A measurement chain (MODEL.md §10.4): what an accelerometer on its mount does to an
+acceleration a(t) before it is digitized,
+
+    a_meas = g HP[ a + sum_i A_i BP_i[a] ],
+
+BP_i a causal second-order band-pass of unit peak gain at f_i with quality factor
+Q_i (a sensor or mount resonance amplified A_i times), HP a first-order high-pass
+and g a gain. Its parameters are drawn from ranges by a numpy Generator
+(:func:`draw_chain`), so a simulator and a training-time augmentation draw alike.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy import signal
+
+from .errors import SignalError, as_signals, check_rate
+
+RESONANCE_MAX_FRACTION = 0.4    # resonances stay below 0.4 fs
+
+
+@dataclass(frozen=True)
+class ChainRanges:
+    """The ranges (low, high) a chain is drawn from (MODEL.md §10.4 gives the plausible
+    ones, the defaults): ``resonances`` of them, each with its frequency (Hz, the top
+    capped at 0.4 fs), Q and amplification A, each log-uniform; the high-pass corner
+    (Hz, log-uniform; 0 to 0: none) and the gain (dB, uniform)."""
+
+    resonances: int = 2
+    resonance_hz: tuple[float, float] = (1500.0, math.inf)
+    q: tuple[float, float] = (5.0, 40.0)
+    amplification: tuple[float, float] = (1.0, 30.0)
+    highpass_hz: tuple[float, float] = (1.0, 20.0)
+    gain_db: tuple[float, float] = (-6.0, 6.0)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One drawn chain: per resonance its frequency (Hz), Q and amplification (each
+    a tuple of the same length); the high-pass corner (Hz, 0: none) and the gain (dB)."""
+
+    resonance_hz: tuple[float, ...]
+    q: tuple[float, ...]
+    amplification: tuple[float, ...]
+    highpass_hz: float
+    gain_db: float
+
+    def as_dict(self) -> dict[str, float]:
+        """Flat parameters: resonance1_hz, q1, amplification1, ..., highpass_hz, gain_db."""
+        out = {}
+        for i, (f, q, a) in enumerate(zip(self.resonance_hz, self.q, self.amplification), 1):
+            out.update({f"resonance{i}_hz": f, f"q{i}": q, f"amplification{i}": a})
+        return {**out, "highpass_hz": self.highpass_hz, "gain_db": self.gain_db}
+
+
+def _loguniform(rng: np.random.Generator, low: float, high: float) -> float:
+    if low == high:
+        return float(low)
+    return float(math.exp(rng.uniform(math.log(low), math.log(high))))
+
+
+def draw_chain(rng: np.random.Generator, fs: float, ranges: ChainRanges = ChainRanges()) -> Chain:
+    """A chain drawn from ``ranges`` for signals sampled at fs (Hz); SignalError when
+    a range is empty or its resonances cannot lie below 0.4 fs."""
+    fs = check_rate(fs)
+    top = RESONANCE_MAX_FRACTION * fs
+    f_low, f_high = ranges.resonance_hz[0], min(ranges.resonance_hz[1], top)
+    for name in ("resonance_hz", "q", "amplification", "highpass_hz", "gain_db"):
+        low, high = getattr(ranges, name)
+        if not low <= high:
+            raise SignalError(f"{name} range ({low:g}, {high:g}): expected low <= high")
+    if ranges.resonances and not 0 < f_low <= f_high:
+        raise SignalError(f"resonance_hz from {f_low:g} Hz: expected above 0 and at most "
+                          f"0.4 fs = {top:g} Hz")
+    draws = [(_loguniform(rng, f_low, f_high), _loguniform(rng, *ranges.q),
+              _loguniform(rng, *ranges.amplification)) for _ in range(ranges.resonances)]
+    low_hp, high_hp = ranges.highpass_hz
+    highpass = 0.0 if high_hp == 0.0 else _loguniform(rng, low_hp, high_hp)
+    gain = float(rng.uniform(*ranges.gain_db))
+    return Chain(tuple(d[0] for d in draws), tuple(d[1] for d in draws),
+                 tuple(d[2] for d in draws), highpass, gain)
+
+
+def _causal(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """sosfilt along the last axis, from the state a constant first sample would leave."""
+    flat = x.reshape(-1, x.shape[-1])
+    zi = signal.sosfilt_zi(sos)[:, None, :] * flat[None, :, :1]
+    return signal.sosfilt(sos, flat, axis=-1, zi=zi)[0].reshape(x.shape)
+
+
+def apply_chain(x, fs: float, chain: Chain, axis: int = -1) -> np.ndarray:
+    """a_meas of signals ``x`` (..., n) sampled at fs (Hz) along ``axis`` (float64)."""
+    x = as_signals(x, fs, axis=axis)
+    out = x.copy()
+    for f, q, a in zip(chain.resonance_hz, chain.q, chain.amplification):
+        if not 0 < f < fs / 2 or q <= 0:
+            raise SignalError(f"resonance at {f:g} Hz with Q {q:g}: expected 0 < f < fs/2 and Q > 0")
+        b, den = signal.iirpeak(f, q, fs=fs)
+        out += a * _causal(signal.tf2sos(b, den), x)
+    if chain.highpass_hz > 0:
+        out = _causal(signal.butter(1, chain.highpass_hz, "highpass", fs=fs, output="sos"), out)
+    return np.moveaxis(out * 10.0 ** (chain.gain_db / 20.0), -1, axis)
