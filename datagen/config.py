@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 from .faults import FAULT_TYPES, canonical_fault_type
 from .model import BEARING_LOCATIONS
+from .speed import PROFILES, profile_problem
 
 
 class ConfigError(ValueError):
@@ -26,13 +27,16 @@ class ConfigError(ValueError):
 @dataclass(frozen=True)
 class Field:
     """One key: its Python type, an inclusive numeric range or a set of choices;
-    ``canonical`` maps another accepted spelling of a choice to the choice."""
+    ``canonical`` maps another accepted spelling of a choice to the choice;
+    ``run_seed``: the seed of a run's random draws, which a sweep derives for each
+    run that uses its table (:mod:`datagen.sweep`)."""
 
     kind: type
     low: float | None = None
     high: float | None = None
     choices: tuple[str, ...] | None = None
     canonical: Callable[[str], str] | None = None
+    run_seed: bool = False
 
     def allowed(self) -> str:
         if self.choices is not None:
@@ -56,6 +60,8 @@ def _nonneg(high: float | None = None) -> Field:
 
 
 _PHASE = Field(float, -360.0, 360.0)
+_SEED = Field(int, 0, 2 ** 63 - 1, run_seed=True)
+_HZ = Field(float, 1.0, 1e6)
 
 SCHEMA: dict[str, dict[str, Field]] = {
     "operating": {
@@ -98,7 +104,62 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "split_at_defect_edges": Field(bool),
         "max_displacement_m": Field(float, 1e-6, 1.0),
     },
+    # Machine variability (MODEL.md §10); the defaults switch all of it off.
+    "speed": {
+        "profile": Field(str, choices=PROFILES),
+        "ramp_end_factor": Field(float, 0.0, 10.0),
+        "sine_depth": Field(float, 0.0, 0.99),
+        "sine_hz": Field(float, 0.0, 1000.0),
+        "sine_phase_deg": _PHASE,
+        "table_file": Field(str),
+    },
+    "slip": {
+        "mean": Field(float, 0.0, 0.5),
+        "std": Field(float, 0.0, 0.1),
+        "correlation_revs": Field(float, 0.01, 1000.0),
+        "pocket_clearance_mm": Field(float, 0.0, 5.0),
+        "seed": _SEED,
+    },
+    "measurement": {
+        "resonances": Field(int, 0, 2),
+        "resonance_low_hz": _HZ,
+        "resonance_high_hz": _HZ,
+        "q_low": Field(float, 0.5, 1000.0),
+        "q_high": Field(float, 0.5, 1000.0),
+        "amplification_low": Field(float, 0.0, 1000.0),
+        "amplification_high": Field(float, 0.0, 1000.0),
+        "highpass_low_hz": Field(float, 0.0, 1000.0),
+        "highpass_high_hz": Field(float, 0.0, 1000.0),
+        "gain_low_db": Field(float, -60.0, 60.0),
+        "gain_high_db": Field(float, -60.0, 60.0),
+        "seed": _SEED,
+    },
+    "interference": {
+        "shaft_harmonics": Field(int, 0, 50),
+        "shaft_rel": Field(float, 0.0, 100.0),
+        "mesh_teeth": Field(int, 0, 1000),
+        "mesh_rel": Field(float, 0.0, 100.0),
+        "mesh_sideband_rel": Field(float, 0.0, 10.0),
+        "line_hz": Field(float, 0.0, 1000.0),
+        "line_harmonics": Field(int, 1, 50),
+        "line_rel": Field(float, 0.0, 100.0),
+        "impulse_rate_hz": Field(float, 0.0, 1000.0),
+        "impulse_rel": Field(float, 0.0, 1000.0),
+        "impulse_low_hz": _HZ,
+        "impulse_high_hz": _HZ,
+        "impulse_decay_low_ms": Field(float, 0.01, 1000.0),
+        "impulse_decay_high_ms": Field(float, 0.01, 1000.0),
+        "seed": _SEED,
+    },
 }
+
+# Keys that bound a range drawn from: low must not exceed high.
+RANGE_PAIRS = tuple((section, f"{name}_low{unit}", f"{name}_high{unit}") for section, name, unit in (
+    ("measurement", "resonance", "_hz"), ("measurement", "q", ""),
+    ("measurement", "amplification", ""), ("measurement", "highpass", "_hz"),
+    ("measurement", "gain", "_db"), ("interference", "impulse", "_hz"),
+    ("interference", "impulse_decay", "_ms")))
+RESONANCE_MAX_FRACTION = 0.4    # of simulation.fs_hz, for resonances and impulses
 
 CATALOG_FIELDS: dict[str, Field] = {
     "outer_race_diameter_mm": Field(float, 1.0, 2000.0),
@@ -227,7 +288,43 @@ def validate(tree: dict) -> dict:
         if name not in catalog:
             raise ConfigError(f"bearings.{role} = {name!r}: expected one of the catalog: "
                               + ", ".join(catalog))
+    for rule in RULES:
+        problem = rule(out)
+        if problem:
+            raise ConfigError(problem)
     return out
+
+
+def _ranges_problem(cfg: dict) -> str | None:
+    for section, low, high in RANGE_PAIRS:
+        if cfg[section][low] > cfg[section][high]:
+            return (f"{section}.{low} = {cfg[section][low]!r}: expected at most "
+                    f"{section}.{high} ({cfg[section][high]!r})")
+    return None
+
+
+def _measurement_problem(cfg: dict) -> str | None:
+    """Resonances and impulses below 0.4 fs; a high-pass corner drawn above 0 Hz."""
+    m, i = cfg["measurement"], cfg["interference"]
+    top = RESONANCE_MAX_FRACTION * cfg["simulation"]["fs_hz"]
+    if m["resonances"] > 0 and m["resonance_low_hz"] > top:
+        return (f"measurement.resonance_low_hz = {m['resonance_low_hz']!r}: expected at most "
+                f"0.4 x simulation.fs_hz = {top:g} Hz")
+    if i["impulse_rate_hz"] > 0 and i["impulse_low_hz"] > top:
+        return (f"interference.impulse_low_hz = {i['impulse_low_hz']!r}: expected at most "
+                f"0.4 x simulation.fs_hz = {top:g} Hz")
+    if m["highpass_high_hz"] > 0 and m["highpass_low_hz"] <= 0:
+        return (f"measurement.highpass_low_hz = {m['highpass_low_hz']!r}: expected above 0 "
+                "when measurement.highpass_high_hz > 0 (the corner is drawn log-uniform)")
+    if m["highpass_high_hz"] >= cfg["simulation"]["fs_hz"] / 2:
+        return (f"measurement.highpass_high_hz = {m['highpass_high_hz']!r}: expected below "
+                "simulation.fs_hz / 2")
+    return None
+
+
+# Rules across keys, each returning the one-line problem of a validated tree or None.
+RULES: tuple[Callable[[dict], str | None], ...] = (
+    _ranges_problem, _measurement_problem, profile_problem)
 
 
 def _validate_catalog(catalog: Any) -> dict:

@@ -2,10 +2,12 @@
 are in :mod:`datagen.faults`.
 
 A defect is described by *windows*: a ball j of the faulted bearing releases its
-contact by ``depth_m`` while the angle ``rate * t + offset`` lies within
-``(-half_width, half_width)`` modulo 2 pi. Every window's angle is linear in t,
-so its entry and exit times are known in closed form: the integrator splits its
-steps there and keeps its order through the jumps (MODEL.md §8).
+contact by ``depth_m`` while the angle ``track(t) + offset`` lies within
+``(-half_width, half_width)`` modulo 2 pi, where ``track`` is the angle of the balls
+against the defect's surface (:mod:`datagen.kinematics`), monotone in t. A linear
+track (a steady run) gives the entry and exit times in closed form; any other is a
+piecewise cubic whose crossings are found to machine precision (MODEL.md §10.1).
+The integrator splits its steps there and keeps its order through the jumps (§8).
 """
 from __future__ import annotations
 
@@ -14,17 +16,21 @@ import math
 
 import numpy as np
 
+from .tracks import Track
+
 TWO_PI = 2 * math.pi
+STILL = Track.linear(0.0, 1.0)      # the track of windows that never move
 
 
 @dataclass(frozen=True)
 class Windows:
-    """Defect windows of one bearing, each (n_windows,): ball index, angular rate
-    (rad/s), angle offset at t = 0 (rad), half width (rad); ``depth_m`` is the
-    release delta_Dmax (m), the same for every window."""
+    """Defect windows of one bearing, each (n_windows,): ball index, angle offset at
+    t = 0 (rad), half width (rad); ``track``: the angle (rad, 0 at t = 0) that every
+    window adds to its offset; ``depth_m``: the release delta_Dmax (m), the same for
+    every window."""
 
     ball: np.ndarray
-    rate: np.ndarray
+    track: Track
     offset: np.ndarray
     half_width: np.ndarray
     depth_m: float
@@ -32,7 +38,12 @@ class Windows:
     @classmethod
     def empty(cls) -> "Windows":
         z = np.zeros(0)
-        return cls(np.zeros(0, dtype=np.int64), z, z, z, 0.0)
+        return cls(np.zeros(0, dtype=np.int64), STILL, z, z, 0.0)
+
+    @property
+    def still(self) -> bool:
+        """Windows that never open or close (none, or a defect that moves with its ball)."""
+        return self.track.is_linear and self.track.rate == 0.0
 
 
 def wrap(angle: np.ndarray) -> np.ndarray:
@@ -42,7 +53,7 @@ def wrap(angle: np.ndarray) -> np.ndarray:
 
 def active_at(windows: Windows, t: float) -> np.ndarray:
     """Boolean (n_windows,): which windows are open at time t (s)."""
-    return np.abs(wrap(windows.rate * t + windows.offset)) < windows.half_width
+    return np.abs(wrap(windows.track(t) + windows.offset)) < windows.half_width
 
 
 def open_at_start(windows: Windows, events: tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -65,24 +76,38 @@ def window_events(windows: Windows, t_end: float) -> tuple[np.ndarray, np.ndarra
 
     Returns times (s), window indices and the new state (1 open, 0 closed), each (n_events,).
     """
+    if windows.still or not len(windows.ball):
+        return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    find = _linear_crossings if windows.track.is_linear else _track_crossings
     times, index, state = [], [], []
-    for w in range(len(windows.rate)):
-        rate = windows.rate[w]
-        if rate == 0.0:
-            continue
-        for edge, opens in ((-windows.half_width[w], rate > 0), (windows.half_width[w], rate < 0)):
-            # rate * t + offset = edge + 2 pi n, for t in (0, t_end]
-            n_a = (windows.offset[w] - edge) / TWO_PI
-            n_b = (rate * t_end + windows.offset[w] - edge) / TWO_PI
-            n_lo, n_hi = math.floor(min(n_a, n_b)), math.ceil(max(n_a, n_b))
-            n = np.arange(n_lo, n_hi + 1)
-            t = (edge + TWO_PI * n - windows.offset[w]) / rate
+    increasing = windows.track(t_end) > windows.track(0.0)
+    for w in range(len(windows.ball)):
+        for edge, opens in ((-windows.half_width[w], increasing),
+                            (windows.half_width[w], not increasing)):
+            t = find(windows, w, edge, t_end)
             t = t[(t > 0.0) & (t <= t_end)]
             times.append(t)
             index.append(np.full(len(t), w, dtype=np.int64))
             state.append(np.full(len(t), 1 if opens else 0, dtype=np.int64))
-    if not times:
-        return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     times = np.concatenate(times)
     order = np.argsort(times, kind="stable")
     return times[order], np.concatenate(index)[order], np.concatenate(state)[order]
+
+
+def _linear_crossings(windows: Windows, w: int, edge: float, t_end: float) -> np.ndarray:
+    """Times at which rate * t + offset of window w equals edge + 2 pi n, closed form."""
+    rate = windows.track.rate
+    n_a = (windows.offset[w] - edge) / TWO_PI
+    n_b = (rate * t_end + windows.offset[w] - edge) / TWO_PI
+    n_lo, n_hi = math.floor(min(n_a, n_b)), math.ceil(max(n_a, n_b))
+    n = np.arange(n_lo, n_hi + 1)
+    return (edge + TWO_PI * n - windows.offset[w]) / rate
+
+
+def _track_crossings(windows: Windows, w: int, edge: float, t_end: float) -> np.ndarray:
+    """Times at which track(t) + offset of window w equals edge + 2 pi n, t in [0, t_end]."""
+    track = windows.track
+    ends = sorted((float(track(0.0)), float(track(t_end))))
+    shift = edge - windows.offset[w]
+    n = np.arange(math.ceil((ends[0] - shift) / TWO_PI), math.floor((ends[1] - shift) / TWO_PI) + 1)
+    return track.crossings(shift + TWO_PI * n)

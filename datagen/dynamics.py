@@ -3,6 +3,14 @@
 Plain functions on flat arrays (shapes in the docstrings, SI units); the Python
 layer (:mod:`datagen.simulation`) does the bookkeeping. ``MODEL`` below is the
 tuple of arrays returned by :meth:`datagen.model.Model.kernel_args`.
+
+The six turning angles (four cages, two unbalances) advance by rotations of their
+cosines and sines. In a steady run every rate is constant and each step turns them
+by fixed rotations. Otherwise (a speed profile, a fluctuating slip) each angle is a
+cubic in time on every piece between knots that lie on step boundaries
+(:meth:`datagen.kinematics.Kinematics.kernel_tracks`); a step turns it by the cubic's
+increments, and the unbalance forces follow the speed and the angular acceleration
+of each disc (MODEL.md §10.2).
 """
 from __future__ import annotations
 
@@ -17,13 +25,15 @@ STATUS_OK, STATUS_NONFINITE, STATUS_RUNAWAY = 0, 1, 2
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def accelerations(q, v, cos_a, sin_a, release, out, inv_mass, gravity, conn_idx, conn_coef,
-                  unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
+def accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravity, conn_idx,
+                  conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
     """Write the 22 accelerations (m/s^2) for displacements q and velocities v (22,).
 
     cos_a, sin_a (6,): cosine and sine of the cage and unbalance angles at this
-    time; release (4, z_max): the defect's clearance release per ball (m); the
-    remaining arrays are ``MODEL``.
+    time; release (4, z_max): the defect's clearance release per ball (m);
+    unbalance (2, 2): for each disc m e omega^2 and m e alpha (N), the force
+    m e (omega^2 cos phi + alpha sin phi, omega^2 sin phi - alpha cos phi);
+    the remaining arrays are ``MODEL``.
     """
     for i in range(N_DOF):
         out[i] = gravity[i]
@@ -41,8 +51,10 @@ def accelerations(q, v, cos_a, sin_a, release, out, inv_mass, gravity, conn_idx,
             out[ia] -= f
     for r in range(2):
         ix = unbalance_dof[r]
-        out[ix] += unbalance_amp[r] * cos_a[4 + r]
-        out[ix + 1] += unbalance_amp[r] * sin_a[4 + r]
+        out[ix] += unbalance[r, 0] * cos_a[4 + r]
+        out[ix + 1] += unbalance[r, 0] * sin_a[4 + r]
+        out[ix] += unbalance[r, 1] * sin_a[4 + r]
+        out[ix + 1] -= unbalance[r, 1] * cos_a[4 + r]
     n_ball = ball_cos.shape[1]
     for br in range(4):
         ii = 2 * bear_idx[br, 0]
@@ -78,14 +90,13 @@ def accelerations(q, v, cos_a, sin_a, release, out, inv_mass, gravity, conn_idx,
 
 
 @njit(cache=True, inline="always")
-def _rhs(y, dy, cos_a, sin_a, release, inv_mass, gravity, conn_idx, conn_coef,
-         unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
+def _rhs(y, dy, cos_a, sin_a, release, unbalance, inv_mass, gravity, conn_idx, conn_coef,
+         unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
     n = N_DOF
     for i in range(n):
         dy[i] = y[n + i]
-    accelerations(y[:n], y[n:], cos_a, sin_a, release, dy[n:], inv_mass, gravity, conn_idx,
-                  conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos,
-                  ball_sin)
+    accelerations(y[:n], y[n:], cos_a, sin_a, release, unbalance, dy[n:], inv_mass, gravity,
+                  conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
 
 
 @njit(cache=True, inline="always")
@@ -95,6 +106,40 @@ def _rotate(cos_a, sin_a, rot_c, rot_s, out_c, out_s):
         s = sin_a[k] * rot_c[k] + cos_a[k] * rot_s[k]
         out_c[k] = c
         out_s[k] = s
+
+
+@njit(cache=True, inline="always")
+def _cubic(c, u):
+    """c[0] + c[1] u + c[2] u^2 + c[3] u^3."""
+    return c[0] + u * (c[1] + u * (c[2] + u * c[3]))
+
+
+# Taylor coefficients of cos and sin, to d^8 and d^9: below 0.05 rad they are exact to
+# rounding (the next terms are below 3e-20).
+_C2, _C4, _C6, _C8 = 1 / 2, 1 / 24, 1 / 720, 1 / 40320
+_S3, _S5, _S7, _S9 = 1 / 6, 1 / 120, 1 / 5040, 1 / 362880
+SMALL_ANGLE = 0.05
+
+
+@njit(cache=True, inline="always")
+def _turn(d, out_c, out_s, k):
+    """out_c[k], out_s[k] = cos d, sin d."""
+    if abs(d) < SMALL_ANGLE:
+        d2 = d * d
+        out_c[k] = 1.0 - d2 * (_C2 - d2 * (_C4 - d2 * (_C6 - d2 * _C8)))
+        out_s[k] = d * (1.0 - d2 * (_S3 - d2 * (_S5 - d2 * (_S7 - d2 * _S9))))
+    else:
+        out_c[k] = math.cos(d)
+        out_s[k] = math.sin(d)
+
+
+@njit(cache=True, inline="always")
+def _unbalance_at(speed, u, kg_m, out):
+    """out (2, 2): m e omega^2 and m e alpha of each disc, its speed omega0 + alpha u."""
+    for r in range(2):
+        omega = speed[r, 0] + speed[r, 1] * u
+        out[r, 0] = kg_m[r] * omega * omega
+        out[r, 1] = kg_m[r] * speed[r, 1]
 
 
 @njit(cache=True, inline="always")
@@ -111,11 +156,17 @@ def _apply_events(t, ei, ev_t, ev_w, ev_state, win_ball, depth, count, release_r
 
 @njit(cache=True)
 def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
-              angle_rate, angle_phase, ev_t, ev_w, ev_state, win_ball, fault_bearing,
-              depth, count, split, acc_dofs, state_idx, max_disp, model):
+              angle_rate, angle_phase, unbalance, tracks, ev_t, ev_w, ev_state, win_ball,
+              fault_bearing, depth, count, split, acc_dofs, state_idx, max_disp, model):
     """Fixed-step RK4 from t = 0 over ``n_steps`` steps of ``h`` seconds.
 
-    y (44,): the initial state [q, v], advanced in place. Steps are split at the
+    y (44,): the initial state [q, v], advanced in place. A steady run turns the
+    angles at angle_rate (6,) rad/s from angle_phase (6,) rad, with unbalance
+    (2, 2) the discs' forces (:func:`accelerations`). Otherwise ``tracks`` =
+    (knot_step (m + 1,), knot_s (m + 1,), angle_coef (m, 6, 4), speed_coef (m, 2, 2),
+    unbalance_kg_m (2,)) gives the angles and the discs' speeds piece by piece
+    (:meth:`datagen.kinematics.Kinematics.kernel_tracks`); a steady run passes
+    knot_step of length 0. Steps are split at the
     defect windows' event times (ev_t, ev_w, ev_state, sorted) when ``split``;
     otherwise the defect state is taken at each stage's time, as a plain
     fixed-step integrator would. count (z_max,): open windows per ball at t = 0.
@@ -126,8 +177,10 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     status, time of failure): status 1 for a non-finite state, 2 for a bearing
     displacement beyond ``max_disp`` (m).
     """
-    (inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx,
+    (inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx,
      bear_coef, ball_cos, ball_sin) = model
+    knot_step, knot_s, angle_coef, speed_coef, kg_m = tracks
+    varying = knot_step.shape[0] > 0
     n = N_DOF
     n_state = 2 * n
     acc = np.zeros((n_samples, acc_dofs.shape[0]))
@@ -151,14 +204,30 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     rs_full = np.zeros(N_ANGLES)
     rc = np.zeros(N_ANGLES)
     rs = np.zeros(N_ANGLES)
+    # A steady run turns both half steps alike (rc2 is rc); a varying one by each
+    # half step's own increment.
+    rc2 = np.zeros(N_ANGLES) if varying else rc
+    rs2 = np.zeros(N_ANGLES) if varying else rs
+    ub0 = unbalance.copy()
+    ubh = unbalance.copy()
+    ub1 = unbalance.copy()
     for k in range(N_ANGLES):
         rc_full[k] = math.cos(angle_rate[k] * h / 2)
         rs_full[k] = math.sin(angle_rate[k] * h / 2)
+    seg = 0
     ei = 0
     t = 0.0
     for step in range(n_steps):
         t_end = (step + 1) * h
-        if step % 256 == 0:
+        if varying:
+            while knot_step[seg + 1] <= step:
+                seg += 1
+            if step % 256 == 0:
+                for k in range(N_ANGLES):
+                    angle = _cubic(angle_coef[seg, k], t - knot_s[seg])
+                    c0[k] = math.cos(angle)
+                    s0[k] = math.sin(angle)
+        elif step % 256 == 0:
             for k in range(N_ANGLES):
                 c0[k] = math.cos(angle_rate[k] * t + angle_phase[k])
                 s0[k] = math.sin(angle_rate[k] * t + angle_phase[k])
@@ -170,7 +239,25 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                 t_stop = ev_t[ei]
             dt = t_stop - t
             if dt > 0.0:
-                if first and t_stop == t_end:
+                if varying:
+                    # Each angle turns by its cubic's increments over the two half steps
+                    # (the constant term cancels).
+                    u0 = t - knot_s[seg]
+                    uh = u0 + 0.5 * dt
+                    u1 = u0 + dt
+                    for k in range(N_ANGLES):
+                        p1 = angle_coef[seg, k, 1]
+                        p2 = angle_coef[seg, k, 2]
+                        p3 = angle_coef[seg, k, 3]
+                        a0 = u0 * (p1 + u0 * (p2 + u0 * p3))
+                        ah = uh * (p1 + uh * (p2 + uh * p3))
+                        a1 = u1 * (p1 + u1 * (p2 + u1 * p3))
+                        _turn(ah - a0, rc, rs, k)
+                        _turn(a1 - ah, rc2, rs2, k)
+                    _unbalance_at(speed_coef[seg], u0, kg_m, ub0)
+                    _unbalance_at(speed_coef[seg], uh, kg_m, ubh)
+                    _unbalance_at(speed_coef[seg], u1, kg_m, ub1)
+                elif first and t_stop == t_end:
                     for k in range(N_ANGLES):
                         rc[k] = rc_full[k]
                         rs[k] = rs_full[k]
@@ -179,12 +266,12 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                         rc[k] = math.cos(angle_rate[k] * dt / 2)
                         rs[k] = math.sin(angle_rate[k] * dt / 2)
                 _rotate(c0, s0, rc, rs, ch, sh)
-                _rotate(ch, sh, rc, rs, c1, s1)
+                _rotate(ch, sh, rc2, rs2, c1, s1)
                 if not split:
                     ei = _apply_events(t, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
-                _rhs(y, k1, c0, s0, release,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                _rhs(y, k1, c0, s0, release, ub0,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 if first and record:
                     row = (step - first_record_step) // steps_per_sample
                     for i in range(acc_dofs.shape[0]):
@@ -197,19 +284,19 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                 if not split:
                     ei = _apply_events(t + 0.5 * dt, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
-                _rhs(tmp, k2, ch, sh, release,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                _rhs(tmp, k2, ch, sh, release, ubh,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     tmp[i] = y[i] + 0.5 * dt * k2[i]
-                _rhs(tmp, k3, ch, sh, release,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                _rhs(tmp, k3, ch, sh, release, ubh,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     tmp[i] = y[i] + dt * k3[i]
                 if not split:
                     ei = _apply_events(t + dt, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
-                _rhs(tmp, k4, c1, s1, release,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_amp, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                _rhs(tmp, k4, c1, s1, release, ub1,
+                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 for k in range(N_ANGLES):

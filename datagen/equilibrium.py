@@ -56,23 +56,24 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
-def static_equilibrium(model: Model, release: np.ndarray, tol_n: float = 1e-8,
-                       max_iter: int = 60) -> np.ndarray:
+def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
+                       tol_n: float = 1e-8, max_iter: int = 60) -> np.ndarray:
     """Displacements q (22,) in m where gravity, springs and contacts balance at t = 0.
 
-    release (4, z_max): the defect's clearance release per ball at t = 0 (m).
+    release (4, z_max): the defect's clearance release per ball at t = 0 (m);
+    angles0 (6,): the cage and unbalance angles at t = 0 (rad).
     Raises EquilibriumError when Newton's method does not converge.
     """
     mass = 1.0 / model.inv_mass
-    cos_a = np.cos(model.angle_phase)
-    sin_a = np.sin(model.angle_phase)
-    static = list(model.kernel_args())
-    static[4] = np.zeros(2)     # no unbalance in the static problem
+    cos_a = np.cos(angles0)
+    sin_a = np.sin(angles0)
+    static = model.kernel_args()
+    no_unbalance = np.zeros((2, 2))     # no unbalance in the static problem
     v = np.zeros(N_DOF)
     out = np.zeros(N_DOF)
 
     def force(q):
-        accelerations(q, v, cos_a, sin_a, release, out, *static)
+        accelerations(q, v, cos_a, sin_a, release, no_unbalance, out, *static)
         return out * mass
 
     q = _linear_guess(model)

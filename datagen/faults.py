@@ -16,11 +16,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .bearings import Bearing, ball_spin_speed, cage_speed
-from .defects import TWO_PI, Windows
+from .bearings import Bearing
+from .defects import STILL, TWO_PI, Windows
+
+if TYPE_CHECKING:
+    from .kinematics import BearingMotion
 
 
 def _sag(radius: float, width: float) -> float:
@@ -73,11 +77,11 @@ class FaultKind:
     def no_release_reason(self) -> str:
         return "its depth is 0"
 
-    def windows(self, bearing: Bearing, inner_hz: float, outer_hz: float, cage_phase: float,
+    def windows(self, bearing: Bearing, motion: "BearingMotion", cage_phase: float,
                 defect_phase: float, width_m: float, depth_m: float) -> Windows:
-        """The defect's windows on ``bearing`` with ring speeds in Hz. cage_phase:
-        theta_0 (rad); defect_phase: phi_d for a race defect, psi_0 for a ball defect
-        (rad); width_m, depth_m: L_D, h0 (m)."""
+        """The defect's windows on ``bearing``, whose balls move as ``motion``.
+        cage_phase: theta_0 (rad); defect_phase: phi_d for a race defect, psi_0 for a
+        ball defect (rad); width_m, depth_m: L_D, h0 (m)."""
         return Windows.empty()
 
 
@@ -110,16 +114,13 @@ class RaceDefect(FaultKind):
                     "the race's own sag over the width, C_do")
         return super().no_release_reason()
 
-    def windows(self, bearing, inner_hz, outer_hz, cage_phase, defect_phase, width_m,
-                depth_m) -> Windows:
+    def windows(self, bearing, motion, cage_phase, defect_phase, width_m, depth_m) -> Windows:
         z = bearing.n_balls
-        omega_cage = TWO_PI * cage_speed(bearing, inner_hz, outer_hz)
         balls = np.arange(z)
-        ring_hz = inner_hz if self.ring == "inner" else outer_hz
+        track = motion.cage_vs_inner if self.ring == "inner" else motion.cage_vs_outer
         half = math.asin(width_m / self._diameter(bearing))
-        rate = np.full(z, omega_cage - TWO_PI * ring_hz)
-        offset = cage_phase + TWO_PI * balls / z - defect_phase
-        return Windows(balls, rate, offset, np.full(z, half),
+        offset = cage_phase + TWO_PI * balls / z + motion.ball_offset_rad - defect_phase
+        return Windows(balls, track, offset, np.full(z, half),
                        self.release_depth(bearing, width_m, depth_m))
 
 
@@ -129,11 +130,9 @@ class RollingElement(FaultKind):
     def release_depth(self, bearing: Bearing, width_m: float, depth_m: float) -> float:
         return min(depth_m, _sag(bearing.ball_m / 2, width_m))
 
-    def windows(self, bearing, inner_hz, outer_hz, cage_phase, defect_phase, width_m,
-                depth_m) -> Windows:
+    def windows(self, bearing, motion, cage_phase, defect_phase, width_m, depth_m) -> Windows:
         half = math.asin(width_m / bearing.ball_m)
-        omega_spin = TWO_PI * ball_spin_speed(bearing, inner_hz, outer_hz)
-        return Windows(np.zeros(2, dtype=np.int64), np.full(2, omega_spin),
+        return Windows(np.zeros(2, dtype=np.int64), motion.spin,
                        np.array([defect_phase, defect_phase - math.pi]), np.full(2, half),
                        self.release_depth(bearing, width_m, depth_m))
 
@@ -151,10 +150,9 @@ class Cage(FaultKind):
                     f"and below the {bearing.name} ball radius ({bearing.ball_m * 500:g} mm)")
         return None
 
-    def windows(self, bearing, inner_hz, outer_hz, cage_phase, defect_phase, width_m,
-                depth_m) -> Windows:
-        # Always open: rate 0 gives no events, and |angle 0| < pi.
-        return Windows(np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1),
+    def windows(self, bearing, motion, cage_phase, defect_phase, width_m, depth_m) -> Windows:
+        # Always open: a still track gives no events, and |angle 0| < pi.
+        return Windows(np.zeros(1, dtype=np.int64), STILL, np.zeros(1),
                        np.full(1, math.pi), self.release_depth(bearing, width_m, depth_m))
 
 

@@ -6,12 +6,12 @@ stands for the foundation and absolute dampers; it never moves.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
 
-from .bearings import Bearing, MachineBearing, cage_speed
+from .bearings import Bearing, MachineBearing
 
 BODIES = ("rp1", "rR1", "rL1", "wR1", "wL1", "bR1", "bL1", "rp2", "rR2", "rL2", "c")
 BODY = {name: i for i, name in enumerate(BODIES)}
@@ -37,11 +37,12 @@ class Model:
     inv_mass (22,) 1/kg; gravity (22,) N; conn_idx (n_conn, 2): the two bodies of
     each linear spring-damper (``GROUND`` for the foundation), conn_coef
     (n_conn, 4): kx, ky (N/m), cx, cy (N s/m); unbalance_amp (2,) N on the
-    unbalance_dof (2,) (x DOF of rp1, rp2); bear_idx (4, 2): inner and outer ring
-    body of each bearing, bear_coef (4, 2): C_b (N/m^1.5) and clearance (m);
-    ball_cos, ball_sin (4, z_max) of 2 pi j / Z, zero for padding balls.
-    angle_rate (6,) rad/s and angle_phase (6,) rad: cage angles of the four
-    bearings, then the HP and LP unbalance angles.
+    unbalance_dof (2,) (x DOF of rp1, rp2) at operating.hp_speed_hz, from the
+    unbalances unbalance_kg_m (2,) (disc mass times eccentricity); bear_idx (4, 2):
+    inner and outer ring body of each bearing, bear_coef (4, 2): C_b (N/m^1.5) and
+    clearance (m); ball_cos, ball_sin (4, z_max) of each ball's angle in its cage,
+    2 pi j / Z, zero for padding balls. The angles that turn (cages, unbalances) are
+    the run's :mod:`datagen.kinematics`.
     """
 
     inv_mass: np.ndarray
@@ -49,13 +50,12 @@ class Model:
     conn_idx: np.ndarray
     conn_coef: np.ndarray
     unbalance_amp: np.ndarray
+    unbalance_kg_m: np.ndarray
     unbalance_dof: np.ndarray
     bear_idx: np.ndarray
     bear_coef: np.ndarray
     ball_cos: np.ndarray
     ball_sin: np.ndarray
-    angle_rate: np.ndarray
-    angle_phase: np.ndarray
     bearings: tuple[Bearing, ...]
     ring_speeds_hz: tuple[tuple[float, float], ...]   # (inner, outer) per bearing
     ring_orders: tuple[tuple[float, float], ...]      # the same as orders of the HP speed
@@ -65,11 +65,22 @@ class Model:
         return [MachineBearing.of(name, self.bearings[i], *self.ring_orders[i])
                 for i, name in enumerate(BEARING_LOCATIONS)]
 
+    def with_ball_offsets(self, offsets_rad: np.ndarray) -> "Model":
+        """The model with each ball moved by offsets_rad (4, z_max) within its pocket."""
+        z = np.array([b.n_balls for b in self.bearings])
+        alpha = 2 * math.pi * np.arange(self.ball_cos.shape[1])[None, :] / z[:, None]
+        real = np.arange(self.ball_cos.shape[1])[None, :] < z[:, None]
+        return replace(self, ball_cos=np.where(real, np.cos(alpha + offsets_rad), 0.0),
+                       ball_sin=np.where(real, np.sin(alpha + offsets_rad), 0.0))
+
     def kernel_args(self) -> tuple:
         """The arrays in the order the numba kernels take them."""
         return (self.inv_mass, self.gravity, self.conn_idx, self.conn_coef,
-                self.unbalance_amp, self.unbalance_dof, self.bear_idx, self.bear_coef,
-                self.ball_cos, self.ball_sin)
+                self.unbalance_dof, self.bear_idx, self.bear_coef, self.ball_cos, self.ball_sin)
+
+    def steady_unbalance(self) -> np.ndarray:
+        """(2, 2): each disc's m e omega^2 and m e alpha (N) at a constant speed."""
+        return np.stack([self.unbalance_amp, np.zeros(2)], axis=1)
 
 
 def build_model(cfg: dict) -> Model:
@@ -131,8 +142,8 @@ def build_model(cfg: dict) -> Model:
         alpha = 2 * math.pi * np.arange(b.n_balls) / b.n_balls
         ball_cos[i, :b.n_balls] = np.cos(alpha)
         ball_sin[i, :b.n_balls] = np.sin(alpha)
-    cage_phase = math.radians(op["cage_phase_deg"])
-    cage_rates = [2 * math.pi * cage_speed(b, fi, fo) for b, (fi, fo) in zip(bearings, ring_speeds)]
+    unbalance = np.array([mass[BODY["rp1"]] * loads["hp_eccentricity_m"],
+                          mass[BODY["rp2"]] * loads["lp_eccentricity_m"]])
 
     return Model(
         inv_mass=np.repeat(1.0 / mass, 2),
@@ -143,14 +154,12 @@ def build_model(cfg: dict) -> Model:
         unbalance_amp=np.array([
             mass[BODY["rp1"]] * loads["hp_eccentricity_m"] * omega1 ** 2,
             mass[BODY["rp2"]] * loads["lp_eccentricity_m"] * omega2 ** 2]),
+        unbalance_kg_m=unbalance,
         unbalance_dof=np.array([2 * BODY["rp1"], 2 * BODY["rp2"]], dtype=np.int64),
         bear_idx=np.array([(BODY[i], BODY[o]) for i, o in BEARING_BODIES], dtype=np.int64),
         bear_coef=np.array([(b.contact_stiffness, b.clearance_m) for b in bearings]),
         ball_cos=ball_cos,
         ball_sin=ball_sin,
-        angle_rate=np.array([*cage_rates, omega1, omega2]),
-        angle_phase=np.array([cage_phase] * 4 + [math.radians(loads["hp_unbalance_phase_deg"]),
-                                                 math.radians(loads["lp_unbalance_phase_deg"])]),
         bearings=bearings,
         ring_speeds_hz=ring_speeds,
         ring_orders=((1.0, 0.0), (1.0, 0.0), (1 / op["speed_ratio"], 1.0),

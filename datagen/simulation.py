@@ -14,6 +14,8 @@ from .defects import Windows, open_at_start, window_events
 from .faults import HEALTHY, fault_kind
 from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
+from .kinematics import Kinematics, build_kinematics
+from .measurement import measured_channels
 from .model import BEARING_LOCATIONS, BODY, CHANNELS, N_DOF, Model, build_model
 
 
@@ -43,15 +45,30 @@ def _state_index(name: str) -> int:
     return dof + (N_DOF if kind.startswith("v") else 0)
 
 
-def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
-    """The faulted bearing's identity and characteristic frequencies (Hz, orders),
-    the ground truth (a healthy scenario reports those of the bearing at
-    fault.location), and ``machine_bearings``, every position's, which is what a
-    detector may read: it says nothing of the fault."""
+def effective_lines(lines: dict, outer_hz: float, mean_slip: float) -> dict:
+    """BPFI, BPFO, BSF and FTF (Hz) as a cage that lags by ``mean_slip`` makes them
+    (MODEL.md §10.1), from the kinematic ``lines`` (characteristic_frequencies) of a
+    bearing whose outer ring turns at outer_hz."""
+    return {"bpfi": lines["bpfi"] + mean_slip * lines["bpfo"],
+            "bpfo": lines["bpfo"] * (1 - mean_slip),
+            "bsf": lines["bsf"] * (1 - mean_slip),
+            "ftf": lines["ftf"] - mean_slip * (lines["ftf"] - outer_hz)}
+
+
+def fault_metadata(cfg: dict, model: Model, kinematics: Kinematics,
+                   hp_speed_hz: float) -> dict[str, Any]:
+    """The faulted bearing's identity and characteristic frequencies (Hz at the mean
+    speed hp_speed_hz, orders), the ground truth (a healthy scenario reports those of
+    the bearing at fault.location), the same lines with the run's mean slip (the
+    *_eff_hz), and ``machine_bearings``, every position's, which is what a detector
+    may read: it says nothing of the fault."""
     fault = cfg["fault"]
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = model.bearings[index]
-    f_in, f_out = model.ring_speeds_hz[index]
+    if kinematics.steady:
+        f_in, f_out = model.ring_speeds_hz[index]
+    else:
+        f_in, f_out = (order * hp_speed_hz for order in model.ring_orders[index])
     healthy = fault["type"] == HEALTHY
     meta = {
         "fault_type": fault["type"],
@@ -62,10 +79,11 @@ def fault_metadata(cfg: dict, model: Model) -> dict[str, Any]:
         "fault_phase_deg": fault["phase_deg"],
         "machine_bearings": model.machine_bearings(),
     }
-    for key, value in characteristic_frequencies(bearing, f_in, f_out).items():
+    lines = characteristic_frequencies(bearing, f_in, f_out)
+    for key, value in lines.items():
         meta[key if key.endswith("_order") else f"{key}_hz"] = value
-    for name in ("bpfi", "bpfo", "bsf", "ftf"):     # the rolling elements do not slip
-        meta[f"{name}_eff_hz"] = meta[f"{name}_hz"]
+    for name, value in effective_lines(lines, f_out, kinematics.mean_slip).items():
+        meta[f"{name}_eff_hz"] = value
     return meta
 
 
@@ -76,6 +94,7 @@ class Prepared:
 
     cfg: dict
     model: Model
+    kinematics: Kinematics
     windows: Windows
     fault_bearing: int
     fs: float
@@ -101,34 +120,38 @@ class Prepared:
 
 
 def prepare(cfg: dict) -> Prepared:
-    """Build the model, the defect windows and the static equilibrium of a validated config."""
+    """Build the model, its kinematics, the defect windows and the static equilibrium
+    of a validated config."""
     model = build_model(cfg)
     sim, fault, op = cfg["simulation"], cfg["fault"], cfg["operating"]
-    index = BEARING_LOCATIONS.index(fault["location"])
-    bearing = model.bearings[index]
-    f_in, f_out = model.ring_speeds_hz[index]
-    kind = fault_kind(fault["type"])
-    problem = kind.check(fault, bearing)
-    if problem:
-        raise ConfigError(problem)
-    windows = kind.windows(bearing, f_in, f_out, math.radians(op["cage_phase_deg"]),
-                           math.radians(fault["phase_deg"]), fault["width_mm"] * 1e-3,
-                           fault["depth_mm"] * 1e-3)
     fs = sim["fs_hz"]
     sps = sim["steps_per_sample"]
     n_settle = round(sim["settle_s"] * fs)
     n_samples = round(sim["duration_s"] * fs)
-    t_end = (n_settle + n_samples) / fs
+    kinematics = build_kinematics(cfg, model, n_settle, n_settle + n_samples)
     z_max = model.ball_cos.shape[1]
+    offsets = kinematics.ball_offsets(z_max)
+    if offsets.any():
+        model = model.with_ball_offsets(offsets)
+    index = BEARING_LOCATIONS.index(fault["location"])
+    bearing = model.bearings[index]
+    kind = fault_kind(fault["type"])
+    problem = kind.check(fault, bearing)
+    if problem:
+        raise ConfigError(problem)
+    windows = kind.windows(bearing, kinematics.motions[index], math.radians(op["cage_phase_deg"]),
+                           math.radians(fault["phase_deg"]), fault["width_mm"] * 1e-3,
+                           fault["depth_mm"] * 1e-3)
+    t_end = (n_settle + n_samples) / fs
     events = window_events(windows, t_end)
     count = np.zeros(z_max, dtype=np.int64)
     np.add.at(count, windows.ball[open_at_start(windows, events)], 1)
     release0 = np.zeros((4, z_max))
     release0[index, count > 0] = windows.depth_m
-    q0 = static_equilibrium(model, release0)
-    return Prepared(cfg=cfg, model=model, windows=windows, fault_bearing=index, fs=fs,
-                    steps_per_sample=sps, n_settle=n_settle, n_samples=n_samples,
-                    events=events, open_count=count,
+    q0 = static_equilibrium(model, release0, np.array([a(0.0) for a in kinematics.angles]))
+    return Prepared(cfg=cfg, model=model, kinematics=kinematics, windows=windows,
+                    fault_bearing=index, fs=fs, steps_per_sample=sps, n_settle=n_settle,
+                    n_samples=n_samples, events=events, open_count=count,
                     y0=np.concatenate([q0, np.zeros(N_DOF)]))
 
 
@@ -149,12 +172,21 @@ def integrate_prepared(prep: Prepared, states: tuple[str, ...] = (),
     split = sim["split_at_defect_edges"] if split is None else split
     state_idx = np.array([_state_index(s) for s in states], dtype=np.int64)
     ev_t, ev_w, ev_state = prep.events
+    kin, model = prep.kinematics, prep.model
+    if kin.steady:
+        rates, phases = kin.steady_rates()
+        unbalance = model.steady_unbalance()
+        tracks = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 6, 4)),
+                  np.zeros((0, 2, 2)), model.unbalance_kg_m)
+    else:
+        rates, phases, unbalance = np.zeros(6), np.zeros(6), np.zeros((2, 2))
+        tracks = (*kin.kernel_tracks(prep.steps_per_sample), model.unbalance_kg_m)
     acc, rec, status, t_fail = integrate(
         prep.y0.copy(), prep.step_s, prep.n_steps, prep.steps_per_sample,
-        prep.n_settle * prep.steps_per_sample, prep.n_samples,
-        prep.model.angle_rate, prep.model.angle_phase, ev_t, ev_w, ev_state,
-        prep.windows.ball, prep.fault_bearing, prep.windows.depth_m, prep.open_count.copy(),
-        split, acc_dofs(), state_idx, sim["max_displacement_m"], prep.model.kernel_args())
+        prep.n_settle * prep.steps_per_sample, prep.n_samples, rates, phases, unbalance,
+        tracks, ev_t, ev_w, ev_state, prep.windows.ball, prep.fault_bearing,
+        prep.windows.depth_m, prep.open_count.copy(), split, acc_dofs(), state_idx,
+        sim["max_displacement_m"], model.kernel_args())
     if status != STATUS_OK:
         why = ("the state became non-finite" if status == STATUS_NONFINITE else
                f"a bearing displacement exceeded simulation.max_displacement_m = "
@@ -178,16 +210,21 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
     cfg = config if isinstance(config, dict) else load_config(config, overrides)
     prep = prepare(cfg)
     acc, rec = integrate_prepared(prep, states)
-    op = cfg["operating"]
+    op, kin = cfg["operating"], prep.kinematics
+    times = prep.sample_times
+    hp_hz = op["hp_speed_hz"] if kin.steady else kin.mean_hp_hz(times[0], times[-1] + 1 / prep.fs)
+    tacho = None if cfg["speed"]["profile"] == "constant" else \
+        kin.hp_omega(times) / (2 * math.pi)
     metadata = {
         "fs": prep.fs,
         "n_samples": prep.n_samples,
-        "hp_speed_hz": op["hp_speed_hz"],
-        "lp_speed_hz": op["hp_speed_hz"] / op["speed_ratio"],
-        "tacho_hz": None,                           # a constant speed
-        **fault_metadata(cfg, prep.model),
+        "hp_speed_hz": hp_hz,
+        "lp_speed_hz": hp_hz / op["speed_ratio"],
+        "tacho_hz": tacho,
+        **fault_metadata(cfg, prep.model, kin, hp_hz),
     }
-    channels = {name: acc[:, i].copy() for i, name in enumerate(CHANNELS)}
+    channels = measured_channels(cfg, {name: acc[:, i].copy() for i, name in enumerate(CHANNELS)},
+                                 [a(times) for a in kin.angles[4:]])
     recorded = {name: rec[:, i].copy() for i, name in enumerate(states)}
     t = np.arange(prep.n_samples) / prep.fs
     return SimResult(channels=channels, t=t, metadata=metadata, states=recorded)

@@ -1,7 +1,7 @@
 """Bad configurations give one line naming the key, the value and what is allowed."""
 import pytest
 
-from datagen.config import ConfigError, load_config, parse_assignment
+from datagen.config import SCHEMA, ConfigError, load_config, parse_assignment
 
 
 def error_of(**overrides):
@@ -93,3 +93,51 @@ def test_assignment_parsing():
         "simulation.split_at_defect_edges", False)
     with pytest.raises(ConfigError):
         parse_assignment("no_equals_sign")
+
+
+VARIABILITY = ("speed", "slip", "measurement", "interference")
+
+
+def test_the_variability_tables_default_to_off():
+    cfg = load_config()
+    assert cfg["speed"]["profile"] == "constant"
+    assert cfg["slip"]["mean"] == cfg["slip"]["std"] == cfg["slip"]["pocket_clearance_mm"] == 0
+    assert cfg["measurement"]["resonances"] == 0 and cfg["measurement"]["highpass_high_hz"] == 0
+    assert cfg["measurement"]["gain_low_db"] == cfg["measurement"]["gain_high_db"] == 0
+    assert all(cfg["interference"][k] == 0 for k in
+               ("shaft_rel", "mesh_rel", "line_rel", "impulse_rel"))
+
+
+@pytest.mark.parametrize("key", [f"{section}.{key}" for section in VARIABILITY
+                                 for key in SCHEMA[section]])
+def test_every_variability_key_is_checked_and_named(key):
+    section, name = key.split(".")
+    field = SCHEMA[section][name]
+    wrong = 12 if field.kind is str else "many"
+    message = error_of(**{key.replace(".", "__"): wrong})
+    assert key in message and repr(wrong) in message
+    if field.high is not None:
+        message = error_of(**{key.replace(".", "__"): field.high * 2 + 1})
+        assert key in message and f"{field.high:g}]" in message
+
+
+@pytest.mark.parametrize("overrides, match", [
+    ({"slip.mean": 1.0}, "slip.mean = 1.0: expected a number in [0, 0.5]"),
+    ({"slip.std": -0.01}, "slip.std = -0.01: expected a number in [0, 0.1]"),
+    ({"measurement.q_low": -5.0}, "measurement.q_low = -5.0: expected a number in [0.5, 1000]"),
+    ({"measurement.q_low": 50.0}, "measurement.q_low = 50.0: expected at most measurement.q_high"),
+    ({"measurement.resonances": 1, "measurement.resonance_low_hz": 20000.0,
+      "measurement.resonance_high_hz": 30000.0},
+     "measurement.resonance_low_hz = 20000.0: expected at most 0.4 x simulation.fs_hz = 10240 Hz"),
+    ({"measurement.highpass_high_hz": 10.0}, "measurement.highpass_low_hz = 0.0: expected above 0"),
+    ({"measurement.resonances": 3}, "measurement.resonances = 3: expected an integer in [0, 2]"),
+    ({"interference.impulse_rate_hz": 5.0, "interference.impulse_low_hz": 12000.0,
+      "interference.impulse_high_hz": 12000.0}, "interference.impulse_low_hz = 12000.0"),
+    ({"interference.impulse_decay_low_ms": 9.0}, "impulse_decay_low_ms = 9.0: expected at most"),
+    ({"speed.profile": "ramp", "speed.ramp_end_factor": 0.02},
+     "speed.ramp_end_factor = 0.02: the ramp from operating.hp_speed_hz = 30 Hz would end at "
+     "0.6 Hz"),
+])
+def test_bad_variability_values_are_one_line_naming_the_key(overrides, match):
+    message = error_of(**{k.replace(".", "__"): v for k, v in overrides.items()})
+    assert match in message

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from datagen.dsp import SignalError, amplitude_spectrum
+from datagen.dsp import SignalError, amplitude_spectrum, fast_kurtogram
 from datagen.dsp.angular import order_track, shaft_revolutions
 from datagen.dsp.interference import InterferenceSpec, impulses, interference
 from datagen.dsp.measurement import Chain, ChainRanges, apply_chain, draw_chain
@@ -30,6 +30,25 @@ def test_a_resonance_of_the_chain_peaks_at_its_frequency_with_its_amplification(
     assert np.sqrt(np.median(gain[(f > 500) & (f < 2000)])) == pytest.approx(1.0, abs=0.05)
     half_power = f[gain - 1 > (gain.max() - 1) / 2]
     assert half_power.max() - half_power.min() == pytest.approx(6000.0 / 20.0, rel=0.3)
+
+
+@pytest.mark.parametrize("f_i", [3000.0, 6000.0, 9000.0])
+def test_a_resonance_moves_the_kurtogram_band_to_it(f_i):
+    """Impacts at random times in white noise: flat spectra, so no band stands out. A
+    mount resonance raises the impacts above the noise in its band only (the noise
+    enters after the sensor), and the fast kurtogram's best band moves there."""
+    rng = np.random.default_rng(4)
+    n = 1 << 15
+    impacts = np.zeros(n)
+    impacts[rng.choice(n, 40, replace=False)] = 1.0
+    chain = Chain((f_i,), (10.0,), (30.0,), highpass_hz=0.0, gain_db=0.0)
+    noise = 3.0 * np.std(apply_chain(impacts, FS, chain)) * rng.standard_normal(n)
+    low, high = fast_kurtogram(apply_chain(impacts, FS, chain) + noise, FS,
+                               min_bandwidth_hz=400.0).best_band_hz
+    assert low <= f_i <= high
+    plain = fast_kurtogram(impacts + noise, FS, min_bandwidth_hz=400.0)
+    assert plain.best_kurtosis < 0.5 * fast_kurtogram(apply_chain(impacts, FS, chain) + noise,
+                                                      FS, min_bandwidth_hz=400.0).best_kurtosis
 
 
 def test_the_highpass_and_gain_follow_their_first_order_response():

@@ -6,9 +6,10 @@ import pytest
 from scipy.optimize import brentq
 
 from datagen.config import load_config
-from datagen.defects import active_at, open_at_start, window_events
+from datagen.defects import active_at, open_at_start, window_events, wrap
 from datagen.faults import FAULT_KINDS
 from datagen.dynamics import accelerations
+from datagen.kinematics import steady_kinematics
 from datagen.model import BODY, N_DOF, build_model
 from datagen.reference import solve_ivp_accelerations
 from datagen.simulation import SimulationDiverged, integrate_prepared, prepare, simulate
@@ -32,13 +33,13 @@ def test_bearing_forces_follow_eq2_and_restore():
     q = rng.normal(scale=8e-6, size=N_DOF)
     release = np.zeros((4, model.ball_cos.shape[1]))
     release[0, 3] = 1e-6
-    phases = model.angle_phase
+    phases = np.radians([17.0] * 4 + [0.0, 0.0])
     out = np.zeros(N_DOF)
     args = list(model.kernel_args())
-    args[4] = np.zeros(2)
-    # Only the bearing forces: no springs, no dampers.
+    # Only the bearing forces: no springs, no dampers, no unbalance.
     args[3] = np.zeros_like(args[3])
-    accelerations(q, np.zeros(N_DOF), np.cos(phases), np.sin(phases), release, out, *args)
+    accelerations(q, np.zeros(N_DOF), np.cos(phases), np.sin(phases), release, np.zeros((2, 2)),
+                  out, *args)
     force = out / model.inv_mass
     for b, (inner, outer) in enumerate(model.bear_idx):
         bearing = model.bearings[b]
@@ -89,16 +90,17 @@ def test_linear_connections_follow_the_model_md_table():
 
     args = list(model.kernel_args())
     args[1] = np.zeros(N_DOF)                      # gravity
-    args[4] = np.zeros_like(args[4])               # unbalance
-    args[7] = args[7].copy()
-    args[7][:, 0] = 0.0                            # no contact stiffness: no bearing force
-    angles = model.angle_phase
+    args[6] = args[6].copy()
+    args[6][:, 0] = 0.0                            # no contact stiffness: no bearing force
+    angles, no_unbalance = np.zeros(6), np.zeros((2, 2))
     release = np.zeros((4, model.ball_cos.shape[1]))
     code_k, code_c, out = np.zeros((N_DOF, N_DOF)), np.zeros((N_DOF, N_DOF)), np.zeros(N_DOF)
     for j, unit in enumerate(np.eye(N_DOF)):
-        accelerations(unit, np.zeros(N_DOF), np.cos(angles), np.sin(angles), release, out, *args)
+        accelerations(unit, np.zeros(N_DOF), np.cos(angles), np.sin(angles), release,
+                      no_unbalance, out, *args)
         code_k[:, j] = -out * mass
-        accelerations(np.zeros(N_DOF), unit, np.cos(angles), np.sin(angles), release, out, *args)
+        accelerations(np.zeros(N_DOF), unit, np.cos(angles), np.sin(angles), release,
+                      no_unbalance, out, *args)
         code_c[:, j] = -out * mass
     np.testing.assert_allclose(code_k, spec_k, rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(code_c, spec_c, rtol=1e-12, atol=1e-9)
@@ -111,11 +113,10 @@ def test_contact_restores():
     q[2 * BODY["rR1"] + 1] = -20e-6          # push the right HP end down into its bearing
     out = np.zeros(N_DOF)
     args = list(model.kernel_args())
-    args[4] = np.zeros(2)
     args[3] = np.zeros_like(args[3])
-    phases = model.angle_phase
+    phases = np.zeros(6)
     accelerations(q, np.zeros(N_DOF), np.cos(phases), np.sin(phases),
-                  np.zeros((4, model.ball_cos.shape[1])), out, *args)
+                  np.zeros((4, model.ball_cos.shape[1])), np.zeros((2, 2)), out, *args)
     assert out[2 * BODY["rR1"] + 1] > 0       # pushed back up
     assert out[2 * BODY["wR1"] + 1] < 0       # its outer ring pushed down
 
@@ -195,6 +196,53 @@ def test_split_steps_keep_fourth_order_and_plain_steps_do_not(dop853_inner):
     assert plain[1] > 10 * split[1]
 
 
+VARYING = {
+    "slip": {"slip.std": 0.05, "slip.mean": 0.02, "slip.pocket_clearance_mm": 0.2,
+             "slip.seed": 4, "slip.correlation_revs": 0.1},
+    "ramp": {"speed.profile": "ramp", "speed.ramp_end_factor": 2.0},
+    "slip and ramp": {"slip.std": 0.05, "slip.seed": 5, "slip.correlation_revs": 0.1,
+                      "speed.profile": "ramp", "speed.ramp_end_factor": 0.6},
+}
+
+
+@pytest.mark.parametrize("case", VARYING)
+def test_fourth_order_holds_with_slip_and_a_speed_ramp(case):
+    """The same test as above on a run whose cage angles are random (a fast slip
+    fluctuation: its correlation time a tenth of a cage revolution) and whose speed
+    ramps (30 to 60 Hz in 40 ms: the unbalance's angular-acceleration force is 13 % of
+    its centrifugal one; or down to 18 Hz), against DOP853 on the same right-hand
+    side. Each variation changes the signal far more than the integrators differ."""
+    extra = VARYING[case]
+    reference, _ = solve_ivp_accelerations(short_window("inner", **extra), method="DOP853",
+                                           rtol=1e-10, atol=1e-13)
+    ref = reference[:, 1]
+    split = [rel_l2(integrate_prepared(short_window("inner", n, **extra))[0][:, 1], ref)
+             for n in (1, 2, 4)]
+    orders = np.log2(np.array(split[:-1]) / np.array(split[1:]))
+    assert orders.min() > 3.5, orders
+    plain = [rel_l2(integrate_prepared(short_window("inner", n, **extra), split=False)[0][:, 1],
+                    ref) for n in (2, 8)]
+    assert np.log2(plain[0] / plain[1]) / 2 < 2.0
+    assert split[0] < 5e-3
+    steady, _ = integrate_prepared(short_window("inner"))
+    assert rel_l2(steady[:, 1], ref) > 20 * split[0]
+
+
+def test_defect_events_from_a_random_cage_angle_match_it():
+    """With slip the windows' angle is a piecewise cubic: each event is where it crosses
+    a defect edge, found to machine precision (well inside a nanosecond)."""
+    prep = short_window("inner", **{"simulation.duration_s": 0.5, **VARYING["slip"]})
+    times, index, state = prep.events
+    assert not prep.windows.track.is_linear and np.all(np.diff(times) >= 0)
+    angle = prep.windows.track(times) + prep.windows.offset[index]
+    edge = np.where(state == 1, 1.0, -1.0) * prep.windows.half_width[index] * np.sign(
+        prep.windows.track(0.5) - prep.windows.track(0.0))
+    assert np.max(np.abs(wrap(angle + edge))) < 1e-12
+    for t, w, s in zip(times[:40], index[:40], state[:40]):
+        assert (active_at(prep.windows, t - 1e-9)[w], active_at(prep.windows, t + 1e-9)[w]) \
+            == (not s, bool(s))
+
+
 def test_defect_events_match_the_kinematics():
     prep = short_window("inner", **{"simulation.duration_s": 0.2})
     times, index, state = prep.events
@@ -213,10 +261,12 @@ def test_defect_events_match_the_kinematics():
 def test_a_defect_on_a_window_edge_at_t0_opens_before_it_closes():
     """Phases within rounding of an edge: replaying the events from the state at t = 0
     never closes a window that is not open (it would cancel that ball's defect)."""
-    bearing = build_model(load_config()).bearings[0]
+    cfg = load_config()
+    model = build_model(cfg)
+    bearing, motion = model.bearings[0], steady_kinematics(cfg, model, 0.2).motions[0]
     half = math.asin(0.3e-3 / bearing.inner_race_m)
     for phase in [half + k * 1e-17 for k in range(-3, 4)] + [-half, math.nextafter(half, 0)]:
-        windows = FAULT_KINDS["inner"].windows(bearing, 30.0, 0.0, 0.0, phase, 0.3e-3, 2.5e-3)
+        windows = FAULT_KINDS["inner"].windows(bearing, motion, 0.0, phase, 0.3e-3, 2.5e-3)
         events = window_events(windows, 0.2)
         is_open = open_at_start(windows, events).astype(int)
         for w, s in zip(events[1], events[2]):
