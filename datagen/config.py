@@ -15,6 +15,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 from .faults import FAULT_TYPES, canonical_fault_type
 from .model import BEARING_LOCATIONS
 from .speed import PROFILES, profile_problem
@@ -171,7 +173,10 @@ CATALOG_FIELDS: dict[str, Field] = {
 
 
 def _check_value(key: str, value: Any, field: Field) -> Any:
-    """Return ``value`` coerced to ``field.kind`` or raise ConfigError naming ``key``."""
+    """Return ``value`` coerced to ``field.kind`` or raise ConfigError naming ``key``
+    (numpy scalars, as a DataFrame of runs.parquet gives them back, count as Python's)."""
+    if isinstance(value, np.generic):
+        value = value.item()
     ok_type = isinstance(value, field.kind) and not (field.kind is not bool and isinstance(value, bool))
     if field.kind is float and isinstance(value, int) and not isinstance(value, bool):
         value, ok_type = float(value), True

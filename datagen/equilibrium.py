@@ -1,5 +1,6 @@
 """Static equilibrium under gravity (MODEL.md §8): the nonlinear contact makes it
-a root-finding problem, solved by Newton's method from a linearized guess."""
+a root-finding problem, solved by Newton's method from a linearized guess; and the
+model linearized about it, whose eigenvalues say which integrator steps are stable."""
 from __future__ import annotations
 
 import numpy as np
@@ -56,6 +57,33 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
+def _static_force(model: Model, release: np.ndarray, angles0: np.ndarray):
+    """force(q, v): the net force (22,) in N at displacements q and velocities v, with
+    the bearings' angles at angles0 (6,) and no unbalance."""
+    mass = 1.0 / model.inv_mass
+    cos_a = np.cos(angles0)
+    sin_a = np.sin(angles0)
+    static = model.kernel_args()
+    no_unbalance = np.zeros((2, 2))
+    out = np.zeros(N_DOF)
+
+    def force(q, v=np.zeros(N_DOF)):
+        accelerations(q, v, cos_a, sin_a, release, no_unbalance, out, *static)
+        return out * mass
+
+    return force
+
+
+def _jacobian(fn, x: np.ndarray, step: float) -> np.ndarray:
+    """(22, 22) central differences of fn (22,) -> (22,) about x."""
+    jac = np.empty((N_DOF, N_DOF))
+    for j in range(N_DOF):
+        dx = np.zeros(N_DOF)
+        dx[j] = step
+        jac[:, j] = (fn(x + dx) - fn(x - dx)) / (2 * step)
+    return jac
+
+
 def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
                        tol_n: float = 1e-8, max_iter: int = 60) -> np.ndarray:
     """Displacements q (22,) in m where gravity, springs and contacts balance at t = 0.
@@ -64,18 +92,7 @@ def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
     angles0 (6,): the cage and unbalance angles at t = 0 (rad).
     Raises EquilibriumError when Newton's method does not converge.
     """
-    mass = 1.0 / model.inv_mass
-    cos_a = np.cos(angles0)
-    sin_a = np.sin(angles0)
-    static = model.kernel_args()
-    no_unbalance = np.zeros((2, 2))     # no unbalance in the static problem
-    v = np.zeros(N_DOF)
-    out = np.zeros(N_DOF)
-
-    def force(q):
-        accelerations(q, v, cos_a, sin_a, release, no_unbalance, out, *static)
-        return out * mass
-
+    force = _static_force(model, release, angles0)
     q = _linear_guess(model)
     scale = np.abs(model.gravity).sum()
     step = 1e-10
@@ -83,12 +100,7 @@ def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
         f = force(q)
         if np.abs(f).max() < tol_n * max(scale, 1.0):
             return q
-        jac = np.empty((N_DOF, N_DOF))
-        for j in range(N_DOF):
-            dq = np.zeros(N_DOF)
-            dq[j] = step
-            jac[:, j] = (force(q + dq) - force(q - dq)) / (2 * step)
-        dq = _solve(jac, -f)
+        dq = _solve(_jacobian(force, q, step), -f)
         # Damped Newton: halve the step until the residual falls.
         lam, norm0 = 1.0, np.linalg.norm(f)
         while lam > 1e-4 and np.linalg.norm(force(q + lam * dq)) >= norm0:
@@ -96,3 +108,15 @@ def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
         q = q + lam * dq
     raise EquilibriumError("no static equilibrium: Newton's method did not converge; "
                            "check the stiffnesses, clearances and masses")
+
+
+def linear_modes(model: Model, q0: np.ndarray, release: np.ndarray,
+                 angles0: np.ndarray) -> np.ndarray:
+    """Eigenvalues (44,) in 1/s of the first-order system linearized about the
+    displacements q0 (contacts, springs and dampers; the dampers are linear)."""
+    force = _static_force(model, release, angles0)
+    mass = 1.0 / model.inv_mass
+    stiff = _jacobian(force, q0, 1e-10) / mass[:, None]
+    damp = _jacobian(lambda v: force(q0, v), np.zeros(N_DOF), 1.0) / mass[:, None]
+    state = np.block([[np.zeros((N_DOF, N_DOF)), np.eye(N_DOF)], [stiff, damp]])
+    return np.linalg.eigvals(state)

@@ -33,12 +33,13 @@ from .config import ConfigError, config_dir, load_config
 from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VERSION,
                       TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
                       is_dataset_dir, is_empty_dir, records_table, sha256_file, shard_entry,
-                      simulated_record, table_bytes, write_atomic, write_manifest)
+                      simulated_record, table_bytes, write_atomic, write_json_atomic,
+                      write_manifest)
 from .equilibrium import EquilibriumError
 from .model import CHANNELS
 from .noise import noisy_channels
 from .simulation import SimulationDiverged, simulate
-from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan_runs, runs_per_shard
+from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan, runs_per_shard
 
 CHANNEL_NAMES = list(CHANNELS)
 
@@ -70,7 +71,8 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
     try:
         result = simulate(None, run.overrides)
     except (ConfigError, SimulationDiverged, EquilibriumError) as err:
-        raise RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}): "
+        machine = "" if run.machine_id == "nominal" else f", machine {run.machine_id}"
+        raise RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}{machine}): "
                         f"{err}") from None
     records = []
     for level, seed in zip(noise, run.noise_seeds):
@@ -79,6 +81,7 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
         records.append(simulated_record(result.metadata, channels,
                                         record_id=f"{run.run_id}-{level.label}",
                                         run_id=run.run_id, split=run.split,
+                                        machine_id=run.machine_id,
                                         snr_db=level.snr_db, noise_kind=level.kind,
                                         noise_seed=seed))
     return records
@@ -291,7 +294,8 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     else:
         check_output_dir(root, overwrite, hint="--resume to complete a generation or "
                                                "--overwrite to replace the dataset")
-    runs = plan_runs(sweep)
+    planned = plan(sweep)
+    runs = planned.runs
     jobs = shard_jobs(sweep, runs)
     if entries is None:
         return json.loads((root / MANIFEST).read_text())
@@ -323,6 +327,9 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     manifest = write_manifest(root, source="datagen generate", config=sweep.tree, seed=sweep.seed,
                               channels=CHANNEL_NAMES, shards=list(done.values()), runs=runs_entry,
                               package_version=__version__)
+    if planned.machines is not None:     # the drawn machines and their rejected draws
+        manifest["machines"] = planned.machines
+        write_json_atomic(root / MANIFEST, manifest)
     (root / JOURNAL).unlink()
     shutil.rmtree(root / PREVIOUS, ignore_errors=True)
     return manifest

@@ -11,7 +11,8 @@ A sweep TOML (see configs/quick.toml, configs/default.toml) has::
     [sweep.grid]                  # every group: a list is levels, a scalar is fixed
     "operating.speed_ratio" = [1.3, 1.5]
     [sweep.random]                # every group, drawn per run:
-    "fault.phase_deg" = { uniform = [0.0, 360.0] }   # or loguniform = [a, b], choice = [...]
+    "fault.phase_deg" = { uniform = [0.0, 360.0] }   # or loguniform = [a, b], choice = [...],
+    #   normal = [mean, sd, low, high] (truncated); factor = true: times the base value
     [[sweep.group]]               # conditional groups, each its own grid / random factors
     name = "inner"
     grid = { "fault.type" = "inner", "fault.width_mm" = [0.1, 0.3] }
@@ -26,14 +27,27 @@ A sweep TOML (see configs/quick.toml, configs/default.toml) has::
     [[split.holdout]]             # runs matching go to test: above, below, equals or in
     key = "operating.hp_speed_hz"
     above = 50.0
+    holdout_machines = 2          # (with [machines]) every run of 2 machines goes to test
+    [machines]                    # randomized machines (datagen.machines)
+    count = 8                     # machines; each run is dealt one
+    on_failure = "redraw"         # a draw without equilibrium or stable step: redraw | fail
+    max_redraws = 20
+    [machines.random]             # drawn once per machine, the syntax of sweep.random
+    "masses.hp_disc_kg" = { uniform = [0.8, 1.2], factor = true }
     [output]
     max_shard_mb = 64.0           # bound on a shard's raw signal bytes
 
 Runs are ordered by group, then grid point (the last key varies fastest), then
 realization. Run i draws its random factors from ``SeedSequence(seed,
 spawn_key=(0, i))`` and the noise of its k-th noise level from ``spawn_key=(1, i,
-k)``, so nothing depends on how the runs are later scheduled. Every scenario is
+k)``; a run whose ``[slip]``, ``[measurement]`` or ``[interference]`` differs from the
+defaults gets that table's ``seed`` from ``spawn_key=(3, i, j)`` (unless the sweep
+sets it), so nothing depends on how the runs are later scheduled. Every scenario is
 validated with :func:`datagen.config.load_config` before anything runs.
+runs.parquet records every swept and drawn value and the derived seeds (a column per
+config key, named by it: the dotted columns are a run's scenario), the machine of
+each run (``machine_index``, ``machine_id``, ``machine_redraws``) and, where a run has
+a measurement chain, what each channel drew (``chain_CHANNEL_resonance1_hz``, ...).
 """
 from __future__ import annotations
 
@@ -46,16 +60,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.special import ndtr, ndtri
 
 from .config import CATALOG_FIELDS, SCHEMA, ConfigError, Field, load_config, read_toml
 from .dataset import SPLITS
 from .faults import HEALTHY, check_fault
+from .machines import (FAILURE_POLICIES, Machine, MachineSpec, deal, draw_machine, held_out,
+                       summary)
+from .measurement import chains
 from .model import BEARING_LOCATIONS, build_model
 from .noise import NOISE_KINDS
 
-RANDOM_KINDS = ("uniform", "loguniform", "choice")
+RANDOM_KINDS = ("uniform", "loguniform", "normal", "choice")
 HOLDOUT_OPS = ("above", "below", "equals", "in")
-_TOP_KEYS = ("seed", "name", "base", "sweep", "noise", "split", "output")
+_TOP_KEYS = ("seed", "name", "base", "sweep", "noise", "split", "machines", "output")
+# The per-run seeds a sweep derives, one spawn index each.
+RUN_SEEDS = tuple(f"{section}.{key}" for section, fields in SCHEMA.items()
+                  for key, field in fields.items() if field.run_seed)
 _SNR_RANGE = (-60.0, 120.0)
 
 
@@ -73,18 +94,32 @@ class NoiseLevel:
 
 @dataclass(frozen=True)
 class RandomFactor:
-    """A factor drawn per run: uniform or log-uniform on [low, high], or a choice."""
+    """A factor drawn per run (or per machine): uniform or log-uniform on [low, high],
+    a normal [mean, sd] truncated to [low, high], or a choice; with a ``nominal``
+    (``factor = true``), the number drawn multiplies it."""
 
     kind: str
     values: tuple
+    nominal: float | None = None
 
     def draw(self, rng: np.random.Generator) -> Any:
         if self.kind == "choice":
-            return self.values[int(rng.integers(len(self.values)))]
-        low, high = self.values
-        if self.kind == "loguniform":
-            return float(math.exp(rng.uniform(math.log(low), math.log(high))))
-        return float(rng.uniform(low, high))
+            value = self.values[int(rng.integers(len(self.values)))]
+        elif self.kind == "normal":
+            mean, sd, low, high = self.values
+            u = rng.uniform(ndtr((low - mean) / sd), ndtr((high - mean) / sd))
+            value = float(min(max(mean + sd * ndtri(u), low), high))
+        elif self.kind == "loguniform":
+            low, high = self.values
+            value = float(math.exp(rng.uniform(math.log(low), math.log(high))))
+        else:
+            value = float(rng.uniform(*self.values))
+        return value if self.nominal is None else value * self.nominal
+
+    def extremes(self) -> list:
+        """The values a draw can reach at its ends (every one, for a choice)."""
+        ends = self.values if self.kind == "choice" else self.values[-2:]
+        return list(ends) if self.nominal is None else [v * self.nominal for v in ends]
 
 
 @dataclass(frozen=True)
@@ -130,14 +165,17 @@ class Sweep:
     holdouts: tuple[Holdout, ...]
     max_shard_mb: float
     tree: dict
+    machines: MachineSpec | None = None
+    holdout_machines: int = 0
 
 
 @dataclass(frozen=True)
 class Run:
     """One simulation: ``overrides`` (dotted keys) on top of the paper config.
 
-    params: the value of every swept key in the validated scenario;
-    noise_seeds: one per noise level of the sweep (0 for the clean record).
+    params: the value of every swept key in the validated scenario (runs.parquet's
+    row); noise_seeds: one per noise level of the sweep (0 for the clean record);
+    machine_id: the machine it runs on ("nominal": the paper's).
     """
 
     index: int
@@ -149,6 +187,7 @@ class Run:
     noise_seeds: tuple[int, ...]
     n_samples: int
     params: dict[str, Any]
+    machine_id: str = "nominal"
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -178,7 +217,8 @@ def _known_keys(where: str, table: dict, allowed: tuple[str, ...]) -> None:
 
 
 def _is_random_spec(value: Any) -> bool:
-    return isinstance(value, dict) and len(value) == 1 and next(iter(value)) in RANDOM_KINDS
+    return (isinstance(value, dict) and sum(k in RANDOM_KINDS for k in value) == 1
+            and all(k in RANDOM_KINDS or k == "factor" for k in value))
 
 
 def _flatten(table: dict, prefix: str = "", leaf=lambda name, value: False) -> dict:
@@ -250,27 +290,46 @@ def _random(where: str, table: Any, base: dict) -> dict[str, RandomFactor]:
     def leaf(name: str, value: dict) -> bool:
         return _is_random_spec(value) or _field_of(name) is not None
 
+    nominal_cfg = load_config(None, base)
     out = {}
     for key, spec in _flatten(_table(where, table), leaf=leaf).items():
-        _scenario_key(where, key)
+        field = _scenario_key(where, key)
         if not _is_random_spec(spec):
             raise ConfigError(f"{where}.{key} = {spec!r}: expected a table with one of "
-                              + ", ".join(RANDOM_KINDS))
-        kind, values = next(iter(spec.items()))
-        here = f"{where}.{key}.{kind}"
+                              + ", ".join(RANDOM_KINDS) + " (and factor = true or false)")
+        kind = next(k for k in spec if k in RANDOM_KINDS)
+        values, here = spec[kind], f"{where}.{key}.{kind}"
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{here} = {values!r}: expected a non-empty list")
         if kind != "choice":
-            ok = (len(values) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                           for v in values) and values[0] <= values[1])
-            if not ok or (kind == "loguniform" and values[0] <= 0):
-                raise ConfigError(f"{here} = {values!r}: expected [low, high] with low <= high"
-                                  + (" and low > 0" if kind == "loguniform" else ""))
-            values = [float(v) for v in values]
-        for value in values:
+            values = _bounds(here, kind, values)
+        factor = spec.get("factor", False)
+        if not isinstance(factor, bool):
+            raise ConfigError(f"{where}.{key}.factor = {factor!r}: expected true or false")
+        nominal = None
+        if factor:
+            nominal = get_dotted(nominal_cfg, key)
+            if field.kind is not float:
+                raise ConfigError(f"{where}.{key}.factor: {key} is not a number to scale")
+        drawn = RandomFactor(kind, tuple(values), nominal)
+        for value in drawn.extremes():
             _check_scenario_value(here, key, value, base)
-        out[key] = RandomFactor(kind, tuple(values))
+        out[key] = drawn
     return out
+
+
+def _bounds(here: str, kind: str, values: list) -> list[float]:
+    """[low, high] of a uniform or log-uniform factor, [mean, sd, low, high] of a normal."""
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    if kind == "normal":
+        if not (numeric and len(values) == 4 and values[1] > 0 and values[2] < values[3]):
+            raise ConfigError(f"{here} = {values!r}: expected [mean, sd, low, high] with sd > 0 "
+                              "and low < high")
+    elif not (numeric and len(values) == 2 and values[0] <= values[1]) or (
+            kind == "loguniform" and values[0] <= 0):
+        raise ConfigError(f"{here} = {values!r}: expected [low, high] with low <= high"
+                          + (" and low > 0" if kind == "loguniform" else ""))
+    return [float(v) for v in values]
 
 
 def _groups(sweep: dict, base: dict) -> tuple[Group, ...]:
@@ -333,10 +392,14 @@ def _noise(noise: Any) -> tuple[NoiseLevel, ...]:
     return tuple(out)
 
 
-def _split(split: Any, group_names: list[str],
-           base: dict) -> tuple[dict[str, float], tuple[Holdout, ...]]:
+def _split(split: Any, group_names: list[str], base: dict,
+           machines: MachineSpec | None) -> tuple[dict[str, float], tuple[Holdout, ...], int]:
     split = _table("split", split)
-    _known_keys("split", split, (*SPLITS, "holdout"))
+    _known_keys("split", split, (*SPLITS, "holdout", "holdout_machines"))
+    n_held = _int("split.holdout_machines", split.get("holdout_machines", 0), 0)
+    if n_held and (machines is None or n_held >= machines.count):
+        raise ConfigError(f"split.holdout_machines = {n_held}: expected fewer than "
+                          f"machines.count ({machines.count if machines else 'no [machines]'})")
     defaults = {"train": 0.7, "val": 0.15, "test": 0.15}
     fractions = {s: _number(f"split.{s}", split.get(s, defaults[s]), 0.0, 1.0) for s in SPLITS}
     if not math.isclose(sum(fractions.values()), 1.0, abs_tol=1e-9):
@@ -374,7 +437,30 @@ def _split(split: Any, group_names: list[str],
             raise ConfigError(f"{where}.groups = {groups!r}: expected a list of group names: "
                               + ", ".join(group_names))
         holdouts.append(Holdout(key, op, value, None if groups is None else tuple(groups)))
-    return fractions, tuple(holdouts)
+    return fractions, tuple(holdouts), n_held
+
+
+def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec | None:
+    """The ``[machines]`` table: how many machines, what they draw, what a bad draw does."""
+    if table is None:
+        return None
+    table = _table("machines", table)
+    _known_keys("machines", table, ("count", "on_failure", "max_redraws", "random"))
+    on_failure = table.get("on_failure", "redraw")
+    if on_failure not in FAILURE_POLICIES:
+        raise ConfigError(f"machines.on_failure = {on_failure!r}: expected one of "
+                          + ", ".join(FAILURE_POLICIES))
+    random = _random("machines.random", table.get("random", {}), base)
+    if not random:
+        raise ConfigError("machines.random: expected at least one parameter to draw per machine")
+    for group in groups:
+        both = [k for k in random if k in group.grid or k in group.random]
+        if both:
+            raise ConfigError(f"machines.random: {both[0]} is also swept in "
+                              f"sweep.group[{group.name}]")
+    return MachineSpec(count=_int("machines.count", table.get("count", 1), 1), random=random,
+                       on_failure=on_failure,
+                       max_redraws=_int("machines.max_redraws", table.get("max_redraws", 20), 0))
 
 
 def load_sweep(source: str | Path | dict, seed: int | None = None) -> Sweep:
@@ -411,17 +497,24 @@ def _parse(tree: dict, seed: int | None) -> Sweep:
         raise ConfigError(f"base: {err}") from None
     groups = _groups(_table("sweep", tree.get("sweep", {})), base)
     noise = _noise(tree.get("noise", {}))
-    fractions, holdouts = _split(tree.get("split", {}), [g.name for g in groups], base)
+    machines = _machines(tree.get("machines"), base, groups)
+    fractions, holdouts, n_held = _split(tree.get("split", {}), [g.name for g in groups], base,
+                                         machines)
     output = _table("output", tree.get("output", {}))
     _known_keys("output", output, ("max_shard_mb",))
     max_shard_mb = _number("output.max_shard_mb", output.get("max_shard_mb", 64.0), 1e-3, 1e5)
     return Sweep(seed=seed, base=base, groups=groups, noise=noise, fractions=fractions,
-                 holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree)
+                 holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree, machines=machines,
+                 holdout_machines=n_held)
+
+
+def _derived_seed(seed: int, spawn_key: tuple[int, ...]) -> int:
+    state = np.random.SeedSequence(seed, spawn_key=spawn_key).generate_state(1, np.uint64)
+    return int(state[0] >> np.uint64(1))
 
 
 def _noise_seed(seed: int, index: int, level: int) -> int:
-    state = np.random.SeedSequence(seed, spawn_key=(1, index, level)).generate_state(1, np.uint64)
-    return int(state[0] >> np.uint64(1))
+    return _derived_seed(seed, (1, index, level))
 
 
 def _run_id(overrides: dict) -> str:
@@ -429,10 +522,9 @@ def _run_id(overrides: dict) -> str:
     return hashlib.sha256(json.dumps(overrides, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _scenario(sweep: Sweep, group: Group, point: dict, index: int) -> tuple[dict, dict]:
-    """The overrides and validated config of run ``index`` (raises ConfigError naming it)."""
-    rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(0, index)))
-    overrides = {**sweep.base, **point, **{k: f.draw(rng) for k, f in group.random.items()}}
+def _validated(where: str, overrides: dict) -> dict:
+    """The validated config of a run's overrides, its fault checked (ConfigError naming
+    ``where``)."""
     try:
         cfg = load_config(None, overrides)
         fault = cfg["fault"]
@@ -442,23 +534,91 @@ def _scenario(sweep: Sweep, group: Group, point: dict, index: int) -> tuple[dict
             if problem:
                 raise ConfigError(problem)
     except ConfigError as err:
-        raise ConfigError(f"sweep.group[{group.name}], run {index}: {err}") from None
+        raise ConfigError(f"{where}: {err}") from None
+    return cfg
+
+
+def _scenario(sweep: Sweep, group: Group, point: dict, index: int,
+              defaults: dict) -> tuple[dict, dict]:
+    """The overrides and validated config of run ``index`` (raises ConfigError naming it),
+    with a derived seed for each random table it uses."""
+    rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(0, index)))
+    overrides = {**sweep.base, **point, **{k: f.draw(rng) for k, f in group.random.items()}}
+    where = f"sweep.group[{group.name}], run {index}"
+    cfg = _validated(where, overrides)
+    seeds = {}
+    for j, key in enumerate(RUN_SEEDS):
+        section = key.split(".")[0]
+        if key not in overrides and cfg[section] != {**defaults[section], "seed": cfg[section]["seed"]}:
+            seeds[key] = _derived_seed(sweep.seed, (3, index, j))
+    if seeds:
+        overrides = {**overrides, **seeds}
+        cfg = _validated(where, overrides)
     return {k: get_dotted(cfg, k) for k in overrides}, cfg
 
 
+def _draw_machines(sweep: Sweep, drafts: list) -> tuple[list[Machine], list[int]]:
+    """The machines of the sweep and the machine of each draft run."""
+    spec = sweep.machines
+    sizes = [sum(1 for d in drafts if d[0] == g.name) for g in sweep.groups]
+    machine_of = deal(sizes, spec.count, sweep.seed)
+    steps = [0.0] * spec.count
+    for (_, _, _, cfg), m in zip(drafts, machine_of):
+        sim = cfg["simulation"]
+        steps[m] = max(steps[m], 1.0 / (sim["fs_hz"] * sim["steps_per_sample"]))
+    machines = [draw_machine(spec, sweep.seed, m, sweep.base, steps[m] or 1e-6)
+                for m in range(spec.count)]
+    return machines, machine_of
+
+
+def _chain_columns(cfg: dict) -> dict[str, float]:
+    """What each channel's measurement chain drew (empty without a chain)."""
+    drawn = chains(cfg) or {}
+    return {f"chain_{name}_{key}": value for name, chain in drawn.items()
+            for key, value in chain.as_dict().items()}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A sweep's runs and, with ``[machines]``, the manifest's account of its machines
+    (datagen.machines.summary)."""
+
+    runs: list[Run]
+    machines: dict | None
+
+
 def plan_runs(sweep: Sweep) -> list[Run]:
-    """Every run of the sweep, validated, with its run_id, split and noise seeds."""
-    swept = list(dict.fromkeys(itertools.chain(
-        sweep.base, *(list(g.grid) + list(g.random) for g in sweep.groups))))
+    """Every run of the sweep, validated, with its run_id, split, noise seeds and machine."""
+    return plan(sweep).runs
+
+
+def plan(sweep: Sweep) -> Plan:
+    """:func:`plan_runs` and the sweep's machines."""
+    defaults = load_config(None)
     drafts = []
     for group in sweep.groups:
         keys = list(group.grid)
         for values in itertools.product(*(group.grid[k] for k in keys)):
             for realization in range(group.realizations):
                 index = len(drafts)
-                overrides, cfg = _scenario(sweep, group, dict(zip(keys, values)), index)
+                overrides, cfg = _scenario(sweep, group, dict(zip(keys, values)), index, defaults)
                 drafts.append((group.name, realization, overrides, cfg))
-    splits = assign_splits(sweep, [(name, cfg) for name, _, _, cfg in drafts])
+    machines, machine_of, held = [], [None] * len(drafts), set()
+    if sweep.machines is not None:
+        machines, machine_of = _draw_machines(sweep, drafts)
+        held = held_out(sweep.machines.count, sweep.holdout_machines, sweep.seed)
+        drafts = [(name, realization, {**overrides, **machines[m].values},
+                   _validated(f"sweep.group[{name}], run {i}, machine {m}",
+                              {**overrides, **machines[m].values}))
+                  for i, ((name, realization, overrides, _), m) in enumerate(zip(drafts, machine_of))]
+    swept = list(dict.fromkeys(itertools.chain(
+        sweep.base, *(list(g.grid) + list(g.random) for g in sweep.groups),
+        [k for k in RUN_SEEDS if any(k in d[2] for d in drafts)],
+        sweep.machines.random if sweep.machines else ())))
+    splits = assign_splits(sweep, [(name, cfg) for name, _, _, cfg in drafts],
+                           [m in held for m in machine_of])
+    chain_values = [_chain_columns(cfg) for *_, cfg in drafts]
+    chain_keys = list(dict.fromkeys(itertools.chain(*chain_values)))
     runs, seen = [], {}
     for index, ((name, realization, overrides, cfg), split) in enumerate(zip(drafts, splits)):
         run_id = _run_id(overrides)
@@ -467,27 +627,36 @@ def plan_runs(sweep: Sweep) -> list[Run]:
                               "scenario; add a random factor or set realizations = 1")
         seen[run_id] = index
         sim = cfg["simulation"]
+        params = {k: get_dotted(cfg, k) for k in swept}
+        machine = machines[machine_of[index]] if machines else None
+        if machine is not None:
+            params.update({"machine_index": machine.index, "machine_id": machine.machine_id,
+                           "machine_redraws": machine.redraws})
+        params.update({k: chain_values[index].get(k, math.nan) for k in chain_keys})
         runs.append(Run(
             index=index, run_id=run_id, group=name, realization=realization,
             overrides=overrides, split=split,
             noise_seeds=tuple(0 if level.kind == "none" else _noise_seed(sweep.seed, index, k)
                               for k, level in enumerate(sweep.noise)),
-            n_samples=round(sim["duration_s"] * sim["fs_hz"]),
-            params={k: get_dotted(cfg, k) for k in swept}))
-    return runs
+            n_samples=round(sim["duration_s"] * sim["fs_hz"]), params=params,
+            machine_id="nominal" if machine is None else machine.machine_id))
+    return Plan(runs, summary(machines, held) if machines else None)
 
 
-def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]]) -> list[str]:
-    """Split of each (group name, validated config): held-out runs go to test, the
-    others of each group are shuffled (seeded) and cut by the fractions. A holdout
-    that matches no run is a ConfigError (a typo would silently hold nothing out)."""
+def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]],
+                  on_held_machine: list[bool] | None = None) -> list[str]:
+    """Split of each (group name, validated config): runs that a holdout matches, or
+    whose machine is held out, go to test; the others of each group are shuffled
+    (seeded) and cut by the fractions. A holdout that matches no run is a ConfigError
+    (a typo would silently hold nothing out)."""
+    held = on_held_machine or [False] * len(runs)
     for i, h in enumerate(sweep.holdouts):
         if not any(h.matches(name, cfg) for name, cfg in runs):
             raise ConfigError(f"split.holdout[{i}]: no run has {h.key} {h.op} {h.value!r}"
                               + ("" if h.groups is None else f" in {', '.join(h.groups)}"))
     out = ["test"] * len(runs)
     for g, group in enumerate(sweep.groups):
-        free = [i for i, (name, cfg) in enumerate(runs) if name == group.name
+        free = [i for i, (name, cfg) in enumerate(runs) if name == group.name and not held[i]
                 and not any(h.matches(name, cfg) for h in sweep.holdouts)]
         rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(2, g)))
         order = [free[i] for i in rng.permutation(len(free))]

@@ -7,6 +7,7 @@ import pytest
 
 from datagen.config import ConfigError, config_dir
 from datagen.sweep import NoiseLevel, load_sweep, plan_runs, runs_per_shard
+from sweeptrees import changed
 
 
 def tiny(**changes):
@@ -28,13 +29,7 @@ def tiny(**changes):
         },
         "noise": {"kinds": ["white", "pink"], "snr_db": [10, -5]},
     }
-    for key, value in changes.items():
-        node = tree
-        *parents, leaf = key.split("/")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
-    return tree
+    return changed(tree, changes)
 
 
 def test_the_packaged_configs_expand_and_validate():
@@ -166,8 +161,10 @@ def test_bad_values_are_named():
     _bad(tiny(**{"sweep/grid": {"fault.width_mm": [0.1, 30.0]}}),
          r"sweep.grid.fault.width_mm: fault.width_mm = 30.0")
     _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"uniform": [10.0, 0.0]}}}), "low <= high")
-    _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"normal": [0.0, 1.0]}}}),
+    _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"gaussian": [0.0, 1.0]}}}),
          "expected a table with one of")
+    _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"normal": [0.0, 1.0]}}}),
+         r"normal = \[0.0, 1.0\]: expected \[mean, sd, low, high\]")
     _bad(tiny(**{"sweep/random": {"operating.hp_speed_hz": {"uniform": [10.0, 900.0]}}}),
          "operating.hp_speed_hz = 900.0")
     _bad(tiny(**{"sweep/realizations": 0}), "sweep.realizations = 0")

@@ -1,0 +1,133 @@
+"""Randomized machines of a sweep (MODEL.md §10.3).
+
+A machine is one draw of model parameters (masses, stiffnesses, damping, contact
+stiffness, clearance, unbalance, ...: the ``[machines.random]`` table of a sweep),
+shared by several runs. Draw ``a`` of machine ``m`` comes from SeedSequence(seed,
+spawn_key=(4, m, a)). A draw is kept when the machine has a static equilibrium and
+its linearization about it is stable under RK4 at STABILITY_MARGIN times the largest
+integrator step of its runs; otherwise it is redrawn (counted) or, with
+``on_failure = "fail"``, the sweep fails in one line naming the machine and why.
+Runs are dealt to machines group by group, each machine getting as many runs of a
+group as the others (give or take one), in an order shuffled by spawn key (5, g).
+A split can hold machines out whole: their runs all go to test.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import hashlib
+import json
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .config import ConfigError, load_config
+from .equilibrium import EquilibriumError, linear_modes, static_equilibrium
+from .kinematics import build_kinematics
+from .model import build_model
+
+if TYPE_CHECKING:
+    from .sweep import RandomFactor
+
+FAILURE_POLICIES = ("redraw", "fail")
+STABILITY_MARGIN = 1.5
+
+
+@dataclass(frozen=True)
+class MachineSpec:
+    """count machines drawn from ``random`` (dotted key -> factor); on_failure:
+    redraw or fail; max_redraws: how many rejected draws a machine may take."""
+
+    count: int
+    random: dict[str, "RandomFactor"]
+    on_failure: str
+    max_redraws: int
+
+
+@dataclass(frozen=True)
+class Machine:
+    """A kept draw: its index, its id (``m-`` and 10 hex digits of the SHA-256 of its
+    values), the drawn values (dotted key -> value), how many draws it rejected and why."""
+
+    index: int
+    machine_id: str
+    values: dict[str, Any]
+    redraws: int
+    rejected: tuple[str, ...]
+
+
+def rk4_amplification(z: np.ndarray) -> np.ndarray:
+    """|R(z)| of the classical RK4 step for h lambda = z."""
+    return np.abs(1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24)
+
+
+def rejection(cfg: dict, step_s: float) -> str | None:
+    """Why a healthy machine of this validated config cannot be run at an integrator
+    step of step_s seconds (no static equilibrium; a mode RK4 would amplify), or None."""
+    model = build_model(cfg)
+    kinematics = build_kinematics(cfg, model, 0, 1)
+    angles0 = np.array([a(0.0) for a in kinematics.angles])
+    release = np.zeros((4, model.ball_cos.shape[1]))
+    try:
+        q0 = static_equilibrium(model, release, angles0)
+    except EquilibriumError as err:
+        return str(err)
+    modes = linear_modes(model, q0, release, angles0)
+    worst = modes[np.argmax(rk4_amplification(STABILITY_MARGIN * step_s * modes))]
+    if rk4_amplification(STABILITY_MARGIN * step_s * worst) > 1.0:
+        return (f"a mode at {abs(worst) / (2 * np.pi):.4g} Hz is unstable under RK4 at "
+                f"{STABILITY_MARGIN:g} x the {step_s * 1e6:.3g} us step; raise "
+                "simulation.steps_per_sample or narrow the ranges")
+    return None
+
+
+def machine_id(values: dict[str, Any]) -> str:
+    return "m-" + hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def draw_machine(spec: MachineSpec, seed: int, index: int, base: dict,
+                 step_s: float) -> Machine:
+    """Machine ``index``: draws until one is kept (ConfigError when the policy or the
+    budget of redraws says to stop)."""
+    rejected = []
+    for attempt in range(spec.max_redraws + 1):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(4, index, attempt)))
+        values = {key: factor.draw(rng) for key, factor in spec.random.items()}
+        try:
+            why = rejection(load_config(None, {**base, **values, "fault.type": "normal"}), step_s)
+        except ConfigError as err:
+            why = str(err)
+        if why is None:
+            return Machine(index, machine_id(values), values, attempt, tuple(rejected))
+        rejected.append(why)
+        if spec.on_failure == "fail":
+            raise ConfigError(f"machines: machine {index} (draw {attempt}): {why}; drawn "
+                              + ", ".join(f"{k} = {v:.6g}" for k, v in values.items()
+                                          if isinstance(v, float))
+                              + "; set machines.on_failure = 'redraw' to draw it again")
+    raise ConfigError(f"machines: machine {index}: {len(rejected)} draws rejected, the last "
+                      f"because {rejected[-1]}; narrow machines.random or raise "
+                      "machines.max_redraws")
+
+
+def deal(group_sizes: list[int], count: int, seed: int) -> list[int]:
+    """The machine of every run (runs in group order): within each group the machines
+    in turn, shuffled by SeedSequence(seed, spawn_key=(5, group))."""
+    out = []
+    for g, size in enumerate(group_sizes):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5, g)))
+        out += [int(m) for m in rng.permutation(np.resize(np.arange(count), size))]
+    return out
+
+
+def held_out(count: int, n_held: int, seed: int) -> set[int]:
+    """The machines (indices) whose runs all go to test: n_held of count, seeded."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(6,)))
+    return {int(m) for m in rng.permutation(count)[:n_held]}
+
+
+def summary(machines: list[Machine], held: set[int]) -> dict:
+    """The manifest's account of a sweep's machines: their ids, which are held out, the
+    draws rejected (with their reasons)."""
+    return {"count": len(machines), "held_out": sorted(machines[m].machine_id for m in held),
+            "redraws": sum(m.redraws for m in machines),
+            "rejected": {m.machine_id: list(m.rejected) for m in machines if m.rejected}}
