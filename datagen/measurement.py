@@ -80,13 +80,12 @@ def measured_channels(cfg: dict, channels: dict[str, np.ndarray],
     if drawn is None and not with_interference:
         return channels
     fs = cfg["simulation"]["fs_hz"]
-    spec = interference_spec(cfg["interference"])
-    out = {}
-    for i, (name, x) in enumerate(channels.items()):
-        y = x if drawn is None else apply_chain(x, fs, drawn[name])
-        if with_interference:
-            rms = math.sqrt(float(np.mean(np.square(y))))
-            y = y + interference(np.stack(shaft_angles_rad), fs, rms, spec,
-                                 _rng(cfg["interference"]["seed"], i))
-        out[name] = y
+    out = {name: x if drawn is None else apply_chain(x, fs, drawn[name])
+           for name, x in channels.items()}
+    if with_interference:
+        rms = [math.sqrt(float(np.mean(np.square(y)))) for y in out.values()]
+        rngs = [_rng(cfg["interference"]["seed"], i) for i in range(len(out))]
+        added = interference(np.stack(shaft_angles_rad), fs, rms,
+                             interference_spec(cfg["interference"]), rngs)
+        out = {name: y + extra for (name, y), extra in zip(out.items(), added)}
     return out

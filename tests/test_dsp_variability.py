@@ -8,7 +8,7 @@ from scipy.signal import welch
 
 from datagen.dsp import SignalError, amplitude_spectrum, fast_kurtogram
 from datagen.dsp.angular import order_track, shaft_revolutions
-from datagen.dsp.interference import InterferenceSpec, impulses, interference
+from datagen.dsp.interference import InterferenceSpec, harmonics, impulses, interference
 from datagen.dsp.measurement import Chain, ChainRanges, apply_chain, draw_chain
 
 FS = 25600.0
@@ -86,6 +86,20 @@ def _peak_near(freqs, amp, f0):
     return amp[near].max()
 
 
+def test_harmonics_are_the_sum_of_their_cosines_and_drop_what_would_alias():
+    rng = np.random.default_rng(7)
+    angle = np.cumsum(rng.uniform(0.01, 0.02, 4096))       # a varying speed
+    amplitudes, phases = rng.uniform(0, 1, 5), rng.uniform(0, 2 * math.pi, 5)
+    expected = sum(a * np.cos((3 + j) * angle + p) for j, (a, p) in enumerate(zip(amplitudes, phases)))
+    np.testing.assert_allclose(harmonics(angle, 3, amplitudes, phases, FS), expected, atol=1e-12)
+    # Forty times faster (0.6 rad per sample): orders 6 and 7 pass pi rad per sample,
+    # half the sampling rate, and are left out; 3, 4 and 5 stay.
+    fast = angle * 40
+    kept = sum(a * np.cos((3 + j) * fast + p) for j, (a, p) in enumerate(zip(amplitudes[:3],
+                                                                             phases[:3])))
+    np.testing.assert_allclose(harmonics(fast, 3, amplitudes, phases, FS), kept, atol=1e-10)
+
+
 def test_interference_tones_sit_at_their_frequencies():
     """Shaft harmonics, a mesh tone N f_LP with sidebands f_LP either side, and the
     line frequency's harmonics, each where it belongs and nowhere else."""
@@ -94,7 +108,7 @@ def test_interference_tones_sit_at_their_frequencies():
     angles = np.stack([2 * math.pi * f_hp * t, 2 * math.pi * f_lp * t])
     spec = InterferenceSpec(shaft_harmonics=3, shaft_rel=1.0, mesh_teeth=37, mesh_rel=2.0,
                             mesh_sideband_rel=0.5, line_hz=50.0, line_harmonics=2, line_rel=1.0)
-    x = interference(angles, FS, 1.0, spec, np.random.default_rng(1))
+    x = interference(angles, FS, [1.0], spec, [np.random.default_rng(1)])[0]
     freqs, amp = amplitude_spectrum(x, FS)
     expected = {k * f_hp for k in (1, 2, 3)} | {k * f_lp for k in (1, 2, 3)} | {
         37 * f_lp, 36 * f_lp, 38 * f_lp, 50.0, 100.0}
@@ -116,8 +130,8 @@ def test_shaft_tones_follow_a_varying_speed():
     speed = np.linspace(20.0, 40.0, n)
     revs = shaft_revolutions(speed, FS)
     angles = np.stack([2 * math.pi * revs, 2 * math.pi * revs / 1.5])
-    x = interference(angles, FS, 1.0, InterferenceSpec(shaft_harmonics=2, shaft_rel=1.0),
-                     np.random.default_rng(2))
+    x = interference(angles, FS, [1.0], InterferenceSpec(shaft_harmonics=2, shaft_rel=1.0),
+                     [np.random.default_rng(2)])[0]
     tracked = order_track(x, FS, speed, samples_per_rev=64)
     orders, amp = amplitude_spectrum(tracked, 64.0)
     for order in (1, 2, 1 / 1.5, 2 / 1.5):

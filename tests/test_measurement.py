@@ -75,7 +75,8 @@ def test_interference_is_added_to_each_channel_from_its_own_generator():
         x = clean.channels[name]
         rms = math.sqrt(np.mean(np.square(x)))
         rng = np.random.default_rng(np.random.SeedSequence(8, spawn_key=(i,)))
-        expected = interference(angles, fs, rms, interference_spec(cfg["interference"]), rng)
+        expected = interference(angles, fs, [rms], interference_spec(cfg["interference"]),
+                                [rng])[0]
         np.testing.assert_allclose(noisy.channels[name] - x, expected, atol=1e-9 * rms)
     freqs, amp = amplitude_spectrum(noisy.channels["acc_c_y"] - clean.channels["acc_c_y"], fs)
     lines = [30.0, 60.0, 90.0, 20.0, 40.0, 60.0, 620.0, 600.0, 640.0, 50.0, 100.0]

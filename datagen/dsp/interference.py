@@ -47,16 +47,22 @@ class InterferenceSpec:
     impulse_decay_ms: tuple[float, float] = (1.0, 5.0)
 
 
-def tones(angle_rad: np.ndarray, amplitudes: np.ndarray, phases_rad: np.ndarray,
-          fs: float) -> np.ndarray:
-    """sum_k amplitudes[k] cos(angle_rad[k] + phases_rad[k]) over the tones whose mean
-    frequency lies below fs / 2 (the others would alias): angle_rad (k, n), the
-    others (k,); (n,) out."""
+def harmonics(angle_rad: np.ndarray, first_order: int, amplitudes: np.ndarray,
+              phases_rad: np.ndarray, fs: float) -> np.ndarray:
+    """sum_j amplitudes[..., j] cos((first_order + j) angle_rad + phases_rad[..., j]):
+    tones at consecutive orders of one angle (n,) in rad; amplitudes and phases
+    (..., k), (..., n) out. Orders whose mean frequency is fs / 2 or more (they would
+    alias) are left out. Summed as the real part of a polynomial in exp(i angle)
+    (Horner's rule), so no tone needs a cosine."""
     n = angle_rad.shape[-1]
-    mean_hz = (angle_rad[:, -1] - angle_rad[:, 0]) / max(n - 1, 1) * fs / TWO_PI
-    keep = np.abs(mean_hz) < fs / 2
-    return np.einsum("k,kn->n", amplitudes[keep],
-                     np.cos(angle_rad[keep] + phases_rad[keep, None]))
+    mean_hz = abs(angle_rad[-1] - angle_rad[0]) / max(n - 1, 1) * fs / TWO_PI
+    orders = first_order + np.arange(np.shape(amplitudes)[-1])
+    coef = np.where(orders * mean_hz < fs / 2, amplitudes, 0.0) * np.exp(1j * phases_rad)
+    turn = np.exp(1j * angle_rad)
+    total = np.broadcast_to(coef[..., -1:], (*coef.shape[:-1], n)).astype(complex)
+    for j in range(coef.shape[-1] - 2, -1, -1):
+        total = total * turn + coef[..., j:j + 1]
+    return (total * np.exp(1j * first_order * angle_rad)).real
 
 
 def impulses(n: int, fs: float, rate_hz: float, peak: float, freq_hz: tuple[float, float],
@@ -80,34 +86,35 @@ def impulses(n: int, fs: float, rate_hz: float, peak: float, freq_hz: tuple[floa
     return out
 
 
-def interference(shaft_angles_rad: np.ndarray, fs: float, rms: float, spec: InterferenceSpec,
-                 rng: np.random.Generator) -> np.ndarray:
-    """(n,) interference for one channel.
+def interference(shaft_angles_rad: np.ndarray, fs: float, rms: np.ndarray,
+                 spec: InterferenceSpec, rngs: list[np.random.Generator]) -> np.ndarray:
+    """(c, n) interference for c channels, channel i drawn from rngs[i].
 
-    shaft_angles_rad (2, n): the HP and LP shaft angles at each sample (rad); rms: the
-    reference the relative amplitudes multiply.
+    shaft_angles_rad (2, n): the HP and LP shaft angles at each sample (rad), shared
+    by the channels; rms (c,): each channel's reference for the relative amplitudes.
     """
     fs = check_rate(fs)
     hp, lp = np.asarray(shaft_angles_rad, dtype=float)
-    n = hp.shape[-1]
-    out = np.zeros(n)
-    k = np.arange(1, spec.shaft_harmonics + 1, dtype=float)
-    if len(k):
-        angles = np.concatenate([k[:, None] * hp, k[:, None] * lp])
-        out += tones(angles, spec.shaft_rel * rms * rng.uniform(0, 1, 2 * len(k)),
-                     rng.uniform(0, TWO_PI, 2 * len(k)), fs)
+    rms = np.asarray(rms, dtype=float)[:, None]
+    n, c = hp.shape[-1], len(rngs)
+    out = np.zeros((c, n))
+    k = spec.shaft_harmonics
+    if k:
+        amplitudes = spec.shaft_rel * rms * np.stack([g.uniform(0, 1, 2 * k) for g in rngs])
+        phases = np.stack([g.uniform(0, TWO_PI, 2 * k) for g in rngs])
+        out += harmonics(hp, 1, amplitudes[:, :k], phases[:, :k], fs)
+        out += harmonics(lp, 1, amplitudes[:, k:], phases[:, k:], fs)
     if spec.mesh_teeth:
         side = spec.mesh_sideband_rel
-        angles = np.stack([(spec.mesh_teeth + s) * lp for s in (0, -1, 1)])
-        out += tones(angles, spec.mesh_rel * rms * np.array([1.0, side, side]),
-                     rng.uniform(0, TWO_PI, 3), fs)
+        out += harmonics(lp, spec.mesh_teeth - 1, spec.mesh_rel * rms * np.array([side, 1.0, side]),
+                         np.stack([g.uniform(0, TWO_PI, 3) for g in rngs]), fs)
     if spec.line_hz:
-        h = np.arange(1, spec.line_harmonics + 1, dtype=float)
-        t = np.arange(n) / fs
-        out += tones(TWO_PI * spec.line_hz * h[:, None] * t,
-                     spec.line_rel * rms * rng.uniform(0, 1, len(h)), rng.uniform(0, TWO_PI, len(h)),
-                     fs)
+        h = spec.line_harmonics
+        out += harmonics(TWO_PI * spec.line_hz * np.arange(n) / fs, 1,
+                         spec.line_rel * rms * np.stack([g.uniform(0, 1, h) for g in rngs]),
+                         np.stack([g.uniform(0, TWO_PI, h) for g in rngs]), fs)
     if spec.impulse_rate_hz:
-        out += impulses(n, fs, spec.impulse_rate_hz, spec.impulse_rel * rms, spec.impulse_hz,
-                        spec.impulse_decay_ms, rng)
+        for i, g in enumerate(rngs):
+            out[i] += impulses(n, fs, spec.impulse_rate_hz, spec.impulse_rel * rms[i, 0],
+                               spec.impulse_hz, spec.impulse_decay_ms, g)
     return out

@@ -98,7 +98,7 @@ def apply_chain(x, fs: float, chain: Chain, axis: int = -1) -> np.ndarray:
         if not 0 < f < fs / 2 or q <= 0:
             raise SignalError(f"resonance at {f:g} Hz with Q {q:g}: expected 0 < f < fs/2 and Q > 0")
         b, den = signal.iirpeak(f, q, fs=fs)
-        out += a * _causal(signal.tf2sos(b, den), x)
+        out += a * _causal(np.concatenate([b, den])[None, :], x)     # one second-order section
     if chain.highpass_hz > 0:
         out = _causal(signal.butter(1, chain.highpass_hz, "highpass", fs=fs, output="sos"), out)
     return np.moveaxis(out * 10.0 ** (chain.gain_db / 20.0), -1, axis)
