@@ -8,6 +8,7 @@ where the model is built (:mod:`datagen.model`).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -356,6 +357,13 @@ def _validate_catalog(catalog: Any) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=4)
+def _paper_tree(path: Path, mtime_ns: int) -> dict:
+    """The parsed paper defaults, read once per version of the file (a sweep validates
+    thousands of scenarios on top of them)."""
+    return read_toml(path)
+
+
 def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
     """Read a scenario config on top of the paper defaults and validate it.
 
@@ -363,7 +371,8 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
     (``"fault.width_mm"``) to values, applied after the file. Returns the full,
     validated tree (sections of plain dicts).
     """
-    tree = read_toml(default_config_path())
+    tree = copy.deepcopy(_paper_tree(default_config_path(),
+                                     default_config_path().stat().st_mtime_ns))
     if path is not None:
         tree = merge(tree, read_toml(path))
     for key, value in (overrides or {}).items():

@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from datagen.config import ConfigError, config_dir
-from datagen.sweep import NoiseLevel, load_sweep, plan_runs, runs_per_shard
+from datagen.config import ConfigError, config_dir, load_config
+from datagen.sweep import NoiseLevel, load_sweep, plan, plan_runs, runs_per_shard
 from sweeptrees import changed
 
 
@@ -49,6 +49,33 @@ def test_the_packaged_configs_expand_and_validate():
     assert len({r.params["operating.speed_ratio"] for r in runs}) >= 3
     assert min(level.snr_db for level in default.noise) == -10.0
     assert NoiseLevel("none", math.inf) in default.noise
+
+
+@pytest.mark.parametrize("name, n_runs, n_machines, n_held", [
+    ("randomized", 1980, 12, 3), ("cwru_like_randomized", 150, 10, 2)])
+def test_the_randomized_configs_vary_everything_and_test_on_unseen_machines(name, n_runs,
+                                                                            n_machines, n_held):
+    result = plan(load_sweep(config_dir() / f"{name}.toml"))
+    runs = result.runs
+    assert len(runs) == n_runs and result.machines["count"] == n_machines
+    test = {r.machine_id for r in runs if r.split == "test"}
+    assert test == set(result.machines["held_out"]) and len(test) == n_held
+    assert test.isdisjoint(r.machine_id for r in runs if r.split != "test")
+    assert {r.params["fault.type"] for r in runs} == {"normal", "inner", "outer", "rolling_element"}
+    cfgs = [load_config(None, r.overrides) for r in runs[::37]]
+    assert all(c["slip"]["std"] > 0 and c["measurement"]["resonances"] >= 1 for c in cfgs)
+    assert all(c["interference"]["shaft_rel"] >= 0 and c["interference"]["line_hz"] > 0
+               for c in cfgs)
+    assert len({c["slip"]["seed"] for c in cfgs}) == len(cfgs)
+    if name == "randomized":
+        assert {c["speed"]["profile"] for c in cfgs} == {"constant", "ramp", "sine"}
+        default = plan_runs(load_sweep(config_dir() / "default.toml"))
+        key = ("fault.type", "fault.location", "fault.width_mm", "operating.hp_speed_hz")
+        assert sorted(tuple(r.params[k] for k in key) for r in runs) == sorted(
+            tuple(r.params[k] for k in key) for r in default)
+        assert default[0].machine_id == "nominal"
+        assert load_sweep(config_dir() / "default.toml").noise == load_sweep(
+            config_dir() / f"{name}.toml").noise
 
 
 def test_grid_times_realizations_in_a_fixed_order():
