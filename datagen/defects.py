@@ -78,20 +78,22 @@ def window_events(windows: Windows, t_end: float) -> tuple[np.ndarray, np.ndarra
     """
     if windows.still or not len(windows.ball):
         return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    find = _linear_crossings if windows.track.is_linear else _track_crossings
-    times, index, state = [], [], []
-    increasing = windows.track(t_end) > windows.track(0.0)
-    for w in range(len(windows.ball)):
-        for edge, opens in ((-windows.half_width[w], increasing),
-                            (windows.half_width[w], not increasing)):
-            t = find(windows, w, edge, t_end)
-            t = t[(t > 0.0) & (t <= t_end)]
-            times.append(t)
-            index.append(np.full(len(t), w, dtype=np.int64))
-            state.append(np.full(len(t), 1 if opens else 0, dtype=np.int64))
-    times = np.concatenate(times)
+    track = windows.track
+    increasing = track(t_end) > track(0.0)
+    edges = [(w, edge, opens) for w in range(len(windows.ball))
+             for edge, opens in ((-windows.half_width[w], increasing),
+                                 (windows.half_width[w], not increasing))]
+    if track.is_linear:
+        times = [_linear_crossings(windows, w, edge, t_end) for w, edge, _ in edges]
+    else:
+        times = _track_crossings(windows, edges, t_end)
+    keep = [(t > 0.0) & (t <= t_end) for t in times]
+    index = np.concatenate([np.full(k.sum(), w, dtype=np.int64) for (w, _, _), k in zip(edges, keep)])
+    state = np.concatenate([np.full(k.sum(), 1 if opens else 0, dtype=np.int64)
+                            for (_, _, opens), k in zip(edges, keep)])
+    times = np.concatenate([t[k] for t, k in zip(times, keep)])
     order = np.argsort(times, kind="stable")
-    return times[order], np.concatenate(index)[order], np.concatenate(state)[order]
+    return times[order], index[order], state[order]
 
 
 def _linear_crossings(windows: Windows, w: int, edge: float, t_end: float) -> np.ndarray:
@@ -104,10 +106,16 @@ def _linear_crossings(windows: Windows, w: int, edge: float, t_end: float) -> np
     return (edge + TWO_PI * n - windows.offset[w]) / rate
 
 
-def _track_crossings(windows: Windows, w: int, edge: float, t_end: float) -> np.ndarray:
-    """Times at which track(t) + offset of window w equals edge + 2 pi n, t in [0, t_end]."""
+def _track_crossings(windows: Windows, edges: list, t_end: float) -> list[np.ndarray]:
+    """For each (window, edge, _) the times in [0, t_end] at which track(t) + offset
+    equals edge + 2 pi n, all found in one call of Track.crossings."""
     track = windows.track
     ends = sorted((float(track(0.0)), float(track(t_end))))
-    shift = edge - windows.offset[w]
-    n = np.arange(math.ceil((ends[0] - shift) / TWO_PI), math.floor((ends[1] - shift) / TWO_PI) + 1)
-    return track.crossings(shift + TWO_PI * n)
+    values = []
+    for w, edge, _ in edges:
+        shift = edge - windows.offset[w]
+        n = np.arange(math.ceil((ends[0] - shift) / TWO_PI),
+                      math.floor((ends[1] - shift) / TWO_PI) + 1)
+        values.append(shift + TWO_PI * n)
+    times = track.crossings(np.concatenate(values))
+    return np.split(times, np.cumsum([len(v) for v in values])[:-1])

@@ -114,23 +114,41 @@ def _cubic(c, u):
     return c[0] + u * (c[1] + u * (c[2] + u * c[3]))
 
 
-# Taylor coefficients of cos and sin, to d^8 and d^9: below 0.05 rad they are exact to
-# rounding (the next terms are below 3e-20).
+# Taylor coefficients of cos and sin, to d^8 and d^9: below SMALL_ANGLE they are exact
+# to rounding (the next terms are below 3e-20).
 _C2, _C4, _C6, _C8 = 1 / 2, 1 / 24, 1 / 720, 1 / 40320
 _S3, _S5, _S7, _S9 = 1 / 6, 1 / 120, 1 / 5040, 1 / 362880
 SMALL_ANGLE = 0.05
 
 
 @njit(cache=True, inline="always")
-def _turn(d, out_c, out_s, k):
-    """out_c[k], out_s[k] = cos d, sin d."""
-    if abs(d) < SMALL_ANGLE:
-        d2 = d * d
-        out_c[k] = 1.0 - d2 * (_C2 - d2 * (_C4 - d2 * (_C6 - d2 * _C8)))
-        out_s[k] = d * (1.0 - d2 * (_S3 - d2 * (_S5 - d2 * (_S7 - d2 * _S9))))
-    else:
-        out_c[k] = math.cos(d)
-        out_s[k] = math.sin(d)
+def _half_step_turns(coef, u0, dt, small, rc, rs, rc2, rs2):
+    """cos and sin of each angle's increment over the two half steps of [u0, u0 + dt]
+    on its piece: coef (4, 6), the cubics' coefficients by power (the constant term
+    cancels). ``small``: every increment is below SMALL_ANGLE (Taylor series)."""
+    uh = u0 + 0.5 * dt
+    u1 = u0 + dt
+    for k in range(N_ANGLES):
+        p1 = coef[1, k]
+        p2 = coef[2, k]
+        p3 = coef[3, k]
+        a0 = u0 * (p1 + u0 * (p2 + u0 * p3))
+        ah = uh * (p1 + uh * (p2 + uh * p3))
+        a1 = u1 * (p1 + u1 * (p2 + u1 * p3))
+        d = ah - a0
+        e = a1 - ah
+        if small:
+            d2 = d * d
+            e2 = e * e
+            rc[k] = 1.0 - d2 * (_C2 - d2 * (_C4 - d2 * (_C6 - d2 * _C8)))
+            rs[k] = d * (1.0 - d2 * (_S3 - d2 * (_S5 - d2 * (_S7 - d2 * _S9))))
+            rc2[k] = 1.0 - e2 * (_C2 - e2 * (_C4 - e2 * (_C6 - e2 * _C8)))
+            rs2[k] = e * (1.0 - e2 * (_S3 - e2 * (_S5 - e2 * (_S7 - e2 * _S9))))
+        else:
+            rc[k] = math.cos(d)
+            rs[k] = math.sin(d)
+            rc2[k] = math.cos(e)
+            rs2[k] = math.sin(e)
 
 
 @njit(cache=True, inline="always")
@@ -163,10 +181,10 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     y (44,): the initial state [q, v], advanced in place. A steady run turns the
     angles at angle_rate (6,) rad/s from angle_phase (6,) rad, with unbalance
     (2, 2) the discs' forces (:func:`accelerations`). Otherwise ``tracks`` =
-    (knot_step (m + 1,), knot_s (m + 1,), angle_coef (m, 6, 4), speed_coef (m, 2, 2),
-    unbalance_kg_m (2,)) gives the angles and the discs' speeds piece by piece
-    (:meth:`datagen.kinematics.Kinematics.kernel_tracks`); a steady run passes
-    knot_step of length 0. Steps are split at the
+    (knot_step (m + 1,), knot_s (m + 1,), angle_coef (m, 4, 6), speed_coef (m, 2, 2),
+    unbalance_kg_m (2,), small) gives the angles and the discs' speeds piece by piece
+    (:meth:`datagen.kinematics.Kinematics.kernel_tracks`; small: no angle turns by
+    SMALL_ANGLE or more in half a step); a steady run passes knot_step of length 0. Steps are split at the
     defect windows' event times (ev_t, ev_w, ev_state, sorted) when ``split``;
     otherwise the defect state is taken at each stage's time, as a plain
     fixed-step integrator would. count (z_max,): open windows per ball at t = 0.
@@ -179,7 +197,7 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     """
     (inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx,
      bear_coef, ball_cos, ball_sin) = model
-    knot_step, knot_s, angle_coef, speed_coef, kg_m = tracks
+    knot_step, knot_s, angle_coef, speed_coef, kg_m, small = tracks
     varying = knot_step.shape[0] > 0
     n = N_DOF
     n_state = 2 * n
@@ -224,7 +242,7 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                 seg += 1
             if step % 256 == 0:
                 for k in range(N_ANGLES):
-                    angle = _cubic(angle_coef[seg, k], t - knot_s[seg])
+                    angle = _cubic(angle_coef[seg, :, k], t - knot_s[seg])
                     c0[k] = math.cos(angle)
                     s0[k] = math.sin(angle)
         elif step % 256 == 0:
@@ -240,20 +258,10 @@ def integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
             dt = t_stop - t
             if dt > 0.0:
                 if varying:
-                    # Each angle turns by its cubic's increments over the two half steps
-                    # (the constant term cancels).
                     u0 = t - knot_s[seg]
+                    _half_step_turns(angle_coef[seg], u0, dt, small, rc, rs, rc2, rs2)
                     uh = u0 + 0.5 * dt
                     u1 = u0 + dt
-                    for k in range(N_ANGLES):
-                        p1 = angle_coef[seg, k, 1]
-                        p2 = angle_coef[seg, k, 2]
-                        p3 = angle_coef[seg, k, 3]
-                        a0 = u0 * (p1 + u0 * (p2 + u0 * p3))
-                        ah = uh * (p1 + uh * (p2 + uh * p3))
-                        a1 = u1 * (p1 + u1 * (p2 + u1 * p3))
-                        _turn(ah - a0, rc, rs, k)
-                        _turn(a1 - ah, rc2, rs2, k)
                     _unbalance_at(speed_coef[seg], u0, kg_m, ub0)
                     _unbalance_at(speed_coef[seg], uh, kg_m, ubh)
                     _unbalance_at(speed_coef[seg], u1, kg_m, ub1)

@@ -67,6 +67,11 @@ class Kinematics:
         phi = Track.integral(self.hp_omega.knots_s, self.hp_omega(self.hp_omega.knots_s))
         return float((phi(t1_s) - phi(t0_s)) / (TWO_PI * (t1_s - t0_s)))
 
+    def hp_hz(self, t_s: np.ndarray) -> np.ndarray:
+        """The HP speed (Hz) at times t_s, linear between the knots as it is."""
+        knots = self.hp_omega.knots_s
+        return np.interp(t_s, knots, self.hp_omega(knots)) / TWO_PI
+
     def ball_offsets(self, z_max: int) -> np.ndarray:
         """(4, z_max) offsets of the balls in their pockets (rad), zero for padding."""
         out = np.zeros((len(self.motions), z_max))
@@ -79,17 +84,22 @@ class Kinematics:
         return (np.array([a.coef[0, 1] for a in self.angles]),
                 np.array([a.coef[0, 0] for a in self.angles]))
 
-    def kernel_tracks(self, steps_per_sample: int) -> tuple[np.ndarray, ...]:
+    def kernel_tracks(self, steps_per_sample: int) -> tuple:
         """The knots and the piecewise polynomials for the kernel: knot_step (m + 1,)
-        the integrator step of each knot, knot_s (m + 1,) its time, angle_coef (m, 6, 4)
-        the angles' cubics (c0 reduced modulo 2 pi), speed_coef (m, 2, 2) the HP and LP
-        speeds (rad/s) as omega0 + alpha u."""
-        angle_coef = np.stack([a.coef for a in self.angles], axis=1)
-        angle_coef[:, :, 0] = np.mod(angle_coef[:, :, 0], TWO_PI)
+        the integrator step of each knot, knot_s (m + 1,) its time, angle_coef (m, 4, 6)
+        the angles' cubics by power (c0 reduced modulo 2 pi), speed_coef (m, 2, 2) the
+        HP and LP speeds (rad/s) as omega0 + alpha u, and the most any angle turns in
+        half a step (rad; from the rates at the knots, with half as much again for the
+        rates between them)."""
+        angle_coef = np.stack([a.coef for a in self.angles], axis=2)
+        angle_coef[:, 0, :] = np.mod(angle_coef[:, 0, :], TWO_PI)
         hp = self.hp_omega.coef[:, :2]
         speed_coef = np.stack([hp, hp / self.speed_ratio], axis=1)
-        return (self.knot_samples * steps_per_sample, self.hp_omega.knots_s, angle_coef,
-                np.ascontiguousarray(speed_coef))
+        knots = self.hp_omega.knots_s
+        half_step_s = (knots[-1] - knots[0]) / (2 * steps_per_sample * self.knot_samples[-1])
+        fastest = max(np.abs(a.derivative(knots)).max() for a in self.angles)
+        return (self.knot_samples * steps_per_sample, knots, np.ascontiguousarray(angle_coef),
+                np.ascontiguousarray(speed_coef), 1.5 * fastest * half_step_s)
 
 
 def _knots(cfg: dict, n_settle: int, n_total: int, tau_min_s: float) -> np.ndarray:

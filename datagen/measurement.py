@@ -11,6 +11,7 @@ returned untouched.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -70,10 +71,11 @@ def chains(cfg: dict) -> dict[str, Chain] | None:
 
 
 def measured_channels(cfg: dict, channels: dict[str, np.ndarray],
-                      shaft_angles_rad: list[np.ndarray]) -> dict[str, np.ndarray]:
+                      shaft_angles_rad: Callable[[], np.ndarray]) -> dict[str, np.ndarray]:
     """Each clean channel (n,) through its chain, plus its interference.
 
-    shaft_angles_rad: the HP and LP shaft angles (n,) at the samples (rad).
+    shaft_angles_rad: gives the HP and LP shaft angles (2, n) at the samples (rad),
+    called only when there is interference to add.
     """
     drawn = chains(cfg)
     with_interference = interference_is_on(cfg["interference"])
@@ -85,7 +87,7 @@ def measured_channels(cfg: dict, channels: dict[str, np.ndarray],
     if with_interference:
         rms = [math.sqrt(float(np.mean(np.square(y)))) for y in out.values()]
         rngs = [_rng(cfg["interference"]["seed"], i) for i in range(len(out))]
-        added = interference(np.stack(shaft_angles_rad), fs, rms,
-                             interference_spec(cfg["interference"]), rngs)
+        added = interference(shaft_angles_rad(), fs, rms, interference_spec(cfg["interference"]),
+                             rngs)
         out = {name: y + extra for (name, y), extra in zip(out.items(), added)}
     return out

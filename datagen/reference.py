@@ -33,7 +33,7 @@ def rhs_at(t, y, knot_s, angle_coef, speed_coef, kg_m, win_knots, win_coef, win_
     cos_a = np.empty(N_ANGLES)
     sin_a = np.empty(N_ANGLES)
     for k in range(N_ANGLES):
-        angle = _cubic(angle_coef[seg, k], u)
+        angle = _cubic(angle_coef[seg, :, k], u)
         cos_a[k] = math.cos(angle)
         sin_a[k] = math.sin(angle)
     unbalance = np.empty((2, 2))
@@ -74,7 +74,7 @@ def solve_ivp_accelerations(prep: Prepared, method: str = "DOP853", rtol: float 
     """
     w = prep.windows
     max_step = min(1.0 / prep.fs, 0.5 * _shortest_window_s(prep))
-    _, knot_s, angle_coef, speed_coef = prep.kinematics.kernel_tracks(prep.steps_per_sample)
+    _, knot_s, angle_coef, speed_coef, _ = prep.kinematics.kernel_tracks(prep.steps_per_sample)
     args = (knot_s, angle_coef, speed_coef, prep.model.unbalance_kg_m, w.track.knots_s,
             w.track.coef, w.ball, w.offset, w.half_width, w.depth_m, prep.fault_bearing,
             prep.model.kernel_args())

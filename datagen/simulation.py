@@ -12,7 +12,7 @@ from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
 from .defects import Windows, open_at_start, window_events
 from .faults import HEALTHY, fault_kind
-from .dynamics import STATUS_NONFINITE, STATUS_OK, integrate
+from .dynamics import SMALL_ANGLE, STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .kinematics import Kinematics, build_kinematics
 from .measurement import measured_channels
@@ -176,11 +176,12 @@ def integrate_prepared(prep: Prepared, states: tuple[str, ...] = (),
     if kin.steady:
         rates, phases = kin.steady_rates()
         unbalance = model.steady_unbalance()
-        tracks = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 6, 4)),
-                  np.zeros((0, 2, 2)), model.unbalance_kg_m)
+        tracks = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 4, 6)),
+                  np.zeros((0, 2, 2)), model.unbalance_kg_m, True)
     else:
         rates, phases, unbalance = np.zeros(6), np.zeros(6), np.zeros((2, 2))
-        tracks = (*kin.kernel_tracks(prep.steps_per_sample), model.unbalance_kg_m)
+        *tracks, turn_rad = kin.kernel_tracks(prep.steps_per_sample)
+        tracks = (*tracks, model.unbalance_kg_m, turn_rad < SMALL_ANGLE)
     acc, rec, status, t_fail = integrate(
         prep.y0.copy(), prep.step_s, prep.n_steps, prep.steps_per_sample,
         prep.n_settle * prep.steps_per_sample, prep.n_samples, rates, phases, unbalance,
@@ -214,7 +215,7 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
     times = prep.sample_times
     hp_hz = op["hp_speed_hz"] if kin.steady else kin.mean_hp_hz(times[0], times[-1] + 1 / prep.fs)
     tacho = None if cfg["speed"]["profile"] == "constant" else \
-        kin.hp_omega(times) / (2 * math.pi)
+        kin.hp_hz(times)
     metadata = {
         "fs": prep.fs,
         "n_samples": prep.n_samples,
@@ -224,7 +225,7 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
         **fault_metadata(cfg, prep.model, kin, hp_hz),
     }
     channels = measured_channels(cfg, {name: acc[:, i].copy() for i, name in enumerate(CHANNELS)},
-                                 [a(times) for a in kin.angles[4:]])
+                                 lambda: np.stack([a(times) for a in kin.angles[4:]]))
     recorded = {name: rec[:, i].copy() for i, name in enumerate(states)}
     t = np.arange(prep.n_samples) / prep.fs
     return SimResult(channels=channels, t=t, metadata=metadata, states=recorded)

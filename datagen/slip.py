@@ -11,6 +11,7 @@ sits at a fixed random offset within its pocket's clearance. Every draw comes fr
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import lfilter
 
 XI_CLIP = 4.0
 
@@ -21,15 +22,20 @@ def _rng(seed: int, stream: int, bearing: int) -> np.random.Generator:
 
 def fluctuation(knots_s: np.ndarray, tau_s: float, seed: int, bearing: int) -> np.ndarray:
     """xi (m + 1,) at the knots: an Ornstein-Uhlenbeck process, stationary from the
-    first knot, xi_{i+1} = rho xi_i + sqrt(1 - rho^2) z with rho = exp(-dt / tau)."""
+    first knot, xi_{i+1} = rho_i xi_i + sqrt(1 - rho_i^2) z_i with rho_i = exp(-dt_i / tau),
+    run as a first-order recursive filter over each stretch of equal knot spacing (to
+    rounding: the stretch takes its first rho)."""
     rng = _rng(seed, 0, bearing)
     z = rng.standard_normal(len(knots_s))
     rho = np.exp(-np.diff(knots_s) / tau_s)
+    kick = np.sqrt(1.0 - rho ** 2) * z[1:]
     xi = np.empty(len(knots_s))
     xi[0] = z[0]
-    kick = np.sqrt(1.0 - rho ** 2) * z[1:]
-    for i in range(len(rho)):
-        xi[i + 1] = rho[i] * xi[i] + kick[i]
+    starts = np.flatnonzero(np.concatenate([[True], np.abs(np.diff(rho)) > 1e-12]))
+    for start, stop in zip(starts, [*starts[1:], len(rho)]):
+        r = rho[start]
+        xi[start + 1:stop + 1] = lfilter([1.0], [1.0, -r], kick[start:stop],
+                                         zi=[r * xi[start]])[0]
     return np.clip(xi, -XI_CLIP, XI_CLIP)
 
 

@@ -87,4 +87,4 @@ def test_interference_is_added_to_each_channel_from_its_own_generator():
 def test_with_the_tables_at_their_defaults_the_channels_are_untouched():
     cfg = load_config(overrides=SHORT)
     channels = {name: np.ones(8) for name in CHANNELS}
-    assert measured_channels(cfg, channels, [np.zeros(8), np.zeros(8)]) is channels
+    assert measured_channels(cfg, channels, lambda: np.zeros((2, 8))) is channels

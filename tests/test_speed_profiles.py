@@ -90,7 +90,7 @@ def test_the_unbalance_force_adds_the_angular_acceleration_term():
             radial * math.sin(angle) - tangential * math.cos(angle)], rtol=1e-12)
     # The kernel's tracks carry omega and alpha: m e alpha at the ramp's acceleration.
     prep = prepare(load_config(overrides=RAMP))
-    _, _, _, speed = prep.kinematics.kernel_tracks(1)
+    _, _, _, speed, _ = prep.kinematics.kernel_tracks(1)
     alpha = 2 * math.pi * 15.0 / 2.0
     after = prep.kinematics.knot_samples[:-1] >= prep.n_settle
     np.testing.assert_allclose(speed[after, 0, 1], alpha, rtol=1e-9)
