@@ -4,7 +4,8 @@ Prints simulated seconds per wall second, the relative L2 error of the right
 seat's vertical acceleration against a converged reference, and the same for
 scipy's solve_ivp (RK45, rtol 1e-6) and for a plain fixed-step RK4 that steps
 over the defect's jumps, as ratios against the project's integrator measured
-in the same run.
+in the same run; and the integrator on the same case with slipping balls and a
+speed ramp (MODEL.md §10.1-10.2), timed alternately with the steady one.
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_simulate.py [--duration 4]
 """
@@ -23,6 +24,10 @@ from datagen.reference import solve_ivp_accelerations  # noqa: E402
 from datagen.simulation import integrate_prepared, prepare, simulate  # noqa: E402
 
 CHANNEL = 1     # acc_bR1_y
+# Slip of measured bearings (1 % mean, 2 % fluctuation, a pocket play) and a run-up
+# from 30 to 36 Hz over the record.
+VARYING = {"slip.mean": 0.01, "slip.std": 0.02, "slip.pocket_clearance_mm": 0.1, "slip.seed": 1,
+           "speed.profile": "ramp", "speed.ramp_end_factor": 1.2}
 
 
 def rel_l2(a: np.ndarray, b: np.ndarray) -> float:
@@ -45,6 +50,8 @@ def main() -> None:
                         help="seconds compared against the converged reference")
     parser.add_argument("--scipy-window", type=float, default=0.05,
                         help="seconds run through solve_ivp RK45")
+    parser.add_argument("--repeats", type=int, default=7,
+                        help="alternate timings of the steady and the slipping, ramping case")
     args = parser.parse_args()
 
     def cfg(duration, settle=0.2, **extra):
@@ -55,6 +62,21 @@ def main() -> None:
     wall = best_of(lambda: simulate(cfg(args.duration)), 3)
     simulated = args.duration + 0.2
     rate = simulated / wall
+
+    # Slip and a ramp against the steady case, alternately: the whole simulation (the
+    # kinematics, the defect events, the tachometer) and the integrator alone.
+    steady_cfg, varying_cfg = cfg(args.duration), cfg(args.duration, **VARYING)
+    steady_prep, varying_prep = prepare(steady_cfg), prepare(varying_cfg)
+    simulate(varying_cfg)
+    steady_wall = varying_wall = steady_sim = varying_sim = np.inf
+    for _ in range(args.repeats):
+        steady_sim = min(steady_sim, best_of(lambda: simulate(steady_cfg), 1))
+        varying_sim = min(varying_sim, best_of(lambda: simulate(varying_cfg), 1))
+        steady_wall = min(steady_wall, best_of(lambda: integrate_prepared(steady_prep), 1))
+        varying_wall = min(varying_wall, best_of(lambda: integrate_prepared(varying_prep), 1))
+    varying_err = rel_l2(integrate_prepared(prepare(cfg(args.error_window, **VARYING)))[0][:, CHANNEL],
+                         integrate_prepared(prepare(cfg(args.error_window, **{
+                             **VARYING, "simulation.steps_per_sample": 16})))[0][:, CHANNEL])
 
     # Accuracy: one step per sample against 16 steps per sample (converged: the
     # integrator keeps fourth order, so its error there is ~1e-8).
@@ -93,6 +115,17 @@ def main() -> None:
           f"solve_ivp {args.scipy_window} s from rest against RK4 x16")
     print(f"cross-check, same {args.scipy_window} s window: RK4 1/sample vs DOP853 rtol 1e-10: "
           f"{rel_l2(short_ours, dop853):.2e}; RK4 x16 vs DOP853: {rel_l2(short_ref, dop853):.2e}")
+    print()
+    print("with slip (mean 1 %, fluctuation 2 %, pocket play 0.1 mm) and a 30-36 Hz ramp, "
+          f"best of {args.repeats} alternate runs of {simulated:.1f} s:")
+    print(f"{'steady (today), simulate()':44s} {simulated / steady_sim:14.1f} {1.0:7.2f}")
+    print(f"{'slip and ramp, simulate()':44s} {simulated / varying_sim:14.1f} "
+          f"{steady_sim / varying_sim:7.2f}")
+    print(f"{'steady (today), integrator alone':44s} {simulated / steady_wall:14.1f} {1.0:7.2f}")
+    print(f"{'slip and ramp, integrator alone':44s} {simulated / varying_wall:14.1f} "
+          f"{steady_wall / varying_wall:7.2f} {varying_err:14.2e}")
+    print(f"speed with slip and a ramp / today's: {steady_sim / varying_sim:.2f} whole simulation, "
+          f"{steady_wall / varying_wall:.2f} integrator (goal >= 0.80)")
 
 
 if __name__ == "__main__":
