@@ -147,3 +147,21 @@ def test_profiles_that_leave_the_speed_range_are_refused():
         load_config(overrides={"speed.profile": "table"})
     with pytest.raises(ConfigError, match="speed.profile = 'jump': expected one of constant"):
         load_config(overrides={"speed.profile": "jump"})
+
+
+@pytest.mark.parametrize("assignments, key", [
+    (["speed.profile=table", "speed.table_file={missing}"], "speed.table_file"),
+    (["speed.profile=ramp", "speed.ramp_end_factor=0.0"], "speed.ramp_end_factor"),
+    (["measurement.q_low=-2.0"], "measurement.q_low"),
+    (["slip.mean=1.0"], "slip.mean"),
+])
+def test_the_cli_refuses_bad_variability_in_one_line_with_exit_2(tmp_path, capsys, assignments,
+                                                                 key):
+    from datagen.cli import main
+    out = tmp_path / "run.parquet"
+    sets = [arg for a in assignments
+            for arg in ("--set", a.format(missing=tmp_path / "missing.csv"))]
+    assert main(["simulate", "--out", str(out), *sets]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and key in err and "Traceback" not in err
+    assert not out.exists()
