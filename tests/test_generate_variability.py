@@ -76,9 +76,15 @@ def dataset(generated) -> Path:
     return generated[1]
 
 
-def test_two_workers_give_the_same_bytes(dataset, config, tmp_path):
+def test_two_workers_and_a_dask_cluster_give_the_same_bytes(dataset, config, tmp_path):
+    from distributed import LocalCluster
+
     generate(config, tmp_path / "two", workers=2, progress=False)
     assert files_of(tmp_path / "two") == files_of(dataset)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        generate(config, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
+    assert files_of(tmp_path / "dask") == files_of(dataset)
 
 
 def test_records_carry_their_machine_speed_and_effective_lines(dataset):

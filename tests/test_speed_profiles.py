@@ -38,17 +38,25 @@ def test_a_ramp_record_carries_its_tachometer_and_its_mean_speed(ramp):
                     ).metadata["tacho_hz"] is None          # slip alone: a constant speed
 
 
-def test_the_defect_passages_follow_the_ramp():
-    """Balls meet an inner-race defect at BPFI(t) = 4.9154 f(t): the rate of the
-    passages (entries into the defect, ball after ball) follows the tachometer."""
-    prep = prepare(load_config(overrides={**RAMP, "simulation.settle_s": 0.0}))
+@pytest.mark.parametrize("location", ["support_right", "intermediate_right"])
+def test_the_defect_passages_follow_the_ramp(location):
+    """Balls meet an inner-race defect at BPFI(t) = (BPFI order of the HP shaft) x f(t):
+    the rate of the passages (entries into the defect, ball after ball) follows the
+    tachometer, on a support bearing (4.9154) and on an intermediate one, whose rings
+    both turn (1.8038 at a speed ratio of 1.5), with a mean slip of 2 % on top."""
+    prep = prepare(load_config(overrides={**RAMP, "simulation.settle_s": 0.0,
+                                          "fault.location": location, "slip.mean": 0.02}))
+    bearing = next(b for b in prep.model.machine_bearings() if b.position == location)
+    expected_order = bearing.bpfi_order + 0.02 * bearing.bpfo_order
     times, _, state = prep.events
     entries = times[state == 1]
     midpoints = (entries[1:] + entries[:-1]) / 2
     rate = 1 / np.diff(entries)
-    speed = prep.kinematics.hp_omega(midpoints) / (2 * math.pi)
-    np.testing.assert_allclose(rate, 4.9154 * speed, rtol=2e-3)
+    speed = prep.kinematics.hp_hz(midpoints)
+    np.testing.assert_allclose(rate, expected_order * speed, rtol=2e-3)
     assert speed.min() < 30.5 and speed.max() > 44.5
+    assert bearing.bpfi_order == pytest.approx(4.9154 if location.startswith("support")
+                                               else 1.8038, abs=1e-4)
 
 
 def test_the_tachometer_order_tracks_the_envelope_onto_a_sharp_bpfi_line(ramp):
