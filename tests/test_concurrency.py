@@ -72,10 +72,14 @@ def test_an_overwrite_during_a_generation_is_refused_or_replaces_it_whole(tmp_pa
         time.sleep(delay)
         second = generation(quick, out, "--overwrite", "--seed", "5")
         (code_first, err_first), (code_second, err_second) = finished([first, second])
-        assert code_first == 0, err_first
         assert verify(out) == []
         seed = json.loads((out / "manifest.json").read_text())["seed"]
-        if code_second == 0:                # it came after: it replaced the dataset whole
+        if code_first != 0:     # the overwrite took the lock first: the slow one was refused
+            assert code_first == 1 and ("being written by pid" in err_first
+                                        or "not empty" in err_first), err_first
+            assert code_second == 0 and seed == 5, err_second
+            outcomes.add("first refused")
+        elif code_second == 0:              # it came after: it replaced the dataset whole
             assert seed == 5
             outcomes.add("replaced")
         else:

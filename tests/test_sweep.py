@@ -5,8 +5,9 @@ import math
 
 import pytest
 
-from datagen.config import ConfigError, config_dir
-from datagen.sweep import NoiseLevel, load_sweep, plan_runs, runs_per_shard
+from datagen.config import ConfigError, config_dir, load_config
+from datagen.sweep import NoiseLevel, load_sweep, plan, plan_runs, runs_per_shard
+from sweeptrees import changed
 
 
 def tiny(**changes):
@@ -28,13 +29,7 @@ def tiny(**changes):
         },
         "noise": {"kinds": ["white", "pink"], "snr_db": [10, -5]},
     }
-    for key, value in changes.items():
-        node = tree
-        *parents, leaf = key.split("/")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
-    return tree
+    return changed(tree, changes)
 
 
 def test_the_packaged_configs_expand_and_validate():
@@ -54,6 +49,33 @@ def test_the_packaged_configs_expand_and_validate():
     assert len({r.params["operating.speed_ratio"] for r in runs}) >= 3
     assert min(level.snr_db for level in default.noise) == -10.0
     assert NoiseLevel("none", math.inf) in default.noise
+
+
+@pytest.mark.parametrize("name, n_runs, n_machines, n_held", [
+    ("randomized", 1980, 12, 3), ("cwru_like_randomized", 150, 10, 2)])
+def test_the_randomized_configs_vary_everything_and_test_on_unseen_machines(name, n_runs,
+                                                                            n_machines, n_held):
+    result = plan(load_sweep(config_dir() / f"{name}.toml"))
+    runs = result.runs
+    assert len(runs) == n_runs and result.machines["count"] == n_machines
+    test = {r.machine_id for r in runs if r.split == "test"}
+    assert test == set(result.machines["held_out"]) and len(test) == n_held
+    assert test.isdisjoint(r.machine_id for r in runs if r.split != "test")
+    assert {r.params["fault.type"] for r in runs} == {"normal", "inner", "outer", "rolling_element"}
+    cfgs = [load_config(None, r.overrides) for r in runs[::37]]
+    assert all(c["slip"]["std"] > 0 and c["measurement"]["resonances"] >= 1 for c in cfgs)
+    assert all(c["interference"]["shaft_rel"] >= 0 and c["interference"]["line_hz"] > 0
+               for c in cfgs)
+    assert len({c["slip"]["seed"] for c in cfgs}) == len(cfgs)
+    if name == "randomized":
+        assert {c["speed"]["profile"] for c in cfgs} == {"constant", "ramp", "sine"}
+        default = plan_runs(load_sweep(config_dir() / "default.toml"))
+        key = ("fault.type", "fault.location", "fault.width_mm", "operating.hp_speed_hz")
+        assert sorted(tuple(r.params[k] for k in key) for r in runs) == sorted(
+            tuple(r.params[k] for k in key) for r in default)
+        assert default[0].machine_id == "nominal"
+        assert load_sweep(config_dir() / "default.toml").noise == load_sweep(
+            config_dir() / f"{name}.toml").noise
 
 
 def test_grid_times_realizations_in_a_fixed_order():
@@ -166,8 +188,10 @@ def test_bad_values_are_named():
     _bad(tiny(**{"sweep/grid": {"fault.width_mm": [0.1, 30.0]}}),
          r"sweep.grid.fault.width_mm: fault.width_mm = 30.0")
     _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"uniform": [10.0, 0.0]}}}), "low <= high")
-    _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"normal": [0.0, 1.0]}}}),
+    _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"gaussian": [0.0, 1.0]}}}),
          "expected a table with one of")
+    _bad(tiny(**{"sweep/random": {"fault.phase_deg": {"normal": [0.0, 1.0]}}}),
+         r"normal = \[0.0, 1.0\]: expected \[mean, sd, low, high\]")
     _bad(tiny(**{"sweep/random": {"operating.hp_speed_hz": {"uniform": [10.0, 900.0]}}}),
          "operating.hp_speed_hz = 900.0")
     _bad(tiny(**{"sweep/realizations": 0}), "sweep.realizations = 0")
