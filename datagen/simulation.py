@@ -213,9 +213,9 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
     acc, rec = integrate_prepared(prep, states)
     op, kin = cfg["operating"], prep.kinematics
     times = prep.sample_times
+    # The record's speed is its mean; the tachometer gives it per sample where it varies.
     hp_hz = op["hp_speed_hz"] if kin.steady else kin.mean_hp_hz(times[0], times[-1] + 1 / prep.fs)
-    tacho = None if cfg["speed"]["profile"] == "constant" else \
-        kin.hp_hz(times)
+    tacho = None if cfg["speed"]["profile"] == "constant" else kin.hp_hz(times)
     metadata = {
         "fs": prep.fs,
         "n_samples": prep.n_samples,

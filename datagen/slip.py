@@ -47,8 +47,3 @@ def ball_offsets_rad(n_balls: int, pocket_clearance_m: float, pitch_m: float, se
         return np.zeros(n_balls)
     half = pocket_clearance_m / (pitch_m / 2)
     return _rng(seed, 1, bearing).uniform(-half, half, n_balls)
-
-
-def is_random(slip: dict) -> bool:
-    """Whether a ``[slip]`` table draws anything (a fluctuation or pocket offsets)."""
-    return slip["std"] > 0.0 or slip["pocket_clearance_mm"] > 0.0

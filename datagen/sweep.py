@@ -549,7 +549,8 @@ def _scenario(sweep: Sweep, group: Group, point: dict, index: int,
     seeds = {}
     for j, key in enumerate(RUN_SEEDS):
         section = key.split(".")[0]
-        if key not in overrides and cfg[section] != {**defaults[section], "seed": cfg[section]["seed"]}:
+        in_use = cfg[section] != {**defaults[section], "seed": cfg[section]["seed"]}
+        if in_use and key not in overrides:
             seeds[key] = _derived_seed(sweep.seed, (3, index, j))
     if seeds:
         overrides = {**overrides, **seeds}
