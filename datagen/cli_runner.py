@@ -72,6 +72,17 @@ def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds to wait for the scheduler (default 5)")
 
 
+MESSAGE_CHARS = 400
+
+
+def shown(message: str, limit: int = MESSAGE_CHARS) -> str:
+    """A message cut to about ``limit`` characters, its head and its tail kept (a value
+    echoed whole can be megabytes; what is expected is said at the end)."""
+    if len(message) <= limit:
+        return message
+    return f"{message[:limit // 2]} ... {message[-(limit // 2 - 5):]}"
+
+
 def _terminate(signum, frame):
     raise Terminated
 
@@ -89,16 +100,16 @@ def run_command(prog: str, parser: argparse.ArgumentParser, argv: list[str] | No
     try:
         args.func(args)
     except usage_errors as err:
-        print(f"{prog}: error: {first_line(err)}", file=sys.stderr)
+        print(f"{prog}: error: {shown(first_line(err))}", file=sys.stderr)
         return EXIT_USAGE
     except failures as err:
-        print(f"{prog}: error: {first_line(err)}", file=sys.stderr)
+        print(f"{prog}: error: {shown(first_line(err))}", file=sys.stderr)
         return EXIT_FAILURE
     except OSError as err:
         where = err.filename or (str(err).splitlines()[0] if str(err) else "")
         why = err.strerror or ("no such file" if isinstance(err, FileNotFoundError)
                                else type(err).__name__)
-        print(f"{prog}: error: {where}: {why}", file=sys.stderr)
+        print(f"{prog}: error: {shown(f'{where}: {why}')}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)

@@ -220,6 +220,8 @@ def read_toml(path: str | Path) -> dict:
         raise ConfigError(f"{path}: not valid TOML ({err})") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not UTF-8 text, so not a TOML file") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a config") from None
     except OSError as err:
         raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
 

@@ -48,6 +48,8 @@ def _read_params(path: str | None) -> dict:
         raise ArgumentError(f"--config {path}: no such file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ArgumentError(f"--config {path}: not a TOML file ({err})") from None
+    except RecursionError:
+        raise ArgumentError(f"--config {path}: nested too deeply to be a config") from None
 
 
 def _train_params(args: argparse.Namespace, kind: type[Method]) -> dict:

@@ -1,0 +1,149 @@
+"""Properties of the config schema, the sweep format and both command lines, over
+inputs hypothesis makes up: a bad one is refused in one readable line (ConfigError, or
+exit code 1 or 2 with no traceback) and nothing is written; the number of examples is
+bounded for CI."""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+from pathlib import Path
+import tempfile
+
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from datagen import cli as datagen_cli
+from datagen.config import SCHEMA, ConfigError, load_config
+from datagen.sweep import load_sweep
+from diagnostics import cli as diagnostics_cli
+
+SETTINGS = settings(max_examples=40, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                           HealthCheck.too_slow])
+LONGEST_LINE = 450        # the command line cuts what a message echoes (cli_runner.shown)
+
+KEYS = [f"{section}.{key}" for section, fields in SCHEMA.items() for key in fields]
+TOML_SCALARS = st.one_of(st.integers(min_value=-2**63, max_value=2**63 - 1), st.booleans(),
+                         st.floats(allow_nan=True, allow_infinity=True),
+                         st.text(max_size=30), st.just("x" * 2000))
+TOML_VALUES = st.recursive(TOML_SCALARS, lambda inner: st.one_of(
+    st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=8), inner, max_size=3)),
+    max_leaves=8)
+
+
+def one_line(message: str) -> bool:
+    """One line, short enough to read (what the command line prints)."""
+    return "\n" not in message.strip() and len(message) <= LONGEST_LINE
+
+
+def single_line(message: str) -> bool:
+    """One line (a library's message; the command line cuts what it echoes)."""
+    return "\n" not in message.strip()
+
+
+@SETTINGS
+@given(st.dictionaries(st.one_of(st.sampled_from(KEYS), st.text(max_size=20)), TOML_VALUES,
+                       max_size=4))
+def test_a_scenario_override_is_taken_or_refused_in_one_line(overrides):
+    try:
+        load_config(overrides=overrides)
+    except ConfigError as err:
+        assert single_line(str(err)), str(err)[:500]
+
+
+SWEEP_PARTS = {
+    "seed": st.one_of(st.integers(min_value=-5, max_value=10), TOML_SCALARS),
+    "name": TOML_SCALARS,
+    "base": st.dictionaries(st.sampled_from(KEYS), TOML_VALUES, max_size=2),
+    "sweep": st.fixed_dictionaries({}, optional={
+        "realizations": st.one_of(st.integers(min_value=-1, max_value=3), TOML_SCALARS),
+        "grid": st.dictionaries(st.sampled_from(KEYS), TOML_VALUES, max_size=2),
+        "random": st.dictionaries(st.sampled_from(KEYS), TOML_VALUES, max_size=2),
+        "group": st.lists(st.dictionaries(st.sampled_from(["name", "grid", "realizations",
+                                                           "random", "bogus"]), TOML_VALUES,
+                                          max_size=3), max_size=2)}),
+    "noise": st.dictionaries(st.sampled_from(["clean", "kinds", "snr_db", "x"]), TOML_VALUES,
+                             max_size=3),
+    "split": st.dictionaries(st.sampled_from(["train", "val", "test", "holdout"]), TOML_VALUES,
+                             max_size=3),
+    "output": st.dictionaries(st.sampled_from(["max_shard_mb"]), TOML_VALUES, max_size=1),
+}
+
+
+@SETTINGS
+@given(st.fixed_dictionaries({}, optional=SWEEP_PARTS))
+def test_a_sweep_config_is_taken_or_refused_in_one_line(tree):
+    try:
+        load_sweep(tree)
+    except ConfigError as err:
+        assert single_line(str(err)), str(err)[:500]
+
+
+def _run(main, argv: list[str]) -> tuple[int, str]:
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main(argv)
+        except SystemExit as exc:           # argparse's own refusals
+            code = exc.code
+    return code, err.getvalue()
+
+
+def _written(folder: Path) -> list[str]:
+    """What a command left in folder, its folder locks aside."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
+                  if not p.name.endswith((".lock", ".lock.json")))
+
+
+JUNK = st.one_of(st.text(max_size=12), st.sampled_from(["-1", "0", "nan", "inf", "1e999",
+                                                         "x" * 500, "OUT/a", "MISSING",
+                                                         "BAD_TOML", "OUT"]))
+DATAGEN_ARGS = st.lists(st.one_of(st.sampled_from([
+    "--out", "--plot", "--set", "--config", "--channel", "--workers", "--scheduler",
+    "--connect-timeout", "--resume", "--overwrite", "--seed", "--no-progress", "--max-samples",
+    "--nyquist", "--root"]), JUNK), max_size=6)
+DIAGNOSTICS_ARGS = st.lists(st.one_of(st.sampled_from([
+    "--method", "envelope", "cnn", "features-rf", "--out", "--split", "--channels", "--length",
+    "--overlap", "--normalization", "--target-fs", "--samples-per-rev", "--highpass-hz",
+    "--epochs", "--config", "--seed", "--overwrite", "--workers", "--scheduler"]), JUNK),
+    max_size=7)
+
+
+def _fill(argv: list[str], folder: Path) -> list[str]:
+    """Make the placeholders real paths: inside the example's folder, a missing file, a
+    file that is not TOML."""
+    (folder / "BAD_TOML").write_text("[[[ not toml")
+    names = {"OUT": str(folder / "out"), "MISSING": str(folder / "missing.toml"),
+             "BAD_TOML": str(folder / "BAD_TOML")}
+    return [names.get(a, a.replace("OUT/", str(folder) + "/")) for a in argv]
+
+
+@SETTINGS
+@given(st.sampled_from(["simulate", "generate", "info", "verify", "import"]), DATAGEN_ARGS)
+def test_datagen_refuses_bad_arguments_in_one_line_and_writes_nothing(command, args):
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        argv = [command] + _fill(args, folder)
+        if command in ("generate", "simulate"):      # never the packaged defaults: no long runs
+            argv += ["--config", str(folder / "BAD_TOML")]
+        before = _written(folder)
+        code, err = _run(datagen_cli.main, argv)
+        assert code in (0, 1, 2), (argv, code)
+        assert "Traceback" not in err, (argv, err)
+        if code:
+            assert one_line(err), (argv, err)
+            assert _written(folder) == before, argv
+
+
+@SETTINGS
+@given(st.sampled_from(["train", "evaluate", "predict", "report"]), DIAGNOSTICS_ARGS)
+def test_diagnostics_refuses_bad_arguments_in_one_line_and_writes_nothing(command, args):
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        argv = [command, str(folder / "nowhere")] + _fill(args, folder)
+        before = _written(folder)
+        code, err = _run(diagnostics_cli.main, argv)
+        assert code in (1, 2), (argv, code)
+        assert "Traceback" not in err, (argv, err)
+        assert one_line(err), (argv, err)
+        assert _written(folder) == before, argv
