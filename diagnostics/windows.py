@@ -25,6 +25,7 @@ import pandas as pd
 from datagen.dataset import (CHANNEL_PREFIX, CLASSES, DatasetError, DatasetInfo, machine_of,
                              open_dataset, record_signals, split_names)
 from datagen.dsp import (SignalError, bandpass, order_rate, resample, resampled_length)
+from datagen.dsp.angular import order_track
 
 from .errors import ArgumentError, WindowError
 from .lines import COLUMN as MACHINE_COLUMN, SPEED_COLUMN
@@ -38,6 +39,7 @@ CHANNEL_PREFERENCE = ("acc_bR1_y", "acc_bR1_x", "acc_bL1_y", "acc_bL1_x", "acc_c
 # memory the process has already touched, large enough for a batch of the CNN.
 BLOCK_SAMPLES = 1 << 22
 _TINY = 1e-30
+TACHO_COLUMN = "tacho_hz"
 
 
 def is_finite_number(value) -> bool:
@@ -62,9 +64,10 @@ class WindowSpec:
     channel of a whole record); target_fs: resample each record to this rate in Hz
     first (None: keep each record's own); samples_per_rev: resample each record to
     this many samples per revolution of the reference shaft (hp_speed_hz) instead
-    (order tracking at constant speed: a kinematic frequency then falls on the same
-    bin at every speed; the window's rate is samples_per_rev x speed, within 0.1 %,
-    dsp.order_rate); highpass_hz: high-pass each record above this frequency first
+    (order tracking: a kinematic frequency then falls on the same bin at every speed;
+    the window's rate is samples_per_rev x speed, within 0.1 %, dsp.order_rate; a
+    record whose speed varies, with a tachometer trace tacho_hz, is tracked along
+    that trace: see :func:`record_windows`); highpass_hz: high-pass each record above this frequency first
     (zero-phase Butterworth, order 4 per pass), e.g. to drop the shaft harmonics,
     whose level follows the speed and carries no defect (None: off).
     A bad value raises ArgumentError naming it.
@@ -209,15 +212,34 @@ def _check_rates(record_fs: float, window_fs: float, spec: WindowSpec) -> None:
                           f"record's fs ({record_fs:g} Hz): upsampling adds nothing but memory")
 
 
+def _track(x: np.ndarray, record_fs: float, window_fs: float, samples_per_rev: float,
+           tacho_hz: np.ndarray) -> np.ndarray:
+    """x (c, n) at record_fs, resampled to the mean order rate window_fs (polyphase, so
+    that nothing aliases) and then re-gridded at equal steps of shaft angle along the
+    tachometer trace (n,) Hz; as many samples as the resampling alone gives, so that
+    a record's window count does not depend on its speed's wander."""
+    m = resampled_length(x.shape[-1], record_fs, window_fs)
+    x = resample(x, record_fs, window_fs) if window_fs != record_fs else x
+    t = np.arange(x.shape[-1]) / window_fs
+    speed = np.interp(t, np.arange(len(tacho_hz)) / record_fs, tacho_hz)
+    tracked = order_track(x, window_fs, speed, samples_per_rev)[..., :m]
+    if tracked.shape[-1] < m:       # a revolution's fraction short: hold the last sample
+        tracked = np.pad(tracked, [(0, 0), (0, m - tracked.shape[-1])], mode="edge")
+    return tracked
+
+
 def record_windows(signal: np.ndarray, record_fs: float, spec: WindowSpec,
-                   speed_hz: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+                   speed_hz: float | None = None, tacho_hz: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, float]:
     """Cut one record into windows.
 
-    signal: (c, n) samples at record_fs Hz; speed_hz: the reference shaft's speed
-    (Hz), needed with spec.samples_per_rev. Returns windows (k, c, length) float32,
-    their first samples (k,) in the (resampled) record, and the windows' rate in Hz.
-    A record shorter than one window gives k = 0. Where nothing is to be computed (no
-    filter, resampling or normalization) the windows are a view of ``signal``.
+    signal: (c, n) samples at record_fs Hz; speed_hz: the reference shaft's (mean)
+    speed (Hz), needed with spec.samples_per_rev; tacho_hz: its speed at every sample
+    (n,) Hz where it varies (None: constant), followed by spec.samples_per_rev.
+    Returns windows (k, c, length) float32, their first samples (k,) in the
+    (resampled) record, and the windows' rate in Hz. A record shorter than one window
+    gives k = 0. Where nothing is to be computed (no filter, resampling or
+    normalization) the windows are a view of ``signal``.
     """
     try:
         window_fs = spec.window_fs(record_fs, speed_hz)
@@ -230,7 +252,10 @@ def record_windows(signal: np.ndarray, record_fs: float, spec: WindowSpec,
     try:
         if spec.highpass_hz is not None:
             x = bandpass(x, record_fs, spec.highpass_hz, record_fs / 2)
-        if window_fs != record_fs:
+        if spec.samples_per_rev is not None and tacho_hz is not None:
+            x = _track(x, record_fs, window_fs, spec.samples_per_rev,
+                       np.asarray(tacho_hz, dtype=np.float64))
+        elif window_fs != record_fs:
             x = resample(x, record_fs, window_fs)
     except SignalError as err:
         raise WindowError(str(err)) from None
@@ -334,9 +359,12 @@ class WindowArray:
                      batch_size: int = 16) -> Iterator[RecordWindows]:
         """The windows of every kept record of the given units (indices into
         ``units``; default all), in order, ``batch_size`` records read at a time."""
-        speed = [SPEED_COLUMN] if self.spec.samples_per_rev is not None else []
-        columns = list(dict.fromkeys(["record_id", "fs", "n_samples", *speed,
+        tracked = self.spec.samples_per_rev is not None
+        speed = [SPEED_COLUMN] if tracked else []
+        tacho = [TACHO_COLUMN] if tracked and TACHO_COLUMN in self.dataset.schema.names else []
+        columns = list(dict.fromkeys(["record_id", "fs", "n_samples", *speed, *tacho,
                                       *self.spec.channels]))
+        scalars = [c for c in columns if c not in self.spec.channels and c != TACHO_COLUMN]
         labels = self.records["label"].to_numpy()
         chosen = [self.units[u] for u in (range(len(self.units)) if units is None else units)]
 
@@ -346,14 +374,18 @@ class WindowArray:
         for unit, batches in zip(chosen, read_ahead(read(unit) for unit in chosen)):
             index = unit.first
             for batch in batches:
-                meta = batch.select([c for c in columns if c not in self.spec.channels]) \
-                    .to_pylist()
+                meta = batch.select(scalars).to_pylist()
+                traces = batch.column(TACHO_COLUMN) if tacho else None
                 for row, signal in enumerate(record_signals(batch, self.spec.channels)):
                     if keep(index):
+                        trace = None
+                        if traces is not None and traces[row].is_valid:
+                            trace = traces[row].values.to_numpy(zero_copy_only=False)
                         try:
                             windows, starts, fs = record_windows(signal, meta[row]["fs"],
                                                                  self.spec,
-                                                                 meta[row].get(SPEED_COLUMN))
+                                                                 meta[row].get(SPEED_COLUMN),
+                                                                 trace)
                         except WindowError as err:
                             raise WindowError(f"record {meta[row]['record_id']!r}: "
                                               f"{err}") from None

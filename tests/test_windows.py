@@ -307,3 +307,35 @@ def test_reads_what_the_dataset_writer_writes(tmp_path):
     np.testing.assert_array_equal(X[5, 0], np.asarray(rows[1]["acc_bR1_y"][:1024], np.float32))
     _, y_test, _ = windows_of(root, "test", length=1024)
     assert set(y_test) == {CLASSES.index("rolling_element")}
+
+
+def _order_tone(speed_hz: np.ndarray, fs: float, order: float) -> np.ndarray:
+    """A tone at ``order`` of a shaft whose speed trace (n,) Hz is given."""
+    revs = np.concatenate([[0.0], np.cumsum((speed_hz[1:] + speed_hz[:-1]) / 2)]) / fs
+    return np.sin(2 * np.pi * order * revs)
+
+
+def _peak_share(window: np.ndarray, samples_per_rev: float, order: float) -> float:
+    """Share of a window's spectral power within 0.5 orders of ``order``."""
+    power = np.abs(np.fft.rfft(window * np.hanning(len(window)))) ** 2
+    orders = np.fft.rfftfreq(len(window), 1 / samples_per_rev)
+    return power[np.abs(orders - order) <= 0.5].sum() / power.sum()
+
+
+def test_a_tachometer_trace_keeps_an_order_on_its_bin_while_the_speed_ramps(tmp_path):
+    fs, n, order, spr = 25600.0, 25600, 40.0, 256
+    speed = np.linspace(27.0, 33.0, n)               # +-10 % about the 30 Hz mean
+    tone = _order_tone(speed, fs, order)
+    rows = [synthetic_row("ramp/clean", "train", "normal", {"acc_bR1_y": tone},
+                          shaft_hz=float(speed.mean()), tacho_hz=speed.astype(np.float32)),
+            synthetic_row("flat/clean", "train", "normal", {"acc_bR1_y": tone},
+                          shaft_hz=float(speed.mean()))]
+    root = write_shards(tmp_path / "d", rows)
+    X, _, meta = windows_of(root, "train", length=4096, samples_per_rev=spr)
+    tracked = X[meta["record_id"] == "ramp/clean"]
+    untracked = X[meta["record_id"] == "flat/clean"]
+    assert len(tracked) == len(untracked) > 0          # the count follows the mean speed
+    tracked_share = [_peak_share(w[0], spr, order) for w in tracked]
+    untracked_share = [_peak_share(w[0], spr, order) for w in untracked]
+    assert min(tracked_share) > 0.95, tracked_share
+    assert max(untracked_share) < 0.6, untracked_share
