@@ -63,6 +63,7 @@ from datagen.generation import generate
 from datagen.simulation import simulate
 from diagnostics.methods import METHOD_FILE, METHODS, load_method
 from diagnostics.methods.envelope import bpfi_found
+from diagnostics.limits import limits_table
 from diagnostics.metrics import aggregate_records
 from diagnostics.windows import load_windows
 from peak_memory import run_measured
@@ -188,6 +189,28 @@ def train_and_evaluate(method: str, dataset: Path, rundir: Path, split: str,
     report["predictions"] = pd.read_csv(evaluation / "predictions.csv")
     report["trained_on"] = json.loads((rundir / METHOD_FILE).read_text())["trained_on"]
     return report
+
+
+def limits_tables(reports: dict, methods: list[str], split: str, summary: dict) -> None:
+    """Each method's detection limit per SNR (metrics.json ``detection_limits``): the
+    smallest fault width from which every wider one is recalled at >= 90 % with <= 5 %
+    false alarms."""
+    print(f"\ndetection limit (mm) by SNR, windows, {split} split (>= 90 % recall of every "
+          "wider fault, <= 5 % false alarms; '-': not reached)")
+    tables = {m: limits_table(reports[m]["detection_limits"]) for m in methods
+              if "detection_limits" in reports[m]}
+    levels = sorted({level for t in tables.values() for level in t["snr_db"]},
+                    key=lambda v: math.inf if v == "inf" else float(v))
+    print(f"{'SNR':>8} " + " ".join(f"{m:>16}" for m in tables))
+    for level in levels:
+        cells = []
+        for m, table in tables.items():
+            row = table[table["snr_db"] == level]
+            value = None if row.empty else row["limit_width_mm"].iloc[0]
+            value = None if value is None or pd.isna(value) else float(value)
+            summary["methods"][m].setdefault("limit_width_mm", {})[str(level)] = value
+            cells.append("-" if value is None else f"{value:g}")
+        print(f"{str(level):>8} " + " ".join(f"{c:>16}" for c in cells))
 
 
 def compute_speed(rundir: Path, dataset: Path, split: str) -> float:
@@ -390,6 +413,8 @@ def summarize(methods: list[str], reports: dict, speeds: dict, memory: dict, spl
     accuracy_table(levels, methods, "records", "whole split", SCOPES[-1][1], split, summary)
     for scope, keep in (SCOPES[0], SCOPES[2]):
         class_width_table(levels, methods, scope, keep, split, summary)
+
+    limits_tables(reports, methods, split, summary)
 
     print("\ntiming and memory (this machine's cores; peak RSS of the process and its "
           "workers)")

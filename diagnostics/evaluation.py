@@ -12,6 +12,7 @@ import pandas as pd
 from datagen.dataset import CLASSES, DatasetInfo, open_dataset, write_atomic
 
 from .methods import Method
+from .limits import COLUMNS as LIMIT_COLUMNS, detection_limits
 from .metrics import aggregate_records, evaluate, evaluation_table, jsonable
 from .windows import load_windows
 
@@ -60,6 +61,25 @@ def alarm_rates(y_true: np.ndarray, y_pred: np.ndarray) -> dict:
             "normal_as_inner_rate": share(is_normal, y_pred == inner)}
 
 
+SIMULATED_SOURCE = "datagen generate"
+
+
+def recording_votes(pred: Predictions, records) -> list[dict]:
+    """Per record (aggregate_records' output ``records``): its id, true class, voted
+    class, windows, and the shares of its windows called inner race and called
+    faulty: the sim-to-real view of a measured dataset."""
+    inner, normal = CLASSES.index("inner"), CLASSES.index("normal")
+    y_true, y_pred, _, meta = records
+    rows = []
+    codes = pd.factorize(pred.meta["record_id"].reset_index(drop=True))[0]
+    for code, (true, vote, record_id) in enumerate(zip(y_true, y_pred, meta["record_id"])):
+        calls = pred.y_pred[codes == code]
+        rows.append({"record_id": record_id, "true": CLASSES[true], "vote": CLASSES[vote],
+                     "n_windows": int(len(calls)), "inner_share": float(np.mean(calls == inner)),
+                     "faulty_share": float(np.mean(calls != normal))})
+    return rows
+
+
 def predictions_frame(pred: Predictions) -> pd.DataFrame:
     """One row per window: identity, condition, truth, prediction, class scores."""
     keep = [c for c in ("record_id", "run_id", "split", "window_start", "fault_type",
@@ -102,6 +122,10 @@ def evaluation_report(method: Method, pred: Predictions, dataset: DatasetInfo, s
     records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
     report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
                         "records": alarm_rates(records[0], records[1])}
+    if (dataset.manifest or {}).get("source") != SIMULATED_SOURCE:    # measured recordings
+        report["recordings"] = recording_votes(pred, records)
+    if all(column in pred.meta for column in LIMIT_COLUMNS):
+        report["detection_limits"] = detection_limits(pred.y_true, pred.y_pred, pred.meta)
     report.update(method.evaluation_extras(pred.y_true, pred.y_pred, pred.meta, pred.extra))
     return report
 

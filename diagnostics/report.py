@@ -218,6 +218,64 @@ def bpfi_table(reports: list[dict]) -> str:
             "<th>median error (bins)</th><th>within one bin</th></tr>" + body + "</table>")
 
 
+def limits_section(reports: list[dict]) -> str:
+    """Per evaluation and SNR: the detection limit (the smallest fault width recalled
+    at >= 90 % from which every wider one is too, with <= 5 % false alarms)."""
+    rows = [r for r in reports if r.get("detection_limits", {}).get("by_snr")]
+    if not rows:
+        return ""
+    levels = sorted({str(level["snr_db"]) for r in rows for level in r["detection_limits"]["by_snr"]},
+                    key=_snr_value)
+    head = "".join(f"<th>SNR {html.escape(level)} dB</th>" for level in levels)
+    body = []
+    for r in rows:
+        cells = {str(level["snr_db"]): level for level in r["detection_limits"]["by_snr"]}
+        tds = []
+        for level in levels:
+            cell = cells.get(level)
+            if cell is None:
+                tds.append("<td></td>")
+                continue
+            width = cell["limit_width_mm"]
+            alarms = cell["false_alarm_rate"]
+            shown = "not reached" if width is None else f"{width:g} mm"
+            tds.append(f"<td>{shown}<br><small>false alarms "
+                       f"{'–' if alarms is None else f'{100 * alarms:.1f} %'}</small></td>")
+        body.append(f"<tr><td>{_fmt(r['method'])}</td><td>{_fmt(r['dataset_name'])}</td>"
+                    f"<td>{_fmt(r['split'])}</td>{''.join(tds)}</tr>")
+    return ("<h2>Detection limits</h2><p>The smallest fault width from which every wider "
+            "fault's windows are given their own class at 90 % or more, while at most 5 % "
+            "of the normal windows at that SNR are called faulty.</p><table><tr><th>method"
+            "</th><th>dataset</th><th>split</th>" + head + "</tr>" + "".join(body) + "</table>")
+
+
+def measured_section(reports: list[dict]) -> str:
+    """Per evaluation of measured recordings: each recording's vote and the shares of
+    its windows called inner race and faulty, with the headline figures."""
+    parts = []
+    for r in reports:
+        recordings = r.get("recordings")
+        if not recordings:
+            continue
+        inner = [x for x in recordings if x["true"] == "inner"]
+        healthy = [x for x in recordings if x["true"] == "normal"]
+        alarms = (sum(x["faulty_share"] * x["n_windows"] for x in healthy)
+                  / max(1, sum(x["n_windows"] for x in healthy))) if healthy else None
+        right = sum(x["vote"] == x["true"] for x in recordings)
+        head = (f"<p><b>{_fmt(r['method'])}</b> on {_fmt(r['dataset_name'])} "
+                f"({_fmt(r['split'])}): inner-race recordings flagged "
+                f"{sum(x['vote'] == 'inner' for x in inner)} of {len(inner)}; healthy windows "
+                f"called faulty {'–' if alarms is None else f'{100 * alarms:.1f} %'}; "
+                f"recordings right in {len(CLASSES)} classes {right} of {len(recordings)}.</p>")
+        rows = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in (
+            x["record_id"], x["true"], x["vote"], x["n_windows"], x["inner_share"],
+            x["faulty_share"])) + "</tr>" for x in recordings)
+        parts.append(head + "<table><tr><th>recording</th><th>true</th><th>vote</th>"
+                     "<th>windows</th><th>share called inner</th><th>share called faulty"
+                     "</th></tr>" + rows + "</table>")
+    return "<h2>Measured data</h2>" + "".join(parts) if parts else ""
+
+
 def write_report(paths: list[str | Path], out: str | Path) -> Path:
     """Gather the evaluations under ``paths`` into one HTML file at ``out``."""
     import matplotlib
@@ -229,6 +287,8 @@ def write_report(paths: list[str | Path], out: str | Path) -> Path:
 source column gives the metrics file (written by <code>diagnostics evaluate</code>).</p>
 {summary_table(reports)}
 {bpfi_table(reports)}
+{limits_section(reports)}
+{measured_section(reports)}
 <h2>Accuracy against SNR</h2>{accuracy_by_snr(reports)}
 <h2>Accuracy against severity</h2>{accuracy_by_severity(reports)}
 <h2>Accuracy against speed</h2>{accuracy_by_speed(reports)}
