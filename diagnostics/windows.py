@@ -401,6 +401,8 @@ class WindowArray:
         ends = _block_ends(self.records["n_windows"].to_numpy(), per_block)
         block, start, filled = None, 0, 0
         for rec in self.iter_records():
+            if len(rec.windows) == 0:      # too short for a window: in no block
+                continue
             if block is None:
                 block = np.empty((ends[0] - start, c, length), dtype=np.float32)
             k = len(rec.windows)

@@ -339,3 +339,13 @@ def test_a_tachometer_trace_keeps_an_order_on_its_bin_while_the_speed_ramps(tmp_
     untracked_share = [_peak_share(w[0], spr, order) for w in untracked]
     assert min(tracked_share) > 0.95, tracked_share
     assert max(untracked_share) < 0.6, untracked_share
+
+
+def test_a_split_ending_in_a_record_too_short_for_a_window_reads_in_blocks(tmp_path):
+    rows = ramp_rows(3, 4096)
+    rows.append(synthetic_row("short/clean", "train", "normal",
+                              {"acc_bR1_y": np.zeros(100), "acc_c_x": np.zeros(100)}))
+    root = write_shards(tmp_path / "d", rows)
+    X, _, _ = load_windows(root, "train", WindowSpec(length=2048))
+    blocks = list(X.blocks(2048))
+    assert sum(len(block) for _, _, block in blocks) == len(X) == 6
