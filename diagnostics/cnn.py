@@ -29,6 +29,10 @@ from datagen.dataset import CLASSES, first_line
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
 CHECKPOINT_VERSION = 1
 MONITORS = ("val_loss", "val_accuracy")
+FRONT_ENDS = ("raw", "envelope_spectrum")
+# The demodulation bands of the envelope front end, as fractions of the window's
+# Nyquist rate: an octave stack, so that a resonance lies in one of them at any speed.
+ENVELOPE_BANDS = ((1 / 16, 1 / 8), (1 / 8, 1 / 4), (1 / 4, 1 / 2), (1 / 2, 1.0))
 MAX_THREADS = 1024
 MAX_EPOCHS = 100_000
 
@@ -41,16 +45,32 @@ class CheckpointError(ValueError):
 class CNNConfig:
     """Architecture. widths: filters of the wide first convolution (kernel 64,
     stride 16, padding 24) and of each following block (kernel 3); hidden: units of
-    the head's hidden layer; dropout: before the output layer."""
+    the head's hidden layer; dropout: before the output layer; front_end: ``raw``
+    (the network reads the windows) or ``envelope_spectrum`` (it reads their squared
+    envelope spectra in ENVELOPE_BANDS, on an order axis up to max_order orders: the
+    windows must be order-tracked at samples_per_rev, see :class:`EnvelopeSpectrum`)."""
 
     in_channels: int = 1
     n_classes: int = len(CLASSES)
     widths: tuple[int, ...] = (16, 32, 64, 64, 64)
     hidden: int = 100
     dropout: float = 0.3
+    front_end: str = "raw"
+    samples_per_rev: float | None = None
+    max_order: float = 24.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "widths", tuple(self.widths))
+        if self.front_end not in FRONT_ENDS:
+            raise ValueError(f"model.front_end = {self.front_end!r}: expected one of "
+                             + ", ".join(FRONT_ENDS))
+        if self.samples_per_rev is not None and not (
+                isinstance(self.samples_per_rev, (int, float)) and self.samples_per_rev >= 4):
+            raise ValueError(f"model.samples_per_rev = {self.samples_per_rev!r}: expected a "
+                             "number >= 4 (the order tracking of the windows)")
+        if not (isinstance(self.max_order, (int, float)) and 0 < self.max_order < 1e4):
+            raise ValueError(f"model.max_order = {self.max_order!r}: expected a number of "
+                             "shaft orders in (0, 10000)")
         for name in ("in_channels", "n_classes", "hidden"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -183,6 +203,32 @@ def _from_dict(kind, tree: dict[str, Any], prefix: str):
         raise ValueError(f"{prefix or 'train'}: {first_line(exc)} (given {given})") from None
 
 
+class EnvelopeSpectrum(nn.Module):
+    """(B, c, length) order-tracked windows -> (B, c x len(ENVELOPE_BANDS), bins): in
+    each band, the spectrum of the squared envelope (the analytic signal of the band,
+    by FFT), its bins 1 .. max_order orders (bin k is k x samples_per_rev / length
+    orders), as log(1 + S / mean S) of each window and band: a level-free line
+    spectrum whose fault lines sit on the same bins at every speed."""
+
+    def __init__(self, samples_per_rev: float, max_order: float):
+        super().__init__()
+        self.samples_per_rev, self.max_order = float(samples_per_rev), float(max_order)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        batch, channels, length = x.shape
+        spectrum = torch.fft.rfft(x, dim=-1)
+        k = torch.arange(spectrum.shape[-1], device=x.device) / (length / 2)
+        masks = torch.stack([(k >= low) & (k < high) for low, high in ENVELOPE_BANDS])
+        analytic = torch.fft.ifft(spectrum.unsqueeze(2) * masks, n=length, dim=-1)
+        envelope = analytic.real.square() + analytic.imag.square()
+        envelope = envelope - envelope.mean(dim=-1, keepdim=True)
+        bins = max(16, min(length // 2, math.ceil(self.max_order * length
+                                                  / self.samples_per_rev)))
+        lines = torch.fft.rfft(envelope, dim=-1)[..., 1:bins + 1].abs().square()
+        lines = torch.log1p(lines / lines.mean(dim=-1, keepdim=True).clamp_min(1e-30))
+        return lines.reshape(batch, channels * len(ENVELOPE_BANDS), -1)
+
+
 class WDCNN(nn.Module):
     """(B, in_channels, length) float32 -> (B, n_classes) logits."""
 
@@ -190,7 +236,15 @@ class WDCNN(nn.Module):
         super().__init__()
         self.config = config or CNNConfig()
         widths = self.config.widths
-        layers = [nn.Conv1d(self.config.in_channels, widths[0], 64, stride=16, padding=24),
+        inputs = self.config.in_channels
+        self.front = None
+        if self.config.front_end == "envelope_spectrum":
+            if self.config.samples_per_rev is None:
+                raise ValueError("model.front_end = 'envelope_spectrum' reads order-tracked "
+                                 "windows: give model.samples_per_rev")
+            self.front = EnvelopeSpectrum(self.config.samples_per_rev, self.config.max_order)
+            inputs *= len(ENVELOPE_BANDS)
+        layers = [nn.Conv1d(inputs, widths[0], 64, stride=16, padding=24),
                   nn.BatchNorm1d(widths[0]), nn.ReLU(), nn.MaxPool1d(2, ceil_mode=True)]
         for c_in, c_out in zip(widths[:-1], widths[1:]):
             layers += [nn.Conv1d(c_in, c_out, 3, padding=1), nn.BatchNorm1d(c_out), nn.ReLU(),
@@ -201,6 +255,8 @@ class WDCNN(nn.Module):
                                   nn.Linear(self.config.hidden, self.config.n_classes))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.front is not None:
+            x = self.front(x)
         return self.head(self.features(x).mean(dim=-1))
 
 

@@ -190,3 +190,28 @@ def test_training_from_streamed_shards(tmp_path):
     assert scores.shape == (16, 2) and labels.tolist() == [0] * 4 + [1] * 4 + [0] * 4 + [1] * 4
     assert index.tolist() == [0] * 4 + [1] * 4 + [2] * 4 + [3] * 4
     np.testing.assert_allclose(scores.sum(axis=1), 1.0)
+
+
+def test_the_envelope_front_end_puts_a_modulation_on_its_order_bin_in_one_band():
+    from diagnostics.cnn import ENVELOPE_BANDS, EnvelopeSpectrum
+    spr, length, order = 256, 8192, 5.25          # 32 revolutions: bin 5.25 * 32 = 168
+    t = np.arange(length) / spr                    # in revolutions
+    carrier = np.sin(2 * np.pi * 0.3 * spr * t)   # 0.6 of Nyquist: the last band
+    x = (1 + np.cos(2 * np.pi * order * t)) * carrier
+    x = x + 0.1 * np.random.default_rng(0).standard_normal(length)
+    lines = EnvelopeSpectrum(spr, 24.0)(torch.tensor(x, dtype=torch.float32)[None, None])
+    assert lines.shape == (1, len(ENVELOPE_BANDS), 24 * length // spr)
+    last = lines[0, -1].numpy()
+    assert int(np.argmax(last)) + 1 == round(order * length / spr)   # bin 1 is lines[0]
+    line = round(order * length / spr) - 1
+    assert last[line] > 100 * np.median(last)
+    assert last[line] > 3 * lines[0, :-1, line].max()       # the band that holds the carrier
+    louder = EnvelopeSpectrum(spr, 24.0)(torch.tensor(10 * x, dtype=torch.float32)[None, None])
+    assert torch.allclose(lines, louder, atol=1e-4)               # free of the level
+
+
+def test_a_cnn_with_the_envelope_front_end_needs_its_order_tracking():
+    with pytest.raises(ValueError, match="samples_per_rev"):
+        WDCNN(CNNConfig(front_end="envelope_spectrum"))
+    model = WDCNN(CNNConfig(front_end="envelope_spectrum", samples_per_rev=256))
+    assert model(torch.zeros(3, 1, 4096)).shape == (3, 4)

@@ -15,6 +15,8 @@ def _check_batch_size(where: str, value) -> int:
     return value
 
 
+# The envelope_spectrum front end's order tracking where the window names none.
+ENVELOPE_SAMPLES_PER_REV = 256
 # A split of more samples than this is read by a worker process by default.
 LOADER_SAMPLES = 1 << 27
 
@@ -43,7 +45,10 @@ class CNNMethod(Method):
     here, None: 1 for a split of more than LOADER_SAMPLES samples; the same windows in
     the same order either way) and ``train``, a table of :class:`diagnostics.cnn.TrainConfig` keys. The network is
     tied to its inputs: training fixes the channels and the rate it learns at (the
-    train split's own, unless the window resamples). Fitted: ``model_`` (the WDCNN)
+    train split's own, unless the window resamples); with ``[train.model] front_end =
+    "envelope_spectrum"`` it reads the windows' squared envelope spectra on an order
+    axis (:class:`diagnostics.cnn.EnvelopeSpectrum`), the windows order-tracked at
+    ENVELOPE_SAMPLES_PER_REV samples per revolution unless they name another. Fitted: ``model_`` (the WDCNN)
     and ``history_`` (per epoch: losses and accuracies)."""
 
     name = "cnn"
@@ -55,8 +60,18 @@ class CNNMethod(Method):
               "train": Param({}, _check_train, "diagnostics.cnn.TrainConfig keys")}
     DEFAULT_WINDOW = WindowSpec(normalization="window")
 
+    def _front_end(self) -> str:
+        return self.params["train"].get("model", {}).get("front_end", "raw")
+
     def choose_window(self, dataset: DatasetInfo) -> WindowSpec:
         window = super().choose_window(dataset)
+        if self._front_end() == "envelope_spectrum":
+            if window.target_fs is not None:
+                raise MethodError("cnn: the envelope_spectrum front end reads order-tracked "
+                                  "windows; give --samples-per-rev, not --target-fs")
+            if window.samples_per_rev is None:
+                self.window = window.replace(samples_per_rev=ENVELOPE_SAMPLES_PER_REV)
+            return self.window
         if window.target_fs is None and window.samples_per_rev is None:
             rates = dataset.read(columns=["fs"], split="train")["fs"].unique()
             if len(rates) == 0:
@@ -92,7 +107,10 @@ class CNNMethod(Method):
         train_cfg = dict(self.params["train"])
         train_cfg.setdefault("seed", self.params["seed"])
         train_cfg.setdefault("class_weights", balanced_weights(y, meta))
-        train_cfg.setdefault("model", {})["in_channels"] = int(X.shape[1])
+        model_cfg = train_cfg.setdefault("model", {})
+        model_cfg["in_channels"] = int(X.shape[1])
+        if model_cfg.get("front_end") == "envelope_spectrum":
+            model_cfg["samples_per_rev"] = float(self.window.samples_per_rev)
         self.model_, self.history_ = train_cnn(self._batches(X, y, meta, True),
                                                self._batches(*validation, False),
                                                TrainConfig.from_dict(train_cfg))
