@@ -11,8 +11,10 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, IterableDataset, TensorDataset, get_worker_info
 
+from datagen.dsp.measurement import ChainRanges
+
 from .errors import ArgumentError
-from .windows import RecordWindows, WindowArray
+from .windows import RecordWindows, WindowArray, with_chains
 
 
 def _shuffled(items: Iterator, buffer_size: int, rng: np.random.Generator) -> Iterator:
@@ -35,13 +37,17 @@ class WindowDataset(IterableDataset):
     reading ``records_per_batch`` records at a time.
 
     shuffle: shards in a random order and windows through a buffer of
-    ``buffer_size``, seeded by ``seed`` and the epoch (:meth:`set_epoch`). Under a
+    ``buffer_size``, seeded by ``seed`` and the epoch (:meth:`set_epoch`); chains: a
+    measurement chain drawn from these ranges for every record and channel, seeded by
+    ``seed``, the epoch and the record (:func:`diagnostics.windows.with_chains`; None:
+    the records as stored). Under a
     DataLoader with num_workers > 0 each worker reads its own shards (or, with fewer
     shards than workers, its own records).
     """
 
     def __init__(self, windows: WindowArray, shuffle: bool = False, buffer_size: int = 4096,
-                 seed: int = 0, records_per_batch: int = 16):
+                 seed: int = 0, records_per_batch: int = 16,
+                 chains: ChainRanges | None = None):
         super().__init__()
         if buffer_size < 1 or records_per_batch < 1:
             raise ArgumentError(f"buffer_size = {buffer_size!r}, records_per_batch = "
@@ -49,6 +55,7 @@ class WindowDataset(IterableDataset):
         self.windows = windows
         self.shuffle, self.buffer_size, self.seed = shuffle, buffer_size, seed
         self.records_per_batch = records_per_batch
+        self.chains = chains
         # Shared memory: the epoch reaches the persistent worker processes of a
         # DataLoader (whose copies of the dataset were made when they started).
         self._epoch = multiprocessing.get_context("forkserver").Value("q", 0, lock=False)
@@ -76,7 +83,15 @@ class WindowDataset(IterableDataset):
         else:
             keep = (lambda index: index % n_workers == worker)
         units = [unit for shard in shards for unit in shard]
-        items = self._items(self.windows.iter_records(units, keep, self.records_per_batch))
+        transform = None
+        if self.chains is not None:
+            epoch = self.epoch
+
+            def transform(index: int, signal: np.ndarray, fs: float) -> np.ndarray:
+                rng = np.random.default_rng([self.seed, epoch, index])
+                return with_chains(signal, fs, rng, self.chains)
+        items = self._items(self.windows.iter_records(units, keep, self.records_per_batch,
+                                                      transform))
         if self.shuffle:
             items = _shuffled(items, self.buffer_size,
                               np.random.default_rng([self.seed, self.epoch, worker]))

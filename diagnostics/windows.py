@@ -26,6 +26,7 @@ from datagen.dataset import (CHANNEL_PREFIX, CLASSES, DatasetError, DatasetInfo,
                              open_dataset, record_signals, split_names)
 from datagen.dsp import (SignalError, bandpass, order_rate, resample, resampled_length)
 from datagen.dsp.angular import order_track
+from datagen.dsp.measurement import ChainRanges, apply_chain, draw_chain
 
 from .errors import ArgumentError, WindowError
 from .lines import COLUMN as MACHINE_COLUMN, SPEED_COLUMN
@@ -273,6 +274,18 @@ def record_windows(signal: np.ndarray, record_fs: float, spec: WindowSpec,
     return np.ascontiguousarray(windows, dtype=np.float32), starts, window_fs
 
 
+def with_chains(signal: np.ndarray, fs: float, rng: np.random.Generator,
+                ranges: ChainRanges = ChainRanges()) -> np.ndarray:
+    """signal (c, n) at fs Hz through a measurement chain drawn anew for each channel
+    (MODEL.md §10.4, :mod:`datagen.dsp.measurement`): resonances, a high-pass, a gain,
+    as the simulator draws them; so one stored dataset gives many chains."""
+    try:
+        return np.stack([apply_chain(channel, fs, draw_chain(rng, fs, ranges))
+                         for channel in np.asarray(signal, dtype=np.float64)])
+    except SignalError as err:
+        raise WindowError(f"measurement-chain augmentation: {err}") from None
+
+
 @dataclass
 class RecordWindows:
     """The windows of one record: its index, label, windows (k, c, length), their
@@ -356,9 +369,13 @@ class WindowArray:
 
     def iter_records(self, units: Iterable[int] | None = None,
                      keep: Callable[[int], bool] = lambda index: True,
-                     batch_size: int = 16) -> Iterator[RecordWindows]:
+                     batch_size: int = 16,
+                     transform: Callable[[int, np.ndarray, float], np.ndarray] | None = None
+                     ) -> Iterator[RecordWindows]:
         """The windows of every kept record of the given units (indices into
-        ``units``; default all), in order, ``batch_size`` records read at a time."""
+        ``units``; default all), in order, ``batch_size`` records read at a time;
+        ``transform(record_index, signal (c, n), fs)`` changes a record's signal
+        before it is cut (an augmentation: :func:`with_chains`)."""
         tracked = self.spec.samples_per_rev is not None
         speed = [SPEED_COLUMN] if tracked else []
         tacho = [TACHO_COLUMN] if tracked and TACHO_COLUMN in self.dataset.schema.names else []
@@ -378,6 +395,8 @@ class WindowArray:
                 traces = batch.column(TACHO_COLUMN) if tacho else None
                 for row, signal in enumerate(record_signals(batch, self.spec.channels)):
                     if keep(index):
+                        if transform is not None:
+                            signal = transform(index, signal, meta[row]["fs"])
                         trace = None
                         if traces is not None and traces[row].is_valid:
                             trace = traces[row].values.to_numpy(zero_copy_only=False)
@@ -509,4 +528,4 @@ def iter_blocks(X, meta: pd.DataFrame, block_samples: int | None = BLOCK_SAMPLES
 
 __all__ = ["BLOCK_SAMPLES", "CHANNEL_PREFERENCE", "CLASSES", "DatasetError", "NORMALIZATIONS",
            "RecordWindows", "WindowArray", "WindowSpec", "encode_labels", "is_finite_number",
-           "iter_blocks", "load_windows", "record_windows", "window_starts"]
+           "iter_blocks", "load_windows", "record_windows", "window_starts", "with_chains"]

@@ -349,3 +349,26 @@ def test_a_split_ending_in_a_record_too_short_for_a_window_reads_in_blocks(tmp_p
     X, _, _ = load_windows(root, "train", WindowSpec(length=2048))
     blocks = list(X.blocks(2048))
     assert sum(len(block) for _, _, block in blocks) == len(X) == 6
+
+
+def test_chain_augmentation_draws_a_chain_per_record_and_epoch_reproducibly(tmp_path):
+    from datagen.dsp.measurement import ChainRanges
+    rng = np.random.default_rng(3)
+    rows = [synthetic_row(f"run{i}/clean", "train", "normal",
+                          {"acc_bR1_y": rng.standard_normal(4096)}) for i in range(3)]
+    root = write_shards(tmp_path / "d", rows)
+    X, _, _ = load_windows(root, "train", WindowSpec(length=1024))
+    ranges = ChainRanges(resonances=1, gain_db=(-6.0, 6.0))
+
+    def epoch_windows(data, epoch):
+        data.set_epoch(epoch)
+        return torch.stack([item[0] for item in data])
+
+    plain = epoch_windows(WindowDataset(X), 0)
+    augmented = WindowDataset(X, seed=7, chains=ranges)
+    first, again = epoch_windows(augmented, 0), epoch_windows(augmented, 0)
+    second = epoch_windows(augmented, 1)
+    assert torch.equal(first, again)                      # seeded by seed, epoch, record
+    assert not torch.allclose(first, plain, atol=1e-3)    # a chain went through
+    assert not torch.allclose(first, second, atol=1e-3)   # a new one each epoch
+    assert torch.equal(epoch_windows(WindowDataset(X), 1), plain)   # stored: untouched

@@ -3,6 +3,7 @@ validation windows. Torch is imported when the method is built."""
 from __future__ import annotations
 
 from datagen.dataset import DatasetInfo
+from datagen.dsp.measurement import ChainRanges
 
 from ..errors import ArgumentError, MethodError
 from ..windows import WindowArray, WindowSpec
@@ -30,6 +31,12 @@ def _check_loader_workers(where: str, value) -> int | None:
     return value
 
 
+def _check_flag(where: str, value) -> bool:
+    if not isinstance(value, bool):
+        raise ArgumentError(f"{where} = {value!r}: expected true or false")
+    return value
+
+
 def _check_train(where: str, value) -> dict:
     from ..cnn import TrainConfig
     try:
@@ -48,7 +55,9 @@ class CNNMethod(Method):
     train split's own, unless the window resamples); with ``[train.model] front_end =
     "envelope_spectrum"`` it reads the windows' squared envelope spectra on an order
     axis (:class:`diagnostics.cnn.EnvelopeSpectrum`), the windows order-tracked at
-    ENVELOPE_SAMPLES_PER_REV samples per revolution unless they name another. Fitted: ``model_`` (the WDCNN)
+    ENVELOPE_SAMPLES_PER_REV samples per revolution unless they name another;
+    ``augment_chains``: every training record goes through a measurement chain drawn
+    anew each epoch (:func:`diagnostics.windows.with_chains`). Fitted: ``model_`` (the WDCNN)
     and ``history_`` (per epoch: losses and accuracies)."""
 
     name = "cnn"
@@ -57,6 +66,9 @@ class CNNMethod(Method):
               "loader_workers": Param(None, _check_loader_workers,
                                       "processes that read the windows (0: here; None: "
                                       "1 for a split of more than LOADER_SAMPLES)"),
+              "augment_chains": Param(False, _check_flag,
+                                      "draw a measurement chain per training record and "
+                                      "epoch (MODEL.md §10.4)"),
               "train": Param({}, _check_train, "diagnostics.cnn.TrainConfig keys")}
     DEFAULT_WINDOW = WindowSpec(normalization="window")
 
@@ -88,7 +100,8 @@ class CNNMethod(Method):
         size = self.params["batch_size"]
         if isinstance(X, WindowArray):
             from torch.utils.data import DataLoader
-            data = WindowDataset(X, shuffle=shuffle, seed=self.params["seed"])
+            chains = ChainRanges() if shuffle and self.params["augment_chains"] else None
+            data = WindowDataset(X, shuffle=shuffle, seed=self.params["seed"], chains=chains)
             # One worker process reads while the network trains: the same windows in
             # the same order as reading here (its shards, its shuffle seed: worker 0).
             workers = self.params["loader_workers"]
@@ -97,6 +110,9 @@ class CNNMethod(Method):
             return DataLoader(data, batch_size=size, num_workers=workers,
                               persistent_workers=bool(workers),
                               multiprocessing_context="forkserver" if workers else None)
+        if shuffle and self.params["augment_chains"]:
+            raise MethodError("cnn: augment_chains draws chains on the records as they are "
+                              "read; train on a dataset, not on windows in memory")
         return array_loader(X, meta["window_fs"].to_numpy(), y, batch_size=size,
                             shuffle=shuffle)
 
