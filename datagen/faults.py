@@ -64,6 +64,9 @@ class FaultKind:
         if width_m <= 0:
             return f"{where}: {self.article} fault needs a width > 0 (fault.type = 'normal' " \
                    "is healthy)"
+        if depth_m <= 0:
+            return (f"fault.depth_mm = {fault['depth_mm']!r}: {self.article} fault needs a "
+                    "depth > 0 (at most 20 mm)")
         limit = self.chord_limit_m(bearing)
         if width_m >= limit:
             return (f"{where}: not less than the {bearing.name} "

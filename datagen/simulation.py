@@ -11,7 +11,7 @@ import numpy as np
 from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
 from .defects import Windows, open_at_start, window_events
-from .faults import HEALTHY, fault_kind
+from .faults import HEALTHY, check_fault, fault_kind
 from .dynamics import SMALL_ANGLE, STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .kinematics import Kinematics, build_kinematics
@@ -197,6 +197,33 @@ def integrate_prepared(prep: Prepared, states: tuple[str, ...] = (),
     return acc, rec
 
 
+NYQUIST_HARMONICS = 3     # a faulted bearing's BPFI and its harmonics up to this below fs/2
+
+
+def plausibility_problem(cfg: dict, prep: "Prepared") -> str | None:
+    """Why a faulted scenario would be labelled wrong, in one line, or None: a defect
+    that cannot be (fault.check), or a BPFI of the faulted bearing whose
+    NYQUIST_HARMONICS-th harmonic, at the run's top speed, lies at or above fs/2."""
+    fault = cfg["fault"]
+    if fault["type"] == HEALTHY:
+        return None
+    index = BEARING_LOCATIONS.index(fault["location"])
+    bearing = prep.model.bearings[index]
+    problem = check_fault(fault, bearing)
+    if problem:
+        return problem
+    kin = prep.kinematics
+    top_hz = (cfg["operating"]["hp_speed_hz"] if kin.steady
+              else float(np.max(kin.hp_hz(prep.sample_times))))
+    f_in, f_out = (order * top_hz for order in prep.model.ring_orders[index])
+    bpfi = characteristic_frequencies(bearing, f_in, f_out)["bpfi"]
+    if NYQUIST_HARMONICS * bpfi >= prep.fs / 2:
+        return (f"simulation.fs_hz = {prep.fs:g}: {NYQUIST_HARMONICS} x BPFI = "
+                f"{NYQUIST_HARMONICS * bpfi:g} Hz (at {top_hz:g} Hz) is not below fs/2; "
+                f"expected fs_hz > {2 * NYQUIST_HARMONICS * bpfi:g}")
+    return None
+
+
 def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] | None = None,
              states: tuple[str, ...] = ()) -> SimResult:
     """Simulate one scenario.
@@ -210,6 +237,9 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
         raise ValueError("pass overrides with a config path, not with a loaded tree")
     cfg = config if isinstance(config, dict) else load_config(config, overrides)
     prep = prepare(cfg)
+    problem = plausibility_problem(cfg, prep)
+    if problem:
+        raise ConfigError(problem)
     acc, rec = integrate_prepared(prep, states)
     op, kin = cfg["operating"], prep.kinematics
     times = prep.sample_times

@@ -46,7 +46,11 @@ def test_simulate_writes_one_record_and_a_plot(tmp_path, capsys):
     (["--set", "fault.width_mm=0"], "an inner-race fault needs a width > 0"),
     (["--set", "fault.type=outer", "--set", "fault.width_mm=1.6", "--set", "fault.depth_mm=0.005"],
      "an outer-race defect that releases no contact"),
-    (["--set", "fault.type=ball", "--set", "fault.depth_mm=0"], "(its depth is 0)"),
+    (["--set", "fault.type=ball", "--set", "fault.depth_mm=0"], "fault needs a depth > 0"),
+    (["--set", "fault.depth_mm=0"], "an inner-race fault needs a depth > 0"),
+    # Its lines up to 3 x BPFI (2212 Hz at 150 Hz) must lie below fs/2.
+    (["--set", "simulation.fs_hz=4000", "--set", "operating.hp_speed_hz=150"],
+     "simulation.fs_hz = 4000: 3 x BPFI = 2211.92 Hz"),
     # Outputs are checked before the simulation is run.
     (["--plot", "PLOT.xyz"], "expected a file ending in .png"),
     (["--plot", "PLOT.png", "--channel", "acc_nope"], "--channel 'acc_nope'"),
