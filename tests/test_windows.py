@@ -372,3 +372,11 @@ def test_chain_augmentation_draws_a_chain_per_record_and_epoch_reproducibly(tmp_
     assert not torch.allclose(first, plain, atol=1e-3)    # a chain went through
     assert not torch.allclose(first, second, atol=1e-3)   # a new one each epoch
     assert torch.equal(epoch_windows(WindowDataset(X), 1), plain)   # stored: untouched
+
+
+def test_every_split_at_once_reads_each_record_once(tmp_path):
+    root = write_shards(tmp_path / "d", ramp_rows(6, 2048, splits=("train", "val", "test")),
+                        rows_per_group=1)
+    X, _, meta = load_windows(root, None, WindowSpec(length=2048))
+    assert len(X.records) == 6 and [u.count for u in X.units] == [1] * 6
+    assert np.asarray(X)[:, 0, 0].tolist() == [i * 100_000 for i in range(6)]

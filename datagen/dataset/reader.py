@@ -186,7 +186,9 @@ class DatasetInfo:
                 # other splits are left out by their statistics, without reading them.
                 fragment = next(iter(dataset.get_fragments()))
                 for fragment in fragment.split_by_row_group(filter=expr):
-                    count = fragment.count_rows(filter=expr)
+                    # Without a filter, count_rows gives the whole file's rows.
+                    count = (fragment.count_rows(filter=expr) if expr is not None
+                             else sum(group.num_rows for group in fragment.row_groups))
                     if count:
                         units.append(RecordUnit(fragment, total, count))
                         total += count
