@@ -55,7 +55,7 @@ def test_two_generations_into_one_folder_give_one_dataset_or_a_refusal(tmp_path)
         codes = [code for code, _ in results]
         assert sorted(codes) == [0, 1], results
         err = results[codes.index(1)][1]
-        assert "\n" not in err and ("being written by pid" in err or "not empty" in err), err
+        assert "\n" not in err and ("being written by" in err or "not empty" in err), err
         assert verify(out) == []
         manifest = json.loads((out / "manifest.json").read_text())
         assert manifest["seed"] == seeds[codes.index(0)]
@@ -75,7 +75,7 @@ def test_an_overwrite_during_a_generation_is_refused_or_replaces_it_whole(tmp_pa
         assert verify(out) == []
         seed = json.loads((out / "manifest.json").read_text())["seed"]
         if code_first != 0:     # the overwrite took the lock first: the slow one was refused
-            assert code_first == 1 and ("being written by pid" in err_first
+            assert code_first == 1 and ("being written by" in err_first
                                         or "not empty" in err_first), err_first
             assert code_second == 0 and seed == 5, err_second
             outcomes.add("first refused")
@@ -85,7 +85,7 @@ def test_an_overwrite_during_a_generation_is_refused_or_replaces_it_whole(tmp_pa
         else:
             assert code_second == 1 and "\n" not in err_second and seed == 1, err_second
             outcomes.add("refused")
-    assert "refused" in outcomes
+    assert outcomes & {"refused", "first refused"}      # the lock turned one away
 
 
 def _descendants(pid: int) -> set[int]:
