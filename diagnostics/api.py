@@ -125,6 +125,25 @@ def _fit(data: DatasetInfo, method: Method) -> Method:
     return method
 
 
+def adapt(run: str | Path, dataset: str | Path | DatasetInfo, out: str | Path, *,
+          split: str | None = None, overwrite: bool = False) -> Method:
+    """A trained run adapted to the machine of ``dataset`` from its windows alone (of
+    ``split``, or all; no label read), saved as a new run folder ``out``: its
+    method.json's trained_on gains ``adapted_on`` (the dataset, split and windows), which
+    every evaluation of it reports."""
+    method, data = load_method(run), _dataset(dataset)
+    rundir = Path(out)
+    with folder_lock(rundir, "adapted into"):
+        check_rundir(rundir, overwrite)
+        X, _, meta = load_windows(data, split, method.window_for(data))
+        method.adapt(X, meta)
+        method.trained_on_ = {**method.trained_on_, "adapted_on": {
+            "dataset": str(data.root.resolve()), "split": split, "windows": len(X),
+            "from_run": str(Path(run).resolve())}}
+        save_run(method, rundir, method.trained_on_)
+    return method
+
+
 def predictions(run: str | Path | Method, dataset: str | Path | DatasetInfo,
                 split: str = "test", *, workers: int | None = None,
                 client=None) -> Predictions:
@@ -156,4 +175,4 @@ def predict(run: str | Path | Method, dataset: str | Path | DatasetInfo,
                                           client=client))
 
 
-__all__ = ["EVALUATION_FILE", "evaluate", "predict", "predictions", "save_run", "train"]
+__all__ = ["EVALUATION_FILE", "adapt", "evaluate", "predict", "predictions", "save_run", "train"]

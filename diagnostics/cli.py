@@ -195,6 +195,14 @@ def _check_output_file(out: Path, suffix: str) -> None:
         raise ArgumentError(f"--out {out}: a folder, not a {suffix} file")
 
 
+def cmd_adapt(args: argparse.Namespace) -> None:
+    method = api.adapt(args.rundir, args.dataset, args.out, split=args.split,
+                       overwrite=args.overwrite)
+    adapted = method.trained_on_["adapted_on"]
+    print(f"{method.name}: adapted on {adapted['windows']} unlabeled windows of "
+          f"{args.dataset}; run folder: {args.out} (its evaluations report adapted_on)")
+
+
 def cmd_predict(args: argparse.Namespace) -> None:
     out = Path(args.out) if args.out else Path(args.rundir) / "predictions.csv"
     _check_output_file(out, ".csv")
@@ -297,6 +305,15 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--out", help="CSV file (default RUNDIR/predictions.csv)")
     add_execution_arguments(predict)
     predict.set_defaults(func=cmd_predict)
+
+    adapt = sub.add_parser("adapt", help="adapt a trained run to a target machine from its "
+                                         "unlabeled windows (cnn: batch-norm statistics)")
+    adapt.add_argument("rundir", help="run folder (diagnostics train)")
+    adapt.add_argument("dataset", help="the target machine's dataset (labels not read)")
+    adapt.add_argument("--split", choices=SPLITS, help="its windows of one split (default all)")
+    adapt.add_argument("--out", required=True, help="the adapted run folder")
+    adapt.add_argument("--overwrite", action="store_true", help="replace a run in --out")
+    adapt.set_defaults(func=cmd_adapt)
 
     trust = sub.add_parser("trust-pickle",
                            help="convert a feature baseline's pipeline.joblib (a pickle: only "

@@ -400,6 +400,28 @@ def _model_device(model: nn.Module) -> torch.device:
     return next(model.parameters()).device
 
 
+def reestimate_batch_norm(model: nn.Module, batches: Iterable) -> nn.Module:
+    """Replace the running mean and variance of every batch-norm layer by those of the
+    windows of ``batches`` (x first in each batch; labels unread), averaged over all
+    of them: unsupervised adaptation to a target machine (AdaBN). Weights stay."""
+    layers = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    momenta = [m.momentum for m in layers]
+    for layer in layers:
+        layer.reset_running_stats()
+        layer.momentum = None                      # a cumulative average
+    device = next(model.parameters()).device
+    model.train()
+    try:
+        with torch.no_grad():
+            for batch in batches:
+                model(batch[0].to(device).float())
+    finally:
+        for layer, momentum in zip(layers, momenta):
+            layer.momentum = momentum
+        model.eval()
+    return model
+
+
 @torch.no_grad()
 def predict_proba(model: nn.Module, X, batch_size: int = 256) -> np.ndarray:
     """Class probabilities (n, n_classes) float64 of windows X (n, c, length), in batches,

@@ -118,7 +118,8 @@ def evaluation_report(method: Method, pred: Predictions, dataset: DatasetInfo, s
                    "dataset": str(dataset.root.resolve()),
                    "dataset_name": config.get("name", dataset.root.name), "split": split,
                    "window": method.window_for(dataset).to_dict(), "channels": pred.channels,
-                   "records_without_window": pred.records_without_window})
+                   "records_without_window": pred.records_without_window,
+                   "adapted_on": (getattr(method, "trained_on_", None) or {}).get("adapted_on")})
     records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
     report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
                         "records": alarm_rates(records[0], records[1])}

@@ -215,3 +215,22 @@ def test_a_cnn_with_the_envelope_front_end_needs_its_order_tracking():
         WDCNN(CNNConfig(front_end="envelope_spectrum"))
     model = WDCNN(CNNConfig(front_end="envelope_spectrum", samples_per_rev=256))
     assert model(torch.zeros(3, 1, 4096)).shape == (3, 4)
+
+
+def test_batch_norm_reestimation_takes_the_target_windows_statistics_and_keeps_the_weights():
+    from diagnostics.cnn import reestimate_batch_norm
+    torch.manual_seed(0)
+    model = WDCNN(CNNConfig())
+    weights = {k: v.clone() for k, v in model.state_dict().items() if "running" not in k
+               and "num_batches" not in k}
+    target = 5.0 + 3.0 * torch.randn(40, 1, 2048)         # another machine's level
+    batches = [(target[i:i + 8],) for i in range(0, 40, 8)]   # equal sizes: mean of means
+    reestimate_batch_norm(model, batches)
+    first_conv, first_bn = model.features[0], model.features[1]
+    with torch.no_grad():
+        z = first_conv(target)
+    torch.testing.assert_close(first_bn.running_mean, z.mean(dim=(0, 2)), rtol=1e-4, atol=1e-4)
+    assert first_bn.momentum == 0.1 and not model.training
+    for key, value in model.state_dict().items():
+        if key in weights:
+            assert torch.equal(value, weights[key]), key

@@ -462,3 +462,24 @@ def test_a_trusted_pickle_converts_to_the_safe_format(trained, quick, tmp_path):
     assert main(["trust-pickle", str(rundir)]) == 0
     assert (rundir / "pipeline.skops").is_file() and not (rundir / "pipeline.joblib").exists()
     assert main(["evaluate", str(rundir), str(quick), "--out", str(tmp_path / "e")]) == 0
+
+
+def test_adapting_a_cnn_to_unlabeled_windows_is_a_new_run_that_says_so(trained, quick,
+                                                                      tmp_path, capsys):
+    from diagnostics.cli import main
+    adapted = tmp_path / "adapted"
+    assert main(["adapt", str(trained / "cnn"), str(quick), "--split", "test",
+                 "--out", str(adapted)]) == 0
+    info = json.loads((adapted / "method.json").read_text())
+    assert info["trained_on"]["adapted_on"]["split"] == "test"
+    assert main(["evaluate", str(adapted), str(quick), "--out", str(tmp_path / "eval")]) == 0
+    report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
+    assert report["adapted_on"]["windows"] == report["windows"]["overall"]["n"]
+    plain = json.loads((trained / "cnn" / "eval" / "metrics.json").read_text())
+    assert plain["adapted_on"] is None
+    capsys.readouterr()
+    assert main(["adapt", str(trained / "envelope"), str(quick),
+                 "--out", str(tmp_path / "nothing")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "nothing to adapt" in err and "\n" not in err
+    assert not (tmp_path / "nothing" / "method.json").exists()

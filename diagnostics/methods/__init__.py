@@ -71,6 +71,7 @@ def load_method(rundir: str | Path) -> Method:
     if method.window.length is None or method.window.channels is None:
         raise MethodError(f"{path}: window without a length or channels (not a trained run)")
     method.load_state(info["fitted"], rundir)
+    method.trained_on_ = info.get("trained_on") or {}
     return method
 
 

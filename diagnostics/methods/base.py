@@ -168,6 +168,12 @@ class Method:
 
     # ------------------------------------------------------------------ persistence
 
+    def adapt(self, X, meta: pd.DataFrame) -> "Method":
+        """Adjust the fitted method to a target machine from its windows X alone (no
+        labels read); a method with nothing to adjust raises MethodError."""
+        raise MethodError(f"{self.name}: has nothing to adapt without labels (the cnn "
+                          "re-estimates its batch-norm statistics)")
+
     def fitted_state(self) -> dict[str, Any]:
         """The JSON-ready part of what fit learned (saved in method.json)."""
         return {}

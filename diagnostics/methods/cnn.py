@@ -135,6 +135,15 @@ class CNNMethod(Method):
                              "val_accuracy": self.history_["epochs"][best]["val_accuracy"]}
         return self
 
+    def adapt(self, X, meta):
+        """Batch-norm statistics re-estimated on the windows X (cnn.reestimate_batch_norm);
+        their labels are not read."""
+        import numpy as np
+        from ..cnn import reestimate_batch_norm
+        reestimate_batch_norm(self.model_, self._batches(X, np.zeros(len(X), np.int64), meta,
+                                                         False))
+        return self
+
     def _decide(self, X, meta):
         from ..cnn import predict_proba
         return predict_proba(self.model_, X), None
