@@ -193,14 +193,15 @@ def _fmt(value) -> str:
 def summary_table(reports: list[dict]) -> str:
     head = ("<tr><th>method</th><th>dataset</th><th>split</th><th>windows</th>"
             "<th>accuracy</th><th>macro-F1</th><th>AUC inner vs rest</th>"
-            "<th>record accuracy</th><th>source</th></tr>")
+            "<th>record accuracy</th><th>adapted on (unlabeled)</th><th>source</th></tr>")
     rows = []
     for r in reports:
         o = r["windows"]["overall"]
         rec = r.get("records", {}).get("overall", {})
         rows.append("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in (
             r["method"], r["dataset_name"], r["split"], o["n"], o["accuracy"], o["macro_f1"],
-            o["auc_inner_vs_rest"], rec.get("accuracy"), r["_path"])) + "</tr>")
+            o["auc_inner_vs_rest"], rec.get("accuracy"),
+            (r.get("adapted_on") or {}).get("dataset", "no (sim only)"), r["_path"])) + "</tr>")
     return "<table>" + head + "".join(rows) + "</table>"
 
 
