@@ -9,9 +9,10 @@ import argparse
 from pathlib import Path
 import sys
 
-from .cli_runner import add_execution_arguments, seed_number
+from .cli_runner import add_execution_arguments, positive_int, seed_number
 from .dataset import PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
 from .generation import generate
+from .sweep import MAX_RUNS
 
 
 def _generate(args: argparse.Namespace) -> None:
@@ -23,7 +24,7 @@ def _generate(args: argparse.Namespace) -> None:
                             scheduler=args.scheduler, resume=args.resume,
                             overwrite=args.overwrite, seed=args.seed,
                             progress=not args.no_progress,
-                            connect_timeout_s=args.connect_timeout)
+                            connect_timeout_s=args.connect_timeout, max_runs=args.max_runs)
     except BaseException:
         kept = Path(args.out) / PREVIOUS
         if kept.is_dir():
@@ -75,6 +76,8 @@ def add_commands(subparsers) -> None:
     mode.add_argument("--overwrite", action="store_true", help="replace the dataset in DIR")
     gen.add_argument("--seed", type=seed_number, default=None, help="replace the config's seed")
     gen.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gen.add_argument("--max-runs", type=positive_int, default=MAX_RUNS, metavar="N",
+                     help=f"refuse a sweep of more runs (default {MAX_RUNS})")
     gen.set_defaults(func=_generate)
 
     info = subparsers.add_parser("info", help="counts, size and schema of a dataset")

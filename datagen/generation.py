@@ -35,7 +35,8 @@ from .executors import WorkerDied, available_cores, connect_scheduler, run_jobs
 from .model import CHANNELS
 from .noise import noisy_channels
 from .simulation import SimulationDiverged, simulate
-from .sweep import NoiseLevel, Run, Sweep, load_sweep, plan, runs_per_shard
+from .sweep import (MAX_RUNS, NoiseLevel, Run, Sweep, SweepSize, check_size, load_sweep, plan,
+                    runs_per_shard)
 
 CHANNEL_NAMES = list(CHANNELS)
 
@@ -242,14 +243,15 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
 def generate(config: str | Path | dict | None, out: str | Path, *, workers: int | None = None,
              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
              seed: int | None = None, progress: bool = True,
-             connect_timeout_s: float = 5.0) -> dict:
+             connect_timeout_s: float = 5.0, max_runs: int = MAX_RUNS) -> dict:
     """Generate the dataset of sweep ``config`` (path, parsed dict, or None: the
     packaged quick config; on resume None means the stored one) into ``out``.
 
     workers: local processes (default: all cores; a script that uses more than
     one needs the ``if __name__ == "__main__":`` guard); scheduler: a Dask
-    scheduler address instead. Returns the manifest. Every check (config, every
-    scenario, the output directory, the scheduler) passes before anything is written.
+    scheduler address instead. Returns the manifest. Every check (config, its size
+    against ``max_runs`` and the free disk, every scenario, the output directory, the
+    scheduler) passes before anything is written.
     """
     root = Path(out)
     if resume and overwrite:
@@ -259,19 +261,34 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     sweep = None if config is None else load_sweep(config, seed)
     with folder_lock(root):
         return _generate_into(root, sweep, config, seed, resume, overwrite, workers,
-                              scheduler, connect_timeout_s, progress)
+                              scheduler, connect_timeout_s, progress, max_runs)
+
+
+def _check_disk(root: Path, size: SweepSize) -> None:
+    """GenerationError when the samples, uncompressed, exceed the free space of the
+    disk that will hold root (Parquet compresses them little)."""
+    where = root
+    while not where.exists():
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    if size.bytes > free:
+        raise GenerationError(f"{root}: the sweep makes {size.describe()}; the disk has "
+                              f"{free / 1e9:.3g} GB free")
 
 
 def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | None,
                    resume: bool, overwrite: bool, workers: int | None, scheduler: str | None,
-                   connect_timeout_s: float, progress: bool) -> dict:
+                   connect_timeout_s: float, progress: bool, max_runs: int) -> dict:
     """generate's work on root, whose lock the caller holds."""
     entries: list[dict] | None = []
     if resume and root.is_dir() and not is_empty_dir(root):
         sweep, entries = _resume_state(root, sweep, config, seed)
+        check_size(sweep, max_runs)
     else:
+        size = check_size(sweep, max_runs)
         check_output_dir(root, overwrite, hint="--resume to complete a generation or "
                                                "--overwrite to replace the dataset")
+        _check_disk(root, size)
     planned = plan(sweep)
     runs = planned.runs
     jobs = shard_jobs(sweep, runs)

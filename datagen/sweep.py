@@ -579,6 +579,55 @@ def _chain_columns(cfg: dict) -> dict[str, float]:
             for key, value in chain.as_dict().items()}
 
 
+MAX_RUNS = 100_000          # a generation of more runs needs --max-runs
+BYTES_PER_SAMPLE = 4 * 6    # float32, six channels
+
+
+@dataclass(frozen=True)
+class SweepSize:
+    """What a sweep will generate, from its config alone (before any planning): runs,
+    records (runs x noise levels) and the samples' bytes, at the longest duration and
+    highest rate the sweep names."""
+
+    runs: int
+    records: int
+    bytes: int
+
+    def describe(self) -> str:
+        return (f"{self.runs} runs, {self.records} records, about "
+                f"{self.bytes / 1e9:.3g} GB of samples")
+
+
+def _largest(sweep: Sweep, key: str, default: float) -> float:
+    """The largest value of a scenario key in the base, any grid or random range."""
+    values = [sweep.base.get(key, default)]
+    for group in sweep.groups:
+        values += list(group.grid.get(key, []))
+        if key in group.random:
+            values += [v for v in group.random[key].extremes() if isinstance(v, (int, float))]
+    return float(max(v for v in values if isinstance(v, (int, float))))
+
+
+def sweep_size(sweep: Sweep) -> SweepSize:
+    """The size of a sweep, in time and memory independent of it."""
+    runs = sum(group.realizations * math.prod(len(v) for v in group.grid.values())
+               for group in sweep.groups)
+    defaults = load_config(None)["simulation"]
+    samples = (_largest(sweep, "simulation.duration_s", defaults["duration_s"])
+               * _largest(sweep, "simulation.fs_hz", defaults["fs_hz"]))
+    records = runs * len(sweep.noise)
+    return SweepSize(runs, records, int(records * samples * BYTES_PER_SAMPLE))
+
+
+def check_size(sweep: Sweep, max_runs: int = MAX_RUNS) -> SweepSize:
+    """The sweep's size; ConfigError when it has more than max_runs runs."""
+    size = sweep_size(sweep)
+    if size.runs > max_runs:
+        raise ConfigError(f"the sweep makes {size.describe()}: more than --max-runs "
+                          f"{max_runs}; give a larger --max-runs to generate it")
+    return size
+
+
 @dataclass(frozen=True)
 class Plan:
     """A sweep's runs and, with ``[machines]``, the manifest's account of its machines

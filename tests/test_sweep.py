@@ -240,3 +240,36 @@ def test_the_parsed_tree_is_not_modified():
     before = copy.deepcopy(tree)
     sweep = load_sweep(tree, seed=11)
     assert tree == before and sweep.tree["seed"] == 11 and sweep.seed == 11
+
+
+@pytest.mark.parametrize("name, samples", [("quick.toml", 0.5 * 25600),
+                                           ("cwru_like.toml", 1.0 * 48000),   # its top rate
+                                           ("default.toml", 1.0 * 25600)])
+def test_a_sweeps_size_is_known_before_it_is_planned(name, samples):
+    from datagen.config import config_dir
+    from datagen.sweep import plan_runs, sweep_size
+    sweep = load_sweep(config_dir() / name)
+    size = sweep_size(sweep)
+    if name != "default.toml":                 # planning the default's 1980 runs is slow
+        assert size.runs == len(plan_runs(sweep))
+    assert size.records == size.runs * len(sweep.noise)
+    assert size.bytes == size.records * 6 * 4 * samples
+
+
+def test_a_sweep_beyond_max_runs_or_the_free_disk_is_refused_before_anything_is_written(
+        tmp_path, monkeypatch, capsys):
+    import shutil
+    from collections import namedtuple
+    from datagen.cli import main
+    from datagen.config import config_dir
+    out = tmp_path / "never"
+    quick = str(config_dir() / "quick.toml")
+    assert main(["generate", quick, "--out", str(out), "--max-runs", "31"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "32 runs" in err and "--max-runs 31" in err and "\n" not in err
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10**6, 10**6 - 1000, 1000))
+    assert main(["generate", quick, "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "GB free" in err and "\n" not in err
+    assert not out.exists()
