@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -198,6 +199,32 @@ def integrate_prepared(prep: Prepared, states: tuple[str, ...] = (),
 
 
 NYQUIST_HARMONICS = 3     # a faulted bearing's BPFI and its harmonics up to this below fs/2
+# Bytes a simulation holds per recorded sample and signal: the float64 accelerations
+# and states, their copies as channels, and the record (float32) and its plot.
+BYTES_PER_SIGNAL_SAMPLE = 32
+
+
+def available_memory_bytes() -> int:
+    """This machine's memory available to a new allocation (MemAvailable; the free
+    pages where /proc/meminfo is absent)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
+
+
+def memory_problem(prep: "Prepared", n_states: int) -> str | None:
+    """Why a scenario would not fit in memory, in one line, or None."""
+    needed = prep.n_samples * (len(CHANNELS) + n_states + 1) * BYTES_PER_SIGNAL_SAMPLE
+    available = available_memory_bytes()
+    if needed > available:
+        return (f"simulation.duration_s x simulation.fs_hz = {prep.n_samples} samples: about "
+                f"{needed / 1e9:.3g} GB to simulate, {available / 1e9:.3g} GB available; "
+                "simulate shorter records (a sweep of several runs holds one at a time)")
+    return None
 
 
 def plausibility_problem(cfg: dict, prep: "Prepared") -> str | None:
@@ -237,7 +264,7 @@ def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] 
         raise ValueError("pass overrides with a config path, not with a loaded tree")
     cfg = config if isinstance(config, dict) else load_config(config, overrides)
     prep = prepare(cfg)
-    problem = plausibility_problem(cfg, prep)
+    problem = plausibility_problem(cfg, prep) or memory_problem(prep, len(states))
     if problem:
         raise ConfigError(problem)
     acc, rec = integrate_prepared(prep, states)

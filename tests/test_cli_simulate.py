@@ -94,3 +94,15 @@ def test_diverging_run_exits_1_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "diverged" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_scenario_that_would_not_fit_in_memory_is_refused_before_it_runs(tmp_path, capsys,
+                                                                            monkeypatch):
+    import datagen.simulation
+    # 1 s at 25.6 kHz: 25600 samples x 7 signals x 32 bytes = 5.7 MB needed.
+    monkeypatch.setattr(datagen.simulation, "available_memory_bytes", lambda: 5_000_000)
+    out = tmp_path / "never.parquet"
+    assert main(["simulate", "--out", str(out), "--set", "simulation.duration_s=1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "25600 samples: about 0.00573 GB to simulate, 0.005 GB available" in err
+    assert "\n" not in err and not out.exists()
