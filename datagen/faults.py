@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .bearings import Bearing
+from .bearings import Bearing, characteristic_frequencies
 from .defects import STILL, TWO_PI, Windows
 
 if TYPE_CHECKING:
@@ -187,3 +187,19 @@ def fault_kind(name: str) -> FaultKind:
 def check_fault(fault: dict, bearing: Bearing) -> str | None:
     """:meth:`FaultKind.check` of the kind of ``fault["type"]``."""
     return fault_kind(fault["type"]).check(fault, bearing)
+
+
+NYQUIST_HARMONICS = 3     # a faulted bearing's BPFI and its harmonics up to this below fs/2
+
+
+def check_lines(bearing: Bearing, ring_orders: tuple[float, float], top_hp_hz: float,
+                fs: float) -> str | None:
+    """Why a faulted bearing's lines would alias, in one line naming simulation.fs_hz,
+    or None: its BPFI's NYQUIST_HARMONICS-th harmonic at the HP speed top_hp_hz (its
+    rings turning at ring_orders of it) must lie below fs/2."""
+    f_in, f_out = (order * top_hp_hz for order in ring_orders)
+    top = NYQUIST_HARMONICS * characteristic_frequencies(bearing, f_in, f_out)["bpfi"]
+    if top >= fs / 2:
+        return (f"simulation.fs_hz = {fs:g}: {NYQUIST_HARMONICS} x BPFI = {top:g} Hz (at "
+                f"{top_hp_hz:g} Hz) is not below fs/2; expected fs_hz > {2 * top:g}")
+    return None

@@ -12,7 +12,7 @@ import numpy as np
 from .bearings import characteristic_frequencies
 from .config import ConfigError, load_config
 from .defects import Windows, open_at_start, window_events
-from .faults import HEALTHY, check_fault, fault_kind
+from .faults import HEALTHY, check_fault, check_lines, fault_kind
 from .dynamics import SMALL_ANGLE, STATUS_NONFINITE, STATUS_OK, integrate
 from .equilibrium import static_equilibrium
 from .kinematics import Kinematics, build_kinematics
@@ -198,7 +198,6 @@ def integrate_prepared(prep: Prepared, states: tuple[str, ...] = (),
     return acc, rec
 
 
-NYQUIST_HARMONICS = 3     # a faulted bearing's BPFI and its harmonics up to this below fs/2
 # Bytes a simulation holds per recorded sample and signal: the float64 accelerations
 # and states, their copies as channels, and the record (float32) and its plot.
 BYTES_PER_SIGNAL_SAMPLE = 32
@@ -229,26 +228,18 @@ def memory_problem(prep: "Prepared", n_states: int) -> str | None:
 
 def plausibility_problem(cfg: dict, prep: "Prepared") -> str | None:
     """Why a faulted scenario would be labelled wrong, in one line, or None: a defect
-    that cannot be (fault.check), or a BPFI of the faulted bearing whose
-    NYQUIST_HARMONICS-th harmonic, at the run's top speed, lies at or above fs/2."""
+    that cannot be (faults.check_fault), or lines that alias at the run's top speed
+    (faults.check_lines)."""
     fault = cfg["fault"]
     if fault["type"] == HEALTHY:
         return None
     index = BEARING_LOCATIONS.index(fault["location"])
     bearing = prep.model.bearings[index]
-    problem = check_fault(fault, bearing)
-    if problem:
-        return problem
     kin = prep.kinematics
     top_hz = (cfg["operating"]["hp_speed_hz"] if kin.steady
               else float(np.max(kin.hp_hz(prep.sample_times))))
-    f_in, f_out = (order * top_hz for order in prep.model.ring_orders[index])
-    bpfi = characteristic_frequencies(bearing, f_in, f_out)["bpfi"]
-    if NYQUIST_HARMONICS * bpfi >= prep.fs / 2:
-        return (f"simulation.fs_hz = {prep.fs:g}: {NYQUIST_HARMONICS} x BPFI = "
-                f"{NYQUIST_HARMONICS * bpfi:g} Hz (at {top_hz:g} Hz) is not below fs/2; "
-                f"expected fs_hz > {2 * NYQUIST_HARMONICS * bpfi:g}")
-    return None
+    return (check_fault(fault, bearing)
+            or check_lines(bearing, prep.model.ring_orders[index], top_hz, prep.fs))
 
 
 def simulate(config: str | Path | dict | None = None, overrides: dict[str, Any] | None = None,

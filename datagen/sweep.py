@@ -64,7 +64,7 @@ from scipy.special import ndtr, ndtri
 
 from .config import CATALOG_FIELDS, SCHEMA, ConfigError, Field, load_config, read_toml
 from .dataset import SPLITS
-from .faults import HEALTHY, check_fault
+from .faults import HEALTHY, check_fault, check_lines
 from .machines import (FAILURE_POLICIES, Machine, MachineSpec, deal, draw_machine, held_out,
                        summary)
 from .measurement import chains
@@ -522,6 +522,17 @@ def _run_id(overrides: dict) -> str:
     return hashlib.sha256(json.dumps(overrides, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def _top_speed_hz(cfg: dict) -> float:
+    """The highest HP speed (Hz) a run's profile reaches, from its config (a table
+    profile: its nominal speed; the simulator checks the table's own)."""
+    speed, profile = cfg["operating"]["hp_speed_hz"], cfg["speed"]
+    if profile["profile"] == "ramp":
+        return speed * max(1.0, profile["ramp_end_factor"])
+    if profile["profile"] == "sine":
+        return speed * (1 + profile["sine_depth"])
+    return speed
+
+
 def _validated(where: str, overrides: dict) -> dict:
     """The validated config of a run's overrides, its fault checked (ConfigError naming
     ``where``)."""
@@ -529,8 +540,11 @@ def _validated(where: str, overrides: dict) -> dict:
         cfg = load_config(None, overrides)
         fault = cfg["fault"]
         if fault["type"] != HEALTHY:
-            bearing = build_model(cfg).bearings[BEARING_LOCATIONS.index(fault["location"])]
-            problem = check_fault(fault, bearing)
+            model = build_model(cfg)
+            index = BEARING_LOCATIONS.index(fault["location"])
+            problem = (check_fault(fault, model.bearings[index])
+                       or check_lines(model.bearings[index], model.ring_orders[index],
+                                      _top_speed_hz(cfg), cfg["simulation"]["fs_hz"]))
             if problem:
                 raise ConfigError(problem)
     except ConfigError as err:

@@ -273,3 +273,14 @@ def test_a_sweep_beyond_max_runs_or_the_free_disk_is_refused_before_anything_is_
     err = capsys.readouterr().err.strip()
     assert "GB free" in err and "\n" not in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("speed", [{}, {"speed.profile": "ramp", "speed.ramp_end_factor": 1.5}])
+def test_a_sweep_run_whose_lines_alias_is_refused_when_planned(speed):
+    hp_hz = 150.0 if not speed else 100.0             # the ramp ends at 150 Hz
+    tree = {"seed": 1, "sweep": {"realizations": 1},
+            "base": {"simulation.fs_hz": 4000.0, "operating.hp_speed_hz": hp_hz,
+                     "fault.type": "inner", "simulation.duration_s": 0.1, **speed}}
+    with pytest.raises(ConfigError, match=r"run 0: simulation.fs_hz = 4000: 3 x BPFI = "
+                                          r"2211.92 Hz \(at 150 Hz\)"):
+        plan(load_sweep(tree))
