@@ -19,7 +19,8 @@ class Parser(argparse.ArgumentParser):
     of this class too."""
 
     def error(self, message: str):
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message[:300]} (see {self.prog} --help)\n")
+        message = shown(message.replace("\r", "\\r").replace("\n", "\\n"), 300)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 class Terminated(BaseException):
