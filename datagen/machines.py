@@ -119,15 +119,19 @@ def deal(group_sizes: list[int], count: int, seed: int) -> list[int]:
     return out
 
 
-def held_out(count: int, n_held: int, seed: int) -> set[int]:
-    """The machines (indices) whose runs all go to test: n_held of count, seeded."""
+def held_out(count: int, n_held: int, seed: int, n_val: int = 0) -> tuple[set[int], set[int]]:
+    """The machines (indices) whose runs all go to test (n_held of count) and those
+    whose runs all go to val (the next n_val of the same seeded order, so that adding
+    validation machines leaves the test machines as they were)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(6,)))
-    return {int(m) for m in rng.permutation(count)[:n_held]}
+    order = [int(m) for m in rng.permutation(count)]
+    return set(order[:n_held]), set(order[n_held:n_held + n_val])
 
 
-def summary(machines: list[Machine], held: set[int]) -> dict:
-    """The manifest's account of a sweep's machines: their ids, which are held out, the
-    draws rejected (with their reasons)."""
+def summary(machines: list[Machine], held: set[int], validating: set[int] = frozenset()) -> dict:
+    """The manifest's account of a sweep's machines: their ids, which are held out for
+    test and for validation, the draws rejected (with their reasons)."""
     return {"count": len(machines), "held_out": sorted(machines[m].machine_id for m in held),
+            "validation": sorted(machines[m].machine_id for m in validating),
             "redraws": sum(m.redraws for m in machines),
             "rejected": {m.machine_id: list(m.rejected) for m in machines if m.rejected}}

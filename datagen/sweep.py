@@ -28,6 +28,8 @@ A sweep TOML (see configs/quick.toml, configs/default.toml) has::
     key = "operating.hp_speed_hz"
     above = 50.0
     holdout_machines = 2          # (with [machines]) every run of 2 machines goes to test
+    val_machines = 1              # and every run of 1 other machine to val (the fractions
+                                  # then cut the remaining machines' runs)
     [machines]                    # randomized machines (datagen.machines)
     count = 8                     # machines; each run is dealt one
     on_failure = "redraw"         # a draw without equilibrium or stable step: redraw | fail
@@ -167,6 +169,7 @@ class Sweep:
     tree: dict
     machines: MachineSpec | None = None
     holdout_machines: int = 0
+    val_machines: int = 0
 
 
 @dataclass(frozen=True)
@@ -395,11 +398,13 @@ def _noise(noise: Any) -> tuple[NoiseLevel, ...]:
 def _split(split: Any, group_names: list[str], base: dict,
            machines: MachineSpec | None) -> tuple[dict[str, float], tuple[Holdout, ...], int]:
     split = _table("split", split)
-    _known_keys("split", split, (*SPLITS, "holdout", "holdout_machines"))
+    _known_keys("split", split, (*SPLITS, "holdout", "holdout_machines", "val_machines"))
     n_held = _int("split.holdout_machines", split.get("holdout_machines", 0), 0)
-    if n_held and (machines is None or n_held >= machines.count):
-        raise ConfigError(f"split.holdout_machines = {n_held}: expected fewer than "
-                          f"machines.count ({machines.count if machines else 'no [machines]'})")
+    n_val = _int("split.val_machines", split.get("val_machines", 0), 0)
+    if (n_held or n_val) and (machines is None or n_held + n_val >= machines.count):
+        raise ConfigError(f"split.holdout_machines + split.val_machines = {n_held + n_val}: "
+                          "expected fewer than machines.count "
+                          f"({machines.count if machines else 'no [machines]'})")
     defaults = {"train": 0.7, "val": 0.15, "test": 0.15}
     fractions = {s: _number(f"split.{s}", split.get(s, defaults[s]), 0.0, 1.0) for s in SPLITS}
     if not math.isclose(sum(fractions.values()), 1.0, abs_tol=1e-9):
@@ -437,7 +442,7 @@ def _split(split: Any, group_names: list[str], base: dict,
             raise ConfigError(f"{where}.groups = {groups!r}: expected a list of group names: "
                               + ", ".join(group_names))
         holdouts.append(Holdout(key, op, value, None if groups is None else tuple(groups)))
-    return fractions, tuple(holdouts), n_held
+    return fractions, tuple(holdouts), n_held, n_val
 
 
 def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec | None:
@@ -498,14 +503,14 @@ def _parse(tree: dict, seed: int | None) -> Sweep:
     groups = _groups(_table("sweep", tree.get("sweep", {})), base)
     noise = _noise(tree.get("noise", {}))
     machines = _machines(tree.get("machines"), base, groups)
-    fractions, holdouts, n_held = _split(tree.get("split", {}), [g.name for g in groups], base,
+    fractions, holdouts, n_held, n_val = _split(tree.get("split", {}), [g.name for g in groups], base,
                                          machines)
     output = _table("output", tree.get("output", {}))
     _known_keys("output", output, ("max_shard_mb",))
     max_shard_mb = _number("output.max_shard_mb", output.get("max_shard_mb", 64.0), 1e-3, 1e5)
     return Sweep(seed=seed, base=base, groups=groups, noise=noise, fractions=fractions,
                  holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree, machines=machines,
-                 holdout_machines=n_held)
+                 holdout_machines=n_held, val_machines=n_val)
 
 
 def _derived_seed(seed: int, spawn_key: tuple[int, ...]) -> int:
@@ -667,10 +672,11 @@ def plan(sweep: Sweep) -> Plan:
                 index = len(drafts)
                 overrides, cfg = _scenario(sweep, group, dict(zip(keys, values)), index, defaults)
                 drafts.append((group.name, realization, overrides, cfg))
-    machines, machine_of, held = [], [None] * len(drafts), set()
+    machines, machine_of, held, validating = [], [None] * len(drafts), set(), set()
     if sweep.machines is not None:
         machines, machine_of = _draw_machines(sweep, drafts)
-        held = held_out(sweep.machines.count, sweep.holdout_machines, sweep.seed)
+        held, validating = held_out(sweep.machines.count, sweep.holdout_machines, sweep.seed,
+                                    sweep.val_machines)
         drafts = [(name, realization, {**overrides, **machines[m].values},
                    _validated(f"sweep.group[{name}], run {i}, machine {m}",
                               {**overrides, **machines[m].values}))
@@ -680,7 +686,8 @@ def plan(sweep: Sweep) -> Plan:
         [k for k in RUN_SEEDS if any(k in d[2] for d in drafts)],
         sweep.machines.random if sweep.machines else ())))
     splits = assign_splits(sweep, [(name, cfg) for name, _, _, cfg in drafts],
-                           [m in held for m in machine_of])
+                           ["test" if m in held else "val" if m in validating else None
+                            for m in machine_of])
     chain_values = [_chain_columns(cfg) for *_, cfg in drafts]
     chain_keys = list(dict.fromkeys(itertools.chain(*chain_values)))
     runs, seen = [], {}
@@ -704,21 +711,23 @@ def plan(sweep: Sweep) -> Plan:
                               for k, level in enumerate(sweep.noise)),
             n_samples=round(sim["duration_s"] * sim["fs_hz"]), params=params,
             machine_id="nominal" if machine is None else machine.machine_id))
-    return Plan(runs, summary(machines, held) if machines else None)
+    return Plan(runs, summary(machines, held, validating) if machines else None)
 
 
 def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]],
-                  on_held_machine: list[bool] | None = None) -> list[str]:
-    """Split of each (group name, validated config): runs that a holdout matches, or
-    whose machine is held out, go to test; the others of each group are shuffled
+                  machine_split: list[str | None] | None = None) -> list[str]:
+    """Split of each (group name, validated config): runs that a holdout matches go to
+    test, runs whose machine is held out go to its split (``machine_split``: test or
+    val, None for a machine that is not); the others of each group are shuffled
     (seeded) and cut by the fractions. A holdout that matches no run is a ConfigError
     (a typo would silently hold nothing out)."""
-    held = on_held_machine or [False] * len(runs)
+    fixed = machine_split or [None] * len(runs)
+    held = [split is not None for split in fixed]
     for i, h in enumerate(sweep.holdouts):
         if not any(h.matches(name, cfg) for name, cfg in runs):
             raise ConfigError(f"split.holdout[{i}]: no run has {h.key} {h.op} {h.value!r}"
                               + ("" if h.groups is None else f" in {', '.join(h.groups)}"))
-    out = ["test"] * len(runs)
+    out = [split or "test" for split in fixed]
     for g, group in enumerate(sweep.groups):
         free = [i for i, (name, cfg) in enumerate(runs) if name == group.name and not held[i]
                 and not any(h.matches(name, cfg) for h in sweep.holdouts)]

@@ -81,6 +81,19 @@ def test_held_out_machines_send_every_run_to_test_and_no_other():
     assert summary["count"] == 4 and summary["held_out"] == sorted(test_machines)
 
 
+def test_validation_machines_send_every_run_to_val_and_leave_the_test_machines_alone():
+    tree = sweep_tree(**{"split/holdout_machines": 1, "split/val_machines": 1,
+                         "split/train": 1.0, "split/val": 0.0})
+    runs = plan_runs(load_sweep(tree))
+    by_split = {split: {r.machine_id for r in runs if r.split == split}
+                for split in ("train", "val", "test")}
+    assert [len(by_split[s]) for s in ("train", "val", "test")] == [2, 1, 1]
+    assert not (by_split["val"] & by_split["train"]) and not (by_split["test"] & by_split["val"])
+    before = plan_runs(load_sweep(sweep_tree(**{"split/holdout_machines": 1})))
+    assert by_split["test"] == {r.machine_id for r in before if r.split == "test"}
+    assert plan(load_sweep(tree)).machines["validation"] == sorted(by_split["val"])
+
+
 def _unstable_tree(**changes):
     """Foundation stiffnesses up to 4000 x nominal: the casing's mode then outruns RK4's
     stability at the 78 us step of 12.8 kHz."""
@@ -140,7 +153,10 @@ def test_on_failure_fail_names_the_machine_and_its_draw():
      "machines.random: fault.phase_deg is also swept"),
     ({"machines/random": {"fault.type": {"choice": ["inner"], "factor": True}}},
      "fault.type is not a number to scale"),
-    ({"split/holdout_machines": 4}, "split.holdout_machines = 4: expected fewer than machines.count"),
+    ({"split/holdout_machines": 4},
+     "split.holdout_machines \\+ split.val_machines = 4: expected fewer than machines.count"),
+    ({"split/holdout_machines": 2, "split/val_machines": 2},
+     "split.holdout_machines \\+ split.val_machines = 4: expected fewer than machines.count"),
     ({"machines/colour": 1}, "unknown key machines.colour"),
 ])
 def test_bad_machine_tables_are_one_line(change, match):
@@ -149,7 +165,8 @@ def test_bad_machine_tables_are_one_line(change, match):
     assert "\n" not in str(err.value)
     tree = sweep_tree()
     del tree["machines"]
-    with pytest.raises(ConfigError, match="split.holdout_machines = 1: expected fewer than "
+    with pytest.raises(ConfigError, match="split.holdout_machines \\+ split.val_machines = 1: "
+                                          "expected fewer than "
                                           "machines.count \\(no \\[machines\\]\\)"):
         load_sweep(tree)
 
