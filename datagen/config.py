@@ -173,7 +173,7 @@ CATALOG_FIELDS: dict[str, Field] = {
 }
 
 
-def _check_value(key: str, value: Any, field: Field) -> Any:
+def check_value(key: str, value: Any, field: Field) -> Any:
     """Return ``value`` coerced to ``field.kind`` or raise ConfigError naming ``key``
     (numpy scalars, as a DataFrame of runs.parquet gives them back, count as Python's)."""
     if isinstance(value, np.generic):
@@ -282,7 +282,7 @@ def validate(tree: dict) -> dict:
         for key, item in value.items():
             if key not in fields:
                 raise ConfigError(f"unknown key {section}.{key}: expected one of " + ", ".join(fields))
-            checked[key] = _check_value(f"{section}.{key}", item, fields[key])
+            checked[key] = check_value(f"{section}.{key}", item, fields[key])
         missing = [k for k in fields if k not in checked]
         if missing:
             raise ConfigError(f"missing key {section}.{missing[0]}")
@@ -347,7 +347,7 @@ def _validate_catalog(catalog: Any) -> dict:
             if key not in CATALOG_FIELDS:
                 raise ConfigError(f"unknown key catalog.{name}.{key}: expected one of "
                                   + ", ".join(CATALOG_FIELDS))
-            checked[key] = _check_value(f"catalog.{name}.{key}", item, CATALOG_FIELDS[key])
+            checked[key] = check_value(f"catalog.{name}.{key}", item, CATALOG_FIELDS[key])
         missing = [k for k in CATALOG_FIELDS if k not in checked]
         if missing:
             raise ConfigError(f"missing key catalog.{name}.{missing[0]}")

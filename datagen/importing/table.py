@@ -25,7 +25,7 @@ import re
 from typing import Any, Callable
 
 from ..bearings import Bearing, MachineBearing
-from ..config import ConfigError, Field, _check_value, load_config, read_toml
+from ..config import ConfigError, Field, check_value, load_config, read_toml
 from ..dataset.schema import SPLITS
 from ..faults import FAULT_TYPES, HEALTHY, canonical_fault_type
 from .errors import TableError
@@ -62,7 +62,7 @@ def _scalar(field: Field) -> Callable[[Any, str], Any]:
             except ValueError:
                 raise TableError(f"{where} = {value!r}: expected {field.allowed()}") from None
         try:
-            return _check_value(where, value, field)
+            return check_value(where, value, field)
         except ConfigError as err:
             raise TableError(str(err)) from None
     return check
