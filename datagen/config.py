@@ -24,7 +24,11 @@ from .speed import PROFILES, profile_problem
 
 
 class ConfigError(ValueError):
-    """A configuration problem, described in one line that names the key."""
+    """A configuration problem, described in one line that names the key (a line break
+    in a key or value it quotes is shown as \\n)."""
+
+    def __str__(self) -> str:
+        return super().__str__().replace("\r", "\\r").replace("\n", "\\n")
 
 
 @dataclass(frozen=True)
