@@ -109,7 +109,7 @@ def _check(folder: Path, table: Path) -> None:
     assert not (folder / "ds").exists()
 
 
-SETTINGS = settings(max_examples=60, deadline=None,
+SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,   # the same examples in CI
                     suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -17,7 +17,7 @@ from datagen.config import SCHEMA, ConfigError, load_config
 from datagen.sweep import load_sweep
 from diagnostics import cli as diagnostics_cli
 
-SETTINGS = settings(max_examples=40, deadline=None,
+SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,   # the same examples in CI
                     suppress_health_check=[HealthCheck.function_scoped_fixture,
                                            HealthCheck.too_slow])
 LONGEST_LINE = 450        # the command line cuts what a message echoes (cli_runner.shown)
