@@ -72,8 +72,9 @@ def recording_votes(pred: Predictions, records) -> list[dict]:
     y_true, y_pred, _, meta = records
     rows = []
     codes = pd.factorize(pred.meta["record_id"].reset_index(drop=True))[0]
+    members = pd.Series(np.arange(len(codes))).groupby(codes, sort=True).indices
     for code, (true, vote, record_id) in enumerate(zip(y_true, y_pred, meta["record_id"])):
-        calls = pred.y_pred[codes == code]
+        calls = pred.y_pred[members[code]]
         rows.append({"record_id": record_id, "true": CLASSES[true], "vote": CLASSES[vote],
                      "n_windows": int(len(calls)), "inner_share": float(np.mean(calls == inner)),
                      "faulty_share": float(np.mean(calls != normal))})

@@ -2,6 +2,8 @@
 validation windows. Torch is imported when the method is built."""
 from __future__ import annotations
 
+import numpy as np
+
 from datagen.dataset import DatasetInfo
 from datagen.dsp.measurement import ChainRanges
 
@@ -138,7 +140,6 @@ class CNNMethod(Method):
     def adapt(self, X, meta):
         """Batch-norm statistics re-estimated on the windows X (cnn.reestimate_batch_norm);
         their labels are not read."""
-        import numpy as np
         from ..cnn import reestimate_batch_norm
         reestimate_batch_norm(self.model_, self._batches(X, np.zeros(len(X), np.int64), meta,
                                                          False))
