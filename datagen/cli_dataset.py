@@ -10,7 +10,7 @@ from pathlib import Path
 import sys
 
 from .cli_runner import add_execution_arguments, positive_int, seed_number
-from .dataset import PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
+from .dataset import LAYOUTS, PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
 from .generation import generate
 from .sweep import MAX_RUNS
 
@@ -24,7 +24,8 @@ def _generate(args: argparse.Namespace) -> None:
                             scheduler=args.scheduler, resume=args.resume,
                             overwrite=args.overwrite, seed=args.seed,
                             progress=not args.no_progress,
-                            connect_timeout_s=args.connect_timeout, max_runs=args.max_runs)
+                            connect_timeout_s=args.connect_timeout, max_runs=args.max_runs,
+                            layout=args.layout)
     except BaseException:
         kept = Path(args.out) / PREVIOUS
         if kept.is_dir():
@@ -78,6 +79,10 @@ def add_commands(subparsers) -> None:
     gen.add_argument("--no-progress", action="store_true", help="no progress bar")
     gen.add_argument("--max-runs", type=positive_int, default=MAX_RUNS, metavar="N",
                      help=f"refuse a sweep of more runs (default {MAX_RUNS})")
+    gen.add_argument("--layout", choices=LAYOUTS, default=None,
+                     help="replace the config's output.layout: noise_at_read stores each run's "
+                          "clean record once and draws the noisy ones again when read (the "
+                          "same samples, a fraction of the disk)")
     gen.set_defaults(func=_generate)
 
     info = subparsers.add_parser("info", help="counts, size and schema of a dataset")

@@ -21,12 +21,13 @@ import shutil
 from pathlib import Path
 from typing import Any, Iterable
 
+import numpy as np
 import pyarrow as pa
 
 from . import __version__
 from .config import ConfigError, config_dir, load_config
-from .dataset import (JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, RUNS, SCHEMA_VERSION,
-                      TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
+from .dataset import (JOURNAL, MANIFEST, NOISE_AT_READ, PREVIOUS, RECORDS_DIR, RUNS,
+                      SCHEMA_VERSION, STORED_NOISE, TMP_SUFFIX, DatasetError, check_output_dir, clear_output_dir, encode_shard,
                       first_line, folder_lock, is_dataset_dir, is_empty_dir, records_table,
                       sha256_file, shard_entry, shard_name, simulated_record, table_bytes,
                       write_atomic, write_json_atomic, write_manifest)
@@ -52,25 +53,36 @@ class RunFailed(GenerationError):
 
 @dataclass(frozen=True)
 class ShardJob:
-    """Shard ``index``: its runs and the sweep's noise levels."""
+    """Shard ``index``: its runs, the sweep's noise levels and its layout."""
 
     index: int
     runs: tuple[Run, ...]
     noise: tuple[NoiseLevel, ...]
+    layout: str = STORED_NOISE
 
 
-def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
-    """Simulate ``run`` once; one record dict per noise level (schema of datagen.dataset)."""
+def run_records(run: Run, noise: tuple[NoiseLevel, ...], layout: str = STORED_NOISE
+                ) -> list[dict]:
+    """Simulate ``run`` once; one record dict per noise level (schema of datagen.dataset).
+
+    The noise is added to the float32 clean signal, so that a reader of the
+    noise_at_read layout (whose noisy records hold no signals) draws the same samples.
+    """
     try:
         result = simulate(None, run.overrides)
     except (ConfigError, SimulationDiverged, EquilibriumError) as err:
         machine = "" if run.machine_id == "nominal" else f", machine {run.machine_id}"
         raise RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}{machine}): "
                         f"{err}") from None
+    clean = {name: x.astype(np.float32) for name, x in result.channels.items()}
     records = []
     for level, seed in zip(noise, run.noise_seeds):
-        channels = (result.channels if level.kind == "none"
-                    else noisy_channels(result.channels, level.snr_db, level.kind, seed))
+        if level.kind == "none":
+            channels = clean
+        elif layout == NOISE_AT_READ:
+            channels = dict.fromkeys(clean)
+        else:
+            channels = noisy_channels(clean, level.snr_db, level.kind, seed)
         records.append(simulated_record(result.metadata, channels,
                                         record_id=f"{run.run_id}-{level.label}",
                                         run_id=run.run_id, split=run.split,
@@ -82,7 +94,8 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...]) -> list[dict]:
 
 def build_shard(job: ShardJob) -> tuple[int, bytes, int]:
     """(index, Parquet bytes, rows) of one shard; runs in a worker."""
-    tables = [records_table(run_records(run, job.noise), CHANNEL_NAMES) for run in job.runs]
+    tables = [records_table(run_records(run, job.noise, job.layout), CHANNEL_NAMES)
+              for run in job.runs]
     return job.index, encode_shard(tables), sum(t.num_rows for t in tables)
 
 
@@ -93,7 +106,7 @@ def _build(_, job: ShardJob) -> tuple[int, bytes, int]:
 def shard_jobs(sweep: Sweep, runs: list[Run]) -> list[ShardJob]:
     """Runs cut into shards of ``runs_per_shard`` consecutive runs."""
     size = runs_per_shard(sweep, runs, len(CHANNEL_NAMES))
-    return [ShardJob(i // size, tuple(runs[i:i + size]), sweep.noise)
+    return [ShardJob(i // size, tuple(runs[i:i + size]), sweep.noise, sweep.layout)
             for i in range(0, len(runs), size)]
 
 
@@ -243,7 +256,8 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
 def generate(config: str | Path | dict | None, out: str | Path, *, workers: int | None = None,
              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
              seed: int | None = None, progress: bool = True,
-             connect_timeout_s: float = 5.0, max_runs: int = MAX_RUNS) -> dict:
+             connect_timeout_s: float = 5.0, max_runs: int = MAX_RUNS,
+             layout: str | None = None) -> dict:
     """Generate the dataset of sweep ``config`` (path, parsed dict, or None: the
     packaged quick config; on resume None means the stored one) into ``out``.
 
@@ -251,17 +265,18 @@ def generate(config: str | Path | dict | None, out: str | Path, *, workers: int 
     one needs the ``if __name__ == "__main__":`` guard); scheduler: a Dask
     scheduler address instead. Returns the manifest. Every check (config, its size
     against ``max_runs`` and the free disk, every scenario, the output directory, the
-    scheduler) passes before anything is written.
+    scheduler) passes before anything is written. layout replaces the config's
+    ``output.layout`` (schema.LAYOUTS).
     """
     root = Path(out)
     if resume and overwrite:
         raise GenerationError("--resume and --overwrite exclude each other")
     if config is None and not (resume and is_dataset_dir(root)):
         config = config_dir() / "quick.toml"
-    sweep = None if config is None else load_sweep(config, seed)
+    sweep = None if config is None else load_sweep(config, seed, layout)
     with folder_lock(root):
         return _generate_into(root, sweep, config, seed, resume, overwrite, workers,
-                              scheduler, connect_timeout_s, progress, max_runs)
+                              scheduler, connect_timeout_s, progress, max_runs, layout)
 
 
 def _check_disk(root: Path, size: SweepSize) -> None:
@@ -278,11 +293,15 @@ def _check_disk(root: Path, size: SweepSize) -> None:
 
 def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | None,
                    resume: bool, overwrite: bool, workers: int | None, scheduler: str | None,
-                   connect_timeout_s: float, progress: bool, max_runs: int) -> dict:
+                   connect_timeout_s: float, progress: bool, max_runs: int,
+                   layout: str | None) -> dict:
     """generate's work on root, whose lock the caller holds."""
     entries: list[dict] | None = []
     if resume and root.is_dir() and not is_empty_dir(root):
         sweep, entries = _resume_state(root, sweep, config, seed)
+        if layout is not None and layout != sweep.layout:
+            raise GenerationError(f"{root}: is being generated in layout {sweep.layout}, not "
+                                  f"{layout}; resume without --layout, or use --overwrite")
         check_size(sweep, max_runs)
     else:
         size = check_size(sweep, max_runs)
@@ -321,7 +340,7 @@ def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | Non
                                                                   table_bytes(runs_table(runs)))}
     manifest = write_manifest(root, source="datagen generate", config=sweep.tree, seed=sweep.seed,
                               channels=CHANNEL_NAMES, shards=list(done.values()), runs=runs_entry,
-                              package_version=__version__)
+                              package_version=__version__, layout=sweep.layout)
     if planned.machines is not None:     # the drawn machines and their rejected draws
         manifest["machines"] = planned.machines
         write_json_atomic(root / MANIFEST, manifest)

@@ -38,6 +38,9 @@ A sweep TOML (see configs/quick.toml, configs/default.toml) has::
     "masses.hp_disc_kg" = { uniform = [0.8, 1.2], factor = true }
     [output]
     max_shard_mb = 64.0           # bound on a shard's raw signal bytes
+    layout = "stored_noise"       # or "noise_at_read": each run's clean record stored
+                                  # once, the noisy ones drawn again by the reader
+                                  # (the same samples; needs noise.clean = true)
 
 Runs are ordered by group, then grid point (the last key varies fastest), then
 realization. Run i draws its random factors from ``SeedSequence(seed,
@@ -65,7 +68,7 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from .config import CATALOG_FIELDS, SCHEMA, ConfigError, Field, load_config, read_toml
-from .dataset import SPLITS
+from .dataset import LAYOUTS, NOISE_AT_READ, SPLITS, STORED_NOISE
 from .faults import HEALTHY, check_fault, check_lines
 from .machines import (FAILURE_POLICIES, Machine, MachineSpec, deal, draw_machine, held_out,
                        summary)
@@ -170,6 +173,12 @@ class Sweep:
     machines: MachineSpec | None = None
     holdout_machines: int = 0
     val_machines: int = 0
+    layout: str = STORED_NOISE
+
+    @property
+    def stored_records_per_run(self) -> int:
+        """How many records of a run hold their signals on disk."""
+        return 1 if self.layout == NOISE_AT_READ else len(self.noise)
 
 
 @dataclass(frozen=True)
@@ -468,27 +477,30 @@ def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec 
                        max_redraws=_int("machines.max_redraws", table.get("max_redraws", 20), 0))
 
 
-def load_sweep(source: str | Path | dict, seed: int | None = None) -> Sweep:
+def load_sweep(source: str | Path | dict, seed: int | None = None,
+               layout: str | None = None) -> Sweep:
     """Read and validate a sweep config (a TOML path or an already parsed dict).
 
-    seed replaces the config's ``seed``. Raises ConfigError in one line that names
-    the bad key (and the file).
+    seed replaces the config's ``seed``, layout its ``output.layout``. Raises
+    ConfigError in one line that names the bad key (and the file).
     """
     if isinstance(source, dict):
-        return _parse(source, seed)
+        return _parse(source, seed, layout)
     try:
-        return _parse(read_toml(source), seed)
+        return _parse(read_toml(source), seed, layout)
     except ConfigError as err:
         message = str(err)
         prefix = f"{Path(source).name}: "
         raise ConfigError(message if str(source) in message else prefix + message) from None
 
 
-def _parse(tree: dict, seed: int | None) -> Sweep:
+def _parse(tree: dict, seed: int | None, layout: str | None) -> Sweep:
     _known_keys("sweep config", tree, _TOP_KEYS)
     tree = dict(tree)
     if seed is not None:
         tree["seed"] = seed
+    if layout is not None:
+        tree["output"] = {**_table("output", tree.get("output", {})), "layout": layout}
     seed = tree.setdefault("seed", 0)
     _int("seed", seed, 0)
     if not isinstance(tree.get("name", ""), str):
@@ -506,11 +518,22 @@ def _parse(tree: dict, seed: int | None) -> Sweep:
     fractions, holdouts, n_held, n_val = _split(tree.get("split", {}), [g.name for g in groups], base,
                                          machines)
     output = _table("output", tree.get("output", {}))
-    _known_keys("output", output, ("max_shard_mb",))
+    _known_keys("output", output, ("max_shard_mb", "layout"))
     max_shard_mb = _number("output.max_shard_mb", output.get("max_shard_mb", 64.0), 1e-3, 1e5)
+    layout = _layout(output.get("layout", STORED_NOISE), noise)
     return Sweep(seed=seed, base=base, groups=groups, noise=noise, fractions=fractions,
                  holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree, machines=machines,
-                 holdout_machines=n_held, val_machines=n_val)
+                 holdout_machines=n_held, val_machines=n_val, layout=layout)
+
+
+def _layout(layout: Any, noise: tuple[NoiseLevel, ...]) -> str:
+    """output.layout, checked: noise_at_read draws the noisy records from the clean one."""
+    if layout not in LAYOUTS:
+        raise ConfigError(f"output.layout = {layout!r}: expected one of " + ", ".join(LAYOUTS))
+    if layout == NOISE_AT_READ and all(level.kind != "none" for level in noise):
+        raise ConfigError("output.layout = 'noise_at_read' stores each run's clean record and "
+                          "draws the noisy ones from it: it needs noise.clean = true")
+    return layout
 
 
 def _derived_seed(seed: int, spawn_key: tuple[int, ...]) -> int:
@@ -605,7 +628,7 @@ BYTES_PER_SAMPLE = 4 * 6    # float32, six channels
 @dataclass(frozen=True)
 class SweepSize:
     """What a sweep will generate, from its config alone (before any planning): runs,
-    records (runs x noise levels) and the samples' bytes, at the longest duration and
+    records (runs x noise levels) and the stored samples' bytes, at the longest duration and
     highest rate the sweep names."""
 
     runs: int
@@ -634,8 +657,8 @@ def sweep_size(sweep: Sweep) -> SweepSize:
     defaults = load_config(None)["simulation"]
     samples = (_largest(sweep, "simulation.duration_s", defaults["duration_s"])
                * _largest(sweep, "simulation.fs_hz", defaults["fs_hz"]))
-    records = runs * len(sweep.noise)
-    return SweepSize(runs, records, int(records * samples * BYTES_PER_SAMPLE))
+    stored = runs * sweep.stored_records_per_run
+    return SweepSize(runs, runs * len(sweep.noise), int(stored * samples * BYTES_PER_SAMPLE))
 
 
 def check_size(sweep: Sweep, max_runs: int = MAX_RUNS) -> SweepSize:
@@ -742,5 +765,5 @@ def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]],
 
 def runs_per_shard(sweep: Sweep, runs: list[Run], n_channels: int) -> int:
     """How many runs a shard holds so that its raw float32 signals stay under max_shard_mb."""
-    per_run = max(r.n_samples for r in runs) * n_channels * 4 * len(sweep.noise)
+    per_run = max(r.n_samples for r in runs) * n_channels * 4 * sweep.stored_records_per_run
     return max(1, int(sweep.max_shard_mb * 1e6 // per_run))

@@ -139,8 +139,11 @@ def test_noise_is_at_the_stated_snr_and_reproducible(local):
     sim = datagen.simulate(None, overrides)
     for name in channels:
         np.testing.assert_array_equal(rows.loc["none", name], sim.channels[name].astype(np.float32))
+    # The noise is added to the stored (float32) clean signal, as a noise_at_read
+    # reader adds it.
+    clean = {name: x.astype(np.float32) for name, x in sim.channels.items()}
     for kind in ("white", "pink"):
-        again = noisy_channels(sim.channels, 10.0, kind, int(rows.loc[kind, "noise_seed"]))
+        again = noisy_channels(clean, 10.0, kind, int(rows.loc[kind, "noise_seed"]))
         for name in channels:
             stored = rows.loc[kind, name].astype(np.float64)
             np.testing.assert_array_equal(rows.loc[kind, name], again[name].astype(np.float32))

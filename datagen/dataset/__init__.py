@@ -11,17 +11,19 @@ from .info import describe
 from .locks import FolderBusy, folder_lock
 from .reader import (DatasetInfo, RecordUnit, channel_names, open_dataset, read_records,
                      read_runs, record_signals, split_names)
-from .schema import (CHANNEL_PREFIX, CLASSES, JOURNAL, MACHINE_BEARINGS, MANIFEST,
+from .schema import (CHANNEL_PREFIX, CLASSES, JOURNAL, LAYOUTS, MACHINE_BEARINGS, MANIFEST,
+                     NOISE_AT_READ, STORED_NOISE,
                      METADATA_COLUMNS, METADATA_NAMES, PARQUET_FORMAT, PER_SAMPLE_COLUMNS, PREVIOUS,
                      RECORD_LEVEL,
                      RECORDS_DIR, REQUIRED_COLUMNS, RUNS, SCHEMA_VERSION, SIGNAL, SPLITS,
                      TMP_SUFFIX, UNIT, channels_of, encode_shard, machine_of, record_schema,
-                     records_table, shard_name, simulated_record, table_bytes)
+                     records_table, shard_name, signal_column, simulated_record, table_bytes)
 from .verify import verify
 from .writer import shard_entry, write_manifest, write_records
 
 __all__ = [
-    "CHANNEL_PREFIX", "CLASSES", "DatasetError", "DatasetInfo", "FolderBusy", "folder_lock", "JOURNAL", "MACHINE_BEARINGS",
+    "CHANNEL_PREFIX", "CLASSES", "DatasetError", "DatasetInfo", "FolderBusy", "folder_lock",
+    "JOURNAL", "LAYOUTS", "MACHINE_BEARINGS", "NOISE_AT_READ", "STORED_NOISE",
     "MANIFEST", "METADATA_COLUMNS", "METADATA_NAMES", "PARQUET_FORMAT", "PER_SAMPLE_COLUMNS",
     "PREVIOUS",
     "RECORD_LEVEL", "RECORDS_DIR", "REQUIRED_COLUMNS", "RUNS", "RecordUnit", "SCHEMA_VERSION",
@@ -29,6 +31,6 @@ __all__ = [
     "check_output_dir", "clear_output_dir", "describe", "encode_shard", "first_line",
     "is_dataset_dir", "is_empty_dir", "machine_of", "open_dataset", "read_records",
     "read_runs", "record_schema", "record_signals", "records_table", "sha256_file",
-    "shard_entry", "shard_name", "simulated_record", "split_names", "table_bytes", "verify",
+    "shard_entry", "shard_name", "signal_column", "simulated_record", "split_names", "table_bytes", "verify",
     "write_atomic", "write_json_atomic", "write_manifest", "write_records",
 ]

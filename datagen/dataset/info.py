@@ -8,7 +8,7 @@ import pandas as pd
 
 from .reader import open_dataset
 from .verify import count_problems
-from .schema import UNIT
+from .schema import NOISE_AT_READ, UNIT
 
 
 def _value_counts(values: pd.Series, bin_width: float | None = None, unit: str = "") -> list[str]:
@@ -40,7 +40,8 @@ def describe(root: str | Path) -> str:
              f"seed {data.manifest['seed']})",
              f"{meta['run_id'].nunique()} runs, {len(meta)} records, {len(data.shard_paths)} "
              "shards, "
-             f"{size / 1e6:.1f} MB on disk",
+             f"{size / 1e6:.1f} MB on disk, layout {data.layout}"
+             + (" (noisy records drawn when read)" if data.layout == NOISE_AT_READ else ""),
              "records per split:", *_value_counts(meta["split"]),
              "records per class:", *_value_counts(meta["fault_type"]),
              "records per location:", *_value_counts(meta["fault_location"]),

@@ -7,7 +7,10 @@ generate``), found by its manifest.json; with ``require_manifest=False`` a folde
 of ``records/*.parquet`` shards written by another tool reads too, its columns
 checked instead (REQUIRED_COLUMNS, channels, the same columns in every shard).
 Records are numbered in shard order (files as listed, then row groups, then rows):
-a record's index is its position among the records a reader selects.
+a record's index is its position among the records a reader selects. In the
+noise_at_read layout every read of signals draws the noisy records' signals
+(:mod:`datagen.dataset.noise_at_read`), so callers see the same samples in either
+layout.
 """
 from __future__ import annotations
 
@@ -24,9 +27,10 @@ import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from .errors import DatasetError, first_line
-from .schema import (CHANNEL_PREFIX, JOURNAL, MANIFEST, METADATA_NAMES, PARQUET_FORMAT,
-                     PER_SAMPLE_COLUMNS,
-                     RECORDS_DIR, REQUIRED_COLUMNS, RUNS, SCHEMA_VERSION, SPLITS, record_schema)
+from .noise_at_read import NOISE_COLUMNS, CleanSignals, complete
+from .schema import (CHANNEL_PREFIX, JOURNAL, LAYOUTS, MANIFEST, METADATA_NAMES, NOISE_AT_READ,
+                     PARQUET_FORMAT, PER_SAMPLE_COLUMNS, RECORDS_DIR, REQUIRED_COLUMNS, RUNS,
+                     SCHEMA_VERSION, SPLITS, STORED_NOISE, record_schema)
 
 
 def _filter_expression(filters: Any, split: str | Sequence[str] | None) -> pc.Expression | None:
@@ -80,6 +84,14 @@ class DatasetInfo:
     schema: pa.Schema
     shard_paths: tuple[Path, ...]
     _units: dict = field(default_factory=dict, compare=False, repr=False)
+    # The runs' clean signals, where the noisy records' are drawn at read time.
+    _clean: CleanSignals | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def layout(self) -> str:
+        """How the shards hold the noisy records' signals (schema.LAYOUTS)."""
+        return STORED_NOISE if self.manifest is None else self.manifest.get("layout",
+                                                                             STORED_NOISE)
 
     @property
     def channels(self) -> list[str]:
@@ -105,12 +117,32 @@ class DatasetInfo:
         filters: a pyarrow.compute Expression or a dict {column: value or list}.
         """
         self._check_columns(columns)
+        wanted, read = self._with_noise_columns(columns)
         try:
-            yield from self.arrow().to_batches(columns=columns, batch_size=batch_size,
-                                               filter=_filter_expression(filters, split))
+            for batch in self.arrow().to_batches(columns=read, batch_size=batch_size,
+                                                 filter=_filter_expression(filters, split)):
+                yield self._completed(batch, wanted)
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{self.root}: cannot read the records ({first_line(exc)}); "
                                "run datagen verify") from None
+
+    def _with_noise_columns(self, columns: list[str] | None
+                            ) -> tuple[list[str] | None, list[str] | None]:
+        """(the columns asked for, the columns to read): with the noise_at_read
+        layout, a read of signals also reads what their noise is drawn from."""
+        if self._clean is None:
+            return columns, columns
+        wanted = self.schema.names if columns is None else list(columns)
+        if not any(n.startswith(CHANNEL_PREFIX) for n in wanted):
+            return columns, columns
+        return wanted, wanted + [c for c in NOISE_COLUMNS if c not in wanted]
+
+    def _completed(self, batch: pa.RecordBatch, wanted: list[str] | None) -> pa.RecordBatch:
+        """A read batch with its drawn signals, the columns asked for only."""
+        if self._clean is None or wanted is None or not any(
+                n.startswith(CHANNEL_PREFIX) for n in wanted):
+            return batch
+        return complete(batch, self._clean).select(wanted)
 
     def read(self, columns: list[str] | None = None, filters: Any = None,
              split: str | Sequence[str] | None = None) -> pd.DataFrame:
@@ -118,12 +150,18 @@ class DatasetInfo:
         channels (they come as float32 numpy arrays)."""
         columns = self.scalar_names if columns is None else columns
         self._check_columns(columns)
+        wanted, read = self._with_noise_columns(columns)
         try:
-            table = self.arrow().to_table(columns=columns,
+            table = self.arrow().to_table(columns=read,
                                           filter=_filter_expression(filters, split))
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{self.root}: cannot read the records ({first_line(exc)}); "
                                "run datagen verify") from None
+        if read != wanted:
+            schema = self.schema if wanted is None else pa.schema([self.schema.field(n)
+                                                                   for n in wanted])
+            table = pa.Table.from_batches([self._completed(b, wanted) for b in table.to_batches()],
+                                          schema=schema)
         return table.to_pandas()
 
     def runs(self) -> pd.DataFrame:
@@ -209,11 +247,13 @@ class DatasetInfo:
                      split: str | Sequence[str] | None = None,
                      batch_size: int = 16) -> Iterator[pa.RecordBatch]:
         """The selected records of one row group, ``columns`` only."""
-        scanner = ds.Scanner.from_fragment(unit.fragment, schema=self.schema, columns=columns,
+        wanted, read = self._with_noise_columns(columns)
+        scanner = ds.Scanner.from_fragment(unit.fragment, schema=self.schema, columns=read,
                                            filter=_filter_expression(None, split),
                                            batch_size=batch_size)
         try:
-            yield from scanner.to_batches()
+            for batch in scanner.to_batches():
+                yield self._completed(batch, wanted)
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{unit.fragment.path}: cannot read the shard: "
                                f"{first_line(exc)}") from None
@@ -285,8 +325,10 @@ def open_dataset(root: str | Path, require_manifest: bool = True) -> DatasetInfo
         raise DatasetError(f"{path}: schema_version = {str(version)[:40]}: this reader knows "
                            f"{SCHEMA_VERSION} (generate or import it again)")
     _check_manifest(path, manifest)
-    return DatasetInfo(root, manifest, record_schema(manifest["channels"]),
-                       tuple(root / s["path"] for s in manifest["shards"]))
+    shards = tuple(root / s["path"] for s in manifest["shards"])
+    clean = (CleanSignals(shards, manifest["channels"])
+             if manifest.get("layout", STORED_NOISE) == NOISE_AT_READ else None)
+    return DatasetInfo(root, manifest, record_schema(manifest["channels"]), shards, _clean=clean)
 
 
 def _foreign_shards(root: Path) -> DatasetInfo:
@@ -355,6 +397,8 @@ def _check_manifest(path: Path, manifest: dict) -> None:
     for key in ("source", "package_version"):
         if not _is_a(manifest.get(key), str):
             raise bad(key, manifest.get(key), _KIND_NAMES[str])
+    if manifest.get("layout", STORED_NOISE) not in LAYOUTS:
+        raise bad("layout", manifest["layout"], "one of " + ", ".join(LAYOUTS))
     entries = [("runs", manifest["runs"])] + [(f"shards[{i}]", e)
                                               for i, e in enumerate(manifest["shards"])]
     for where, entry in entries:

@@ -3,7 +3,8 @@
 A dataset directory holds::
 
     manifest.json                   written last: schema_version, source, package and
-                                    package_version, config (the sweep or import config),
+                                    package_version, layout (LAYOUTS; stored_noise when
+                                    absent), config (the sweep or import config),
                                     seed, channels, columns, counts, runs (runs.parquet
                                     with rows and sha256) and shards (path, rows, bytes,
                                     sha256 of every records shard)
@@ -53,6 +54,13 @@ Record columns (in this order, then the channels):
 
 A run's records all carry its split: windows cut from one run never land in two
 splits.
+
+Layouts: ``stored_noise`` stores every record's signals. ``noise_at_read`` stores
+each run's clean record (noise_kind none) only; the channels of its noisy records
+are null, and the reader draws their noise again from the clean signal, the record's
+snr_db, noise_kind and noise_seed (:func:`datagen.noise.noisy_channels`, every channel
+in the manifest's order). Both give the same float32 samples: the writer adds the
+noise to the float32 clean signal in either layout.
 """
 from __future__ import annotations
 
@@ -78,6 +86,8 @@ JOURNAL = "journal.jsonl"
 # An overwritten dataset, kept in its folder until the one replacing it is complete.
 PREVIOUS = ".previous"
 RECORDS_DIR = "records"
+STORED_NOISE, NOISE_AT_READ = "stored_noise", "noise_at_read"
+LAYOUTS = (STORED_NOISE, NOISE_AT_READ)
 TMP_SUFFIX = ".tmp"
 SPLITS = ("train", "val", "test")
 # The classes the diagnostic methods tell apart, healthy first: fault types of the
@@ -137,7 +147,7 @@ def machine_of(value) -> tuple[MachineBearing, ...]:
     return tuple(b if isinstance(b, MachineBearing) else MachineBearing(**b) for b in value)
 
 
-def _list_column(arrays: list[np.ndarray | None]) -> pa.Array:
+def signal_column(arrays: list[np.ndarray | None]) -> pa.Array:
     """A list<float32> column of 1-D arrays (None: a null entry)."""
     lengths = np.array([0 if a is None else len(a) for a in arrays], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
@@ -152,11 +162,13 @@ def simulated_record(metadata: dict, channels: dict[str, np.ndarray], *, record_
                      run_id: str, split: str, machine_id: str = "nominal",
                      snr_db: float = math.inf, noise_kind: str = "none",
                      noise_seed: int = 0) -> dict:
-    """A record dict from a simulation's metadata and channels (float32)."""
+    """A record dict from a simulation's metadata and channels (float32; None: a
+    signal drawn at read time, layout noise_at_read)."""
     return {"record_id": record_id, "run_id": run_id, "split": split,
             "machine_id": machine_id, "load": "", **metadata,
             "snr_db": snr_db, "noise_kind": noise_kind, "noise_seed": noise_seed,
-            **{name: np.asarray(x, dtype=np.float32) for name, x in channels.items()}}
+            **{name: None if x is None else np.asarray(x, dtype=np.float32)
+               for name, x in channels.items()}}
 
 
 def _cell(value):
@@ -185,10 +197,10 @@ def records_table(records: list[dict], channels: list[str]) -> pa.Table:
                 raise DatasetError(f"record {record['record_id']!r}: {name} has "
                                    f"{len(record[name])} samples, "
                                    f"n_samples = {record['n_samples']}")
-    columns = [_list_column([r[name] for r in records]) if kind == SIGNAL
+    columns = [signal_column([r[name] for r in records]) if kind == SIGNAL
                else pa.array([_cell(r[name]) for r in records], type=kind)
                for name, kind in METADATA_COLUMNS]
-    columns += [_list_column([r[name] for r in records]) for name in channels]
+    columns += [signal_column([r[name] for r in records]) for name in channels]
     return pa.Table.from_arrays(columns, schema=schema)
 
 

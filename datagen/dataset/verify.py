@@ -3,13 +3,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from .files import sha256_file
 from .reader import open_dataset
-from .schema import MANIFEST, RECORDS_DIR
+from .schema import MANIFEST, NOISE_AT_READ, RECORDS_DIR
 
 
 def verify(root: str | Path) -> list[str]:
@@ -40,6 +42,30 @@ def verify(root: str | Path) -> list[str]:
         splits = meta.groupby("run_id")["split"].nunique()
         if (splits > 1).any():
             problems.append(f"run {splits[splits > 1].index[0]!r} is in two splits")
+        if data.layout == NOISE_AT_READ:
+            problems += _layout_problems(readable, data.channels[0])
+    return problems
+
+
+def _layout_problems(shards: list[Path], channel: str) -> list[str]:
+    """noise_at_read: every run holds one clean record with its signals, its noisy
+    records none."""
+    rows = ds.dataset([str(p) for p in shards], format="parquet").to_table(
+        columns=["run_id", "noise_kind", channel])
+    frame = pd.DataFrame({"run_id": rows["run_id"].to_numpy(zero_copy_only=False),
+                          "clean": pc.equal(rows["noise_kind"], "none").to_numpy(
+                              zero_copy_only=False),
+                          "held": pc.is_valid(rows[channel]).to_numpy(zero_copy_only=False)})
+    problems = []
+    cleans = frame.groupby("run_id")["clean"].sum()
+    if (cleans != 1).any():
+        problems.append(f"run {cleans[cleans != 1].index[0]!r}: {int(cleans[cleans != 1].iloc[0])}"
+                        " clean records (layout noise_at_read needs one per run)")
+    wrong = frame[frame["clean"] != frame["held"]]
+    if len(wrong):
+        what = "a clean record without" if wrong["clean"].iloc[0] else "a noisy record with"
+        problems.append(f"run {wrong['run_id'].iloc[0]!r}: {what} its signals (layout "
+                        "noise_at_read)")
     return problems
 
 

@@ -15,7 +15,7 @@ from .errors import DatasetError
 from .files import check_output_dir, clear_output_dir, write_atomic, write_json_atomic
 from .locks import folder_lock
 from .schema import (MANIFEST, METADATA_NAMES, RECORD_LEVEL, RUNS, SCHEMA_VERSION, SPLITS,
-                     UNIT, channels_of, encode_shard, record_schema, records_table, shard_name,
+                     STORED_NOISE, UNIT, channels_of, encode_shard, record_schema, records_table, shard_name,
                      table_bytes)
 
 
@@ -27,8 +27,10 @@ def shard_entry(root: Path, index: int, data: bytes, rows: int) -> dict:
 
 def write_manifest(root: Path, *, source: str, config: dict, seed: int | None,
                    channels: list[str], shards: list[dict], runs: dict,
-                   package_version: str = __version__) -> dict:
-    """Count the records of ``shards`` and write manifest.json (the last file written)."""
+                   package_version: str = __version__, layout: str = STORED_NOISE) -> dict:
+    """Count the records of ``shards`` and write manifest.json (the last file written).
+
+    layout: how the shards hold the noisy records' signals (schema.LAYOUTS)."""
     shards = sorted(shards, key=lambda s: s["index"])
     meta = pd.concat([pq.read_table(root / s["path"], columns=["split", "fault_type"]).to_pandas()
                       for s in shards]) if shards else pd.DataFrame(columns=["split", "fault_type"])
@@ -38,6 +40,7 @@ def write_manifest(root: Path, *, source: str, config: dict, seed: int | None,
         "source": source,
         "package": "rotorbench",
         "package_version": package_version,
+        "layout": layout,
         "seed": seed,
         "config": config,
         "channels": channels,
