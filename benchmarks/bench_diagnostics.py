@@ -50,7 +50,6 @@ import argparse
 import json
 import math
 from pathlib import Path
-import shlex
 import sys
 import time
 
@@ -66,6 +65,7 @@ from diagnostics.methods.envelope import bpfi_found
 from diagnostics.limits import limits_table
 from diagnostics.metrics import aggregate_records
 from diagnostics.windows import load_windows
+from method_options import add_options_argument, method_flags
 from peak_memory import run_measured
 
 HELD_OUT_SPEED_HZ = 55.0          # default.toml: operating.hp_speed_hz above 55 -> test
@@ -81,8 +81,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--dataset", default="data/default", help="dataset folder")
     p.add_argument("--out", default="data/bench", help="folder of the runs and the summary")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
-    p.add_argument("--options", action="append", default=[], metavar="METHOD=FLAGS",
-                   help="diagnostics train flags for one method (repeatable)")
+    add_options_argument(p, "diagnostics train flags for one method")
     p.add_argument("--eval-split", default="test", choices=("val", "test"))
     p.add_argument("--target-method", default="cnn",
                    help="the method the accuracy targets are about")
@@ -97,14 +96,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     unknown = [m for m in args.methods if m not in METHODS]
     if unknown:
         p.error(f"--methods: unknown {unknown[0]!r}; expected some of " + ", ".join(METHODS))
-    flags = {}
-    for option in args.options:
-        name, sep, text = option.partition("=")
-        if not sep or name not in METHODS:
-            p.error(f"--options {option!r}: expected METHOD=FLAGS with METHOD one of "
-                    + ", ".join(METHODS))
-        flags[name] = shlex.split(text)
-    args.flags = flags
+    args.flags = method_flags(p, args.options, METHODS)
     return args
 
 

@@ -29,13 +29,14 @@ import json
 import os
 from pathlib import Path
 import re
-import shlex
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pandas as pd
+
+from method_options import add_options_argument, method_flags
 
 REPO = Path(__file__).resolve().parent.parent
 BASELINE_REV = "a96b7ca"       # the last commit before the records layer
@@ -53,14 +54,10 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--out", default=str(REPO / "data" / "bench-speed"))
     p.add_argument("--baseline-rev", default=BASELINE_REV)
     p.add_argument("--methods", default=",".join(METHODS))
-    p.add_argument("--options", action="append", default=[], metavar="METHOD=FLAGS",
-                   help="diagnostics train flags for one method, given to both codes")
+    add_options_argument(p, "diagnostics train flags for one method, given to both codes")
     args = p.parse_args()
     args.methods = [m for m in args.methods.split(",") if m]
-    args.flags = {}
-    for option in args.options:
-        name, _, text = option.partition("=")
-        args.flags[name] = shlex.split(text)
+    args.flags = method_flags(p, args.options, METHODS)
     return args
 
 

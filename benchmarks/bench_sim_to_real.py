@@ -13,9 +13,19 @@ data/cwru; trains each method on the simulated train split resampled to the lowe
 rate of the measured records (thresholds and early stopping on the simulated val
 split only), evaluates it on every measured record, and prints per method:
 inner-race recall (windows, and records by majority vote), the false alarms on the
-normal recordings, and for the envelope method whether BPFI was found in each
-inner-race recording and its frequency error. The sweep should hold the measured
+normal recordings, the 4-class record accuracy, each method's vote and share of
+windows called inner race (and faulty) per measured recording, and for the envelope
+method whether BPFI was found in each inner-race recording and its frequency error.
+``--options METHOD=FLAGS`` adds ``diagnostics train`` flags for a method (printed
+beside its figures); ``--adapt`` also adapts every CNN to the measured records'
+windows without their labels (``diagnostics adapt``: batch-norm statistics) and
+reports it beside the simulation-only one. The sweep should hold the measured
 machine's bearings at its speeds and rates, as configs/cwru_like.toml does CWRU's.
+
+Goals, for the best learned method (not the envelope, which learns three
+thresholds): every inner-race recording flagged, at most 5 % of the healthy windows
+called faulty, at least 7 of 8 recordings right in 4 classes (the share 7/8 on
+another measured dataset).
 """
 from __future__ import annotations
 
@@ -26,6 +36,8 @@ from pathlib import Path
 import sys
 
 import pandas as pd
+
+from method_options import add_options_argument, method_flags
 
 REPO = Path(__file__).resolve().parent.parent
 # Every method works at one rate, the lowest of the measured recordings (12 kHz for
@@ -78,7 +90,11 @@ def main() -> None:
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     parser.add_argument("--out", default=str(REPO / "data"))
     parser.add_argument("--epochs", type=int, default=15, help="cnn: at most this many epochs")
+    add_options_argument(parser, "diagnostics train flags for one method")
+    parser.add_argument("--adapt", action="store_true",
+                        help="also adapt each CNN to the measured windows, labels unread")
     args = parser.parse_args()
+    flags = method_flags(parser, args.options, METHODS)
     out = Path(args.out)
     sim, runs = out / Path(args.sim_config).stem, out / "s2r"
 
@@ -92,22 +108,26 @@ def main() -> None:
     real = _measured(args, out, datagen_main)
     target_fs = open_dataset(real).read(columns=["fs"])["fs"].min()
 
-    rows, bpfi_rows = [], []
+    rows, bpfi_rows, recordings = [], [], []
     for name in args.methods:
         extra = ["--epochs", str(args.epochs)] if name == "cnn" else []
+        extra += flags.get(name, [])
         _run(["train", str(sim), "--method", name, "--out", str(runs / name), "--overwrite",
               "--target-fs", f"{target_fs:g}", *extra], diagnostics_main)
-        evaluation = runs / name / f"eval-{real.name}"
-        _run(["evaluate", str(runs / name), str(real), "--out", str(evaluation)], diagnostics_main)
-        report = json.loads((evaluation / "metrics.json").read_text())
-        alarms = report["alarms"]
-        rows.append({"method": name,
-                     "inner recall (windows)": alarms["windows"]["inner_recall"],
-                     "inner recall (records)": alarms["records"]["inner_recall"],
-                     "normal false alarms (windows)": alarms["windows"]["normal_false_alarm_rate"],
-                     "normal as inner (windows)": alarms["windows"]["normal_as_inner_rate"],
-                     "record accuracy, 4 classes": report["records"]["overall"]["accuracy"]})
+        variants = [(name, runs / name)]
+        if args.adapt and name == "cnn":
+            _run(["adapt", str(runs / name), str(real), "--out", str(runs / f"{name}-adapted"),
+                  "--overwrite"], diagnostics_main)
+            variants.append((f"{name} adapted", runs / f"{name}-adapted"))
+        for label, rundir in variants:
+            evaluation = rundir / f"eval-{real.name}"
+            _run(["evaluate", str(rundir), str(real), "--out", str(evaluation)],
+                 diagnostics_main)
+            report = json.loads((evaluation / "metrics.json").read_text())
+            rows.append(_summary(label, " ".join(flags.get(name, [])), report))
+            recordings += [{"method": label, **r} for r in report.get("recordings", [])]
         if name == "envelope":
+            evaluation = runs / name / f"eval-{real.name}"
             threshold = json.loads((runs / name / "method.json").read_text())[
                 "fitted"]["thresholds_db"]["inner"]
             windows = pd.read_csv(evaluation / "predictions.csv")
@@ -125,13 +145,39 @@ def main() -> None:
           f"{target_fs:g} Hz), evaluated on every record of {real}:")
     table = pd.DataFrame(rows)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    if recordings:
+        print("\nPer measured recording: the vote of its windows (the share called inner "
+              "race / faulty):")
+        votes = pd.DataFrame(recordings)
+        votes["cell"] = [f"{v} ({i:.2f}/{f:.2f})" for v, i, f in
+                         zip(votes["vote"], votes["inner_share"], votes["faulty_share"])]
+        print(votes.pivot(index=["record_id", "true"], columns="method", values="cell")
+              [table["method"]].to_string())
     if bpfi_rows:
         print("\nEnvelope method, inner-race recordings:")
         print(pd.DataFrame(bpfi_rows).to_string(index=False, float_format=lambda v: f"{v:.2f}"))
-    goal = table[(table["inner recall (records)"] == 1.0)
-                 & (table["normal false alarms (windows)"] <= 0.05)]
-    print("\ngoal (flag every inner-race recording, <= 5 % false alarms on normal): "
-          + ("PASS by " + ", ".join(goal["method"]) if len(goal) else "FAIL"))
+    flagged = (table["inner recall (records)"] == 1.0) & (
+        table["normal false alarms (windows)"] <= 0.05)
+    for what, goal in (("flag every inner-race recording, <= 5 % false alarms on normal",
+                        flagged),
+                       ("and >= 7/8 of the recordings right in 4 classes",
+                        flagged & (table["record accuracy, 4 classes"] >= 7 / 8))):
+        learned = table[goal & (table["method"] != "envelope")]
+        print(f"goal ({what}), by a learned method: "
+              + ("PASS by " + ", ".join(learned["method"]) if len(learned) else "FAIL")
+              + ("; met by the envelope" if (goal & (table["method"] == "envelope")).any()
+                 else ""))
+
+
+def _summary(label: str, options: str, report: dict) -> dict:
+    """One method's row of the printed table, from its metrics.json."""
+    alarms = report["alarms"]
+    return {"method": label, "options": options or "defaults",
+            "inner recall (windows)": alarms["windows"]["inner_recall"],
+            "inner recall (records)": alarms["records"]["inner_recall"],
+            "normal false alarms (windows)": alarms["windows"]["normal_false_alarm_rate"],
+            "normal as inner (windows)": alarms["windows"]["normal_as_inner_rate"],
+            "record accuracy, 4 classes": report["records"]["overall"]["accuracy"]}
 
 
 if __name__ == "__main__":
