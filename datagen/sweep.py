@@ -37,7 +37,7 @@ A sweep TOML (see configs/quick.toml, configs/default.toml) has::
     [machines.random]             # drawn once per machine, the syntax of sweep.random
     "masses.hp_disc_kg" = { uniform = [0.8, 1.2], factor = true }
     [output]
-    max_shard_mb = 64.0           # bound on a shard's raw signal bytes
+    max_shard_mb = 64.0           # bound on a shard's raw signal bytes, as read
     layout = "stored_noise"       # or "noise_at_read": each run's clean record stored
                                   # once, the noisy ones drawn again by the reader
                                   # (the same samples; needs noise.clean = true)
@@ -764,6 +764,9 @@ def assign_splits(sweep: Sweep, runs: list[tuple[str, dict]],
 
 
 def runs_per_shard(sweep: Sweep, runs: list[Run], n_channels: int) -> int:
-    """How many runs a shard holds so that its raw float32 signals stay under max_shard_mb."""
-    per_run = max(r.n_samples for r in runs) * n_channels * 4 * sweep.stored_records_per_run
+    """How many runs a shard holds so that its records' raw float32 signals, as read,
+    stay under max_shard_mb. The same in either layout: the two datasets of one sweep
+    hold the same shards and row groups, so that every reader (a CNN's shuffle of the
+    shards among them) sees them in the same order."""
+    per_run = max(r.n_samples for r in runs) * n_channels * 4 * len(sweep.noise)
     return max(1, int(sweep.max_shard_mb * 1e6 // per_run))

@@ -98,10 +98,23 @@ def test_windows_and_pickled_readers_are_identical(layouts):
     assert windows["stored_noise"].tobytes() == windows["noise_at_read"].tobytes()
 
 
+def test_both_layouts_hold_the_same_shards_and_row_groups(layouts):
+    """So that every reader, the CNN's shuffle of shards among them, sees the records
+    in the same order in either layout."""
+    import pyarrow.parquet as pq
+    groups = {k: [[pq.ParquetFile(p).metadata.row_group(g).num_rows
+                   for g in range(pq.ParquetFile(p).num_row_groups)]
+                  for p in open_dataset(root).shard_paths] for k, root in layouts.items()}
+    assert len(groups["stored_noise"]) > 1
+    assert groups["stored_noise"] == groups["noise_at_read"]
+
+
 def test_noise_at_read_takes_about_one_level_of_the_disk(layouts):
     size = {k: sum(p.stat().st_size for p in (root / "records").glob("*.parquet"))
             for k, root in layouts.items()}
-    assert size["stored_noise"] / size["noise_at_read"] > 0.8 * LEVELS
+    # Tiny shards here: each file's footer (schema, statistics) weighs; on the
+    # default sweep's shards the ratio is 8.8 of 9 (benchmarks/bench_layout.py).
+    assert size["stored_noise"] / size["noise_at_read"] > 0.6 * LEVELS
     sweep = load_sweep(layouts["noise_at_read"].parent / "sweep.toml", layout="noise_at_read")
     assert sweep_size(sweep).bytes * LEVELS == sweep_size(load_sweep(
         layouts["noise_at_read"].parent / "sweep.toml")).bytes
