@@ -9,6 +9,7 @@ record, not only in expectation. Kinds: ``white`` (Gaussian, flat spectrum) and
 from __future__ import annotations
 
 import math
+from typing import Collection
 
 import numpy as np
 
@@ -60,12 +61,18 @@ def add_noise(x: np.ndarray, snr_db: float, kind: str, rng: np.random.Generator)
 
 
 def noisy_channels(channels: dict[str, np.ndarray], snr_db: float, kind: str,
-                   seed: int) -> dict[str, np.ndarray]:
+                   seed: int, names: Collection[str] | None = None) -> dict[str, np.ndarray]:
     """Each channel with its own independent noise at ``snr_db``, from one seed.
 
     channels: name -> (n,) signal; the noise of channel i comes from the i-th
     draw of ``numpy.random.default_rng(seed)`` in the dict's order, so a record
-    is reproducible from its stored ``noise_seed``.
+    is reproducible from its stored ``noise_seed``. names: only these channels
+    (None: all), the same values: the draws of the channels before the last of them
+    are made, those after it skipped.
     """
     rng = np.random.default_rng(seed)
-    return {name: add_noise(x, snr_db, kind, rng) for name, x in channels.items()}
+    order = list(channels)
+    last = len(order) - 1 if names is None else max(
+        (order.index(n) for n in names if n in channels), default=-1)
+    noisy = {name: add_noise(channels[name], snr_db, kind, rng) for name in order[:last + 1]}
+    return noisy if names is None else {n: noisy[n] for n in order if n in names}

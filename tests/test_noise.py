@@ -50,6 +50,17 @@ def test_noisy_channels_are_reproducible_from_the_seed_and_independent():
     assert abs(np.corrcoef(na, nb)[0, 1]) < 0.05
 
 
+@pytest.mark.parametrize("kind", ["white", "pink"])
+def test_a_subset_of_channels_is_drawn_as_in_the_whole(kind):
+    channels = {f"acc_{k}": (k + 1) * _signal() for k in range(4)}
+    whole = noisy_channels(channels, 3.0, kind, seed=9)
+    part = noisy_channels(channels, 3.0, kind, seed=9, names={"acc_2", "acc_0"})
+    assert list(part) == ["acc_0", "acc_2"]
+    for name in part:
+        np.testing.assert_array_equal(part[name], whole[name])
+    assert noisy_channels(channels, 3.0, kind, seed=9, names=[]) == {}
+
+
 def test_each_channel_is_scaled_to_its_own_power():
     channels = {"acc_big": 100.0 * _signal(), "acc_small": 0.01 * _signal()}
     noisy = noisy_channels(channels, 10.0, "pink", seed=0)

@@ -1,7 +1,7 @@
 """Reading the noise_at_read layout: a noisy record's signals drawn again from its
 run's clean record, with the record's snr_db, noise_kind and noise_seed
-(:func:`datagen.noise.noisy_channels` over every channel, in the manifest's order),
-the same float32 samples as the stored_noise layout holds."""
+(:func:`datagen.noise.noisy_channels` over the channels in the manifest's order, up
+to the last one read), the same float32 samples as the stored_noise layout holds."""
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -106,7 +106,8 @@ def complete(batch: pa.RecordBatch, clean: CleanSignals) -> pa.RecordBatch:
         return batch
     run_ids, snrs, seeds = (batch.column(c).to_pylist() for c in ("run_id", "snr_db",
                                                                      "noise_seed"))
-    drawn = {row: noisy_channels(clean.of(run_ids[row]), snrs[row], kinds[row], seeds[row])
+    drawn = {row: noisy_channels(clean.of(run_ids[row]), snrs[row], kinds[row], seeds[row],
+                                 names)
              for row in rows}
     columns = list(batch.columns)
     for name in names:
