@@ -1,10 +1,11 @@
 """With every variability option at its default the simulator writes the samples it
 wrote before slip, speed profiles, random machines and the measurement chain existed.
 
-tests/data/steady_samples.npz holds the float32 channels of two 0.03 s runs, and
-QUICK_SAMPLES_SHA256 the SHA-256 of every sample of the quick sweep's dataset (records
-by record_id, channels in order), both written by the simulator as it was at commit
-59fc0e9. numba compiles for the CPU it runs on, so the bytes are the same only on the
+tests/data/steady_samples.npz holds the float32 channels of two 0.03 s runs, written
+by the simulator as it was at commit 59fc0e9, and QUICK_SAMPLES_SHA256 the SHA-256 of
+every sample of the quick sweep's dataset (records by record_id, channels in order),
+as written since the noise is added to the float32 clean signal (commit a18044d: the
+noisy records moved by at most one float32 ulp, the clean ones not at all). numba compiles for the CPU it runs on, so the bytes are the same only on the
 CPU family and numba version they were taken with (RECORDED_ON); elsewhere the runs
 are compared to 1e-5.
 """
@@ -21,7 +22,7 @@ from datagen.dataset import open_dataset
 
 GOLDEN = Path(__file__).parent / "data" / "steady_samples.npz"
 RECORDED_ON = ("rocketlake", "0.68.1")
-QUICK_SAMPLES_SHA256 = "40ae700946b70e37dac1b89cbb0f9d8e088a7d870b77e1b8c48264b546f6f512"
+QUICK_SAMPLES_SHA256 = "6e9ea1df2338caa2a1159afb131dc551dc260b58252b3856224b09c0a308856b"
 CASES = {"paper_case": {},
          "rolling_element_left": {"fault.type": "rolling_element", "fault.location": "support_left",
                                   "fault.width_mm": 1.0, "fault.depth_mm": 0.5}}
