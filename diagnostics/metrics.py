@@ -181,8 +181,9 @@ def aggregate_records(y_true, y_pred, scores, meta: pd.DataFrame, method: str = 
         raise ValueError(f"meta: expected a {key!r} column and {len(y_true)} rows")
     codes = pd.factorize(meta[key].reset_index(drop=True))[0]
     members = pd.Series(np.arange(len(codes))).groupby(codes, sort=True).indices
-    out_true, out_pred, out_scores, firsts = [], [], [], []
-    for code in sorted(members):
+    out_true, out_pred, out_scores = [], [], []
+    order = sorted(members)
+    for code in order:
         rows = members[code]
         if np.any(y_true[rows] != y_true[rows[0]]):
             raise ValueError(f"record {meta[key].iloc[rows[0]]!r}: windows with different labels")
@@ -196,10 +197,11 @@ def aggregate_records(y_true, y_pred, scores, meta: pd.DataFrame, method: str = 
         out_true.append(y_true[rows[0]])
         out_pred.append(label)
         out_scores.append(mean)
-        firsts.append({**meta.iloc[rows[0]].to_dict(), "n_windows": len(rows)})
+    firsts = meta.iloc[[members[code][0] for code in order]].reset_index(drop=True)
+    firsts["n_windows"] = [len(members[code]) for code in order]
     return (np.asarray(out_true, dtype=np.int64), np.asarray(out_pred, dtype=np.int64),
             None if scores is None else np.asarray(out_scores).reshape(-1, len(classes)),
-            pd.DataFrame(firsts))
+            firsts)
 
 
 def evaluate(y_true, y_pred, scores, meta: pd.DataFrame, classes: Sequence[str] = CLASSES,
