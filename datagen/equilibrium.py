@@ -90,10 +90,31 @@ def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
 
     release (4, z_max): the defect's clearance release per ball at t = 0 (m);
     angles0 (6,): the cage and unbalance angles at t = 0 (rad).
-    Raises EquilibriumError when Newton's method does not converge.
+    Newton's method starts from a linearized guess; where it fails with a defect,
+    the equilibrium is followed from the defect-free one as the release grows.
+    Raises EquilibriumError when neither converges.
     """
+    try:
+        return _newton(model, release, angles0, _linear_guess(model), tol_n, max_iter)
+    except EquilibriumError:
+        if not np.any(release):
+            raise
+    # A deep defect under the loaded balls can leave Newton's guess without the
+    # contacts that hold it: follow the equilibrium from the defect-free one as the
+    # defect deepens.
+    q = _newton(model, np.zeros_like(release), angles0, _linear_guess(model), tol_n, max_iter)
+    for depth in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
+        q = _newton(model, depth * release, angles0, q, tol_n, max_iter)
+    return q
+
+
+CONTINUATION_STEPS = 8
+
+
+def _newton(model: Model, release: np.ndarray, angles0: np.ndarray, q: np.ndarray,
+            tol_n: float, max_iter: int) -> np.ndarray:
+    """Damped Newton's method for static_equilibrium, from the displacements q."""
     force = _static_force(model, release, angles0)
-    q = _linear_guess(model)
     scale = np.abs(model.gravity).sum()
     step = 1e-10
     for _ in range(max_iter):
