@@ -66,14 +66,15 @@ class CleanSignals:
         for path in self.shard_paths:
             try:
                 shard = pq.ParquetFile(path)
-                for group in range(shard.num_row_groups):
-                    rows = shard.read_row_group(group, columns=["run_id", "noise_kind"])
-                    for run_id, kind in zip(rows["run_id"].to_pylist(),
-                                            rows["noise_kind"].to_pylist()):
-                        if kind == "none":
-                            where[run_id] = (path, group)
+                rows = shard.read(columns=["run_id", "noise_kind"])
             except (OSError, pa.ArrowException) as exc:
                 raise DatasetError(f"{path}: cannot read the shard: {first_line(exc)}") from None
+            sizes = [shard.metadata.row_group(g).num_rows for g in range(shard.num_row_groups)]
+            groups = np.repeat(np.arange(len(sizes)), sizes)
+            for run_id, kind, group in zip(rows["run_id"].to_pylist(),
+                                           rows["noise_kind"].to_pylist(), groups):
+                if kind == "none":
+                    where[run_id] = (path, int(group))
         return where
 
     def _read(self, path: Path, group: int) -> dict[str, np.ndarray]:
@@ -112,9 +113,11 @@ def complete(batch: pa.RecordBatch, clean: CleanSignals) -> pa.RecordBatch:
     columns = list(batch.columns)
     for name in names:
         column = batch.column(name)
-        cells = [drawn[row][name] if row in drawn
-                 else (None if not column[row].is_valid
-                       else column[row].values.to_numpy(zero_copy_only=False))
+        stored = np.split(column.flatten().to_numpy(zero_copy_only=False),
+                          np.cumsum(pc.list_value_length(column).fill_null(0)
+                                    .to_numpy(zero_copy_only=False))[:-1])
+        nulls = pc.is_null(column).to_pylist()
+        cells = [drawn[row][name] if row in drawn else None if nulls[row] else stored[row]
                  for row in range(batch.num_rows)]
         columns[batch.schema.get_field_index(name)] = signal_column(cells)
     return pa.RecordBatch.from_arrays(columns, schema=batch.schema)

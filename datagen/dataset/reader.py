@@ -117,32 +117,34 @@ class DatasetInfo:
         filters: a pyarrow.compute Expression or a dict {column: value or list}.
         """
         self._check_columns(columns)
-        wanted, read = self._with_noise_columns(columns)
+        drawn = self._drawn(columns)
         try:
-            for batch in self.arrow().to_batches(columns=read, batch_size=batch_size,
+            for batch in self.arrow().to_batches(columns=self._read_columns(columns, drawn),
+                                                 batch_size=batch_size,
                                                  filter=_filter_expression(filters, split)):
-                yield self._completed(batch, wanted)
+                yield self._completed(batch, drawn)
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{self.root}: cannot read the records ({first_line(exc)}); "
                                "run datagen verify") from None
 
-    def _with_noise_columns(self, columns: list[str] | None
-                            ) -> tuple[list[str] | None, list[str] | None]:
-        """(the columns asked for, the columns to read): with the noise_at_read
-        layout, a read of signals also reads what their noise is drawn from."""
+    def _drawn(self, columns: list[str] | None) -> list[str] | None:
+        """The columns asked for when a read of them draws signals (the noise_at_read
+        layout and some channel among them), else None."""
         if self._clean is None:
-            return columns, columns
+            return None
         wanted = self.schema.names if columns is None else list(columns)
-        if not any(n.startswith(CHANNEL_PREFIX) for n in wanted):
-            return columns, columns
-        return wanted, wanted + [c for c in NOISE_COLUMNS if c not in wanted]
+        return wanted if any(n.startswith(CHANNEL_PREFIX) for n in wanted) else None
 
-    def _completed(self, batch: pa.RecordBatch, wanted: list[str] | None) -> pa.RecordBatch:
+    def _read_columns(self, columns: list[str] | None, drawn: list[str] | None
+                      ) -> list[str] | None:
+        """What to read for ``columns``: with signals to draw, also what they are drawn
+        from."""
+        return columns if drawn is None else drawn + [c for c in NOISE_COLUMNS
+                                                      if c not in drawn]
+
+    def _completed(self, batch: pa.RecordBatch, drawn: list[str] | None) -> pa.RecordBatch:
         """A read batch with its drawn signals, the columns asked for only."""
-        if self._clean is None or wanted is None or not any(
-                n.startswith(CHANNEL_PREFIX) for n in wanted):
-            return batch
-        return complete(batch, self._clean).select(wanted)
+        return batch if drawn is None else complete(batch, self._clean).select(drawn)
 
     def read(self, columns: list[str] | None = None, filters: Any = None,
              split: str | Sequence[str] | None = None) -> pd.DataFrame:
@@ -150,18 +152,16 @@ class DatasetInfo:
         channels (they come as float32 numpy arrays)."""
         columns = self.scalar_names if columns is None else columns
         self._check_columns(columns)
-        wanted, read = self._with_noise_columns(columns)
+        drawn = self._drawn(columns)
         try:
-            table = self.arrow().to_table(columns=read,
+            table = self.arrow().to_table(columns=self._read_columns(columns, drawn),
                                           filter=_filter_expression(filters, split))
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{self.root}: cannot read the records ({first_line(exc)}); "
                                "run datagen verify") from None
-        if read != wanted:
-            schema = self.schema if wanted is None else pa.schema([self.schema.field(n)
-                                                                   for n in wanted])
-            table = pa.Table.from_batches([self._completed(b, wanted) for b in table.to_batches()],
-                                          schema=schema)
+        if drawn is not None:
+            table = pa.Table.from_batches([self._completed(b, drawn) for b in table.to_batches()],
+                                          schema=pa.schema([self.schema.field(n) for n in drawn]))
         return table.to_pandas()
 
     def runs(self) -> pd.DataFrame:
@@ -247,13 +247,14 @@ class DatasetInfo:
                      split: str | Sequence[str] | None = None,
                      batch_size: int = 16) -> Iterator[pa.RecordBatch]:
         """The selected records of one row group, ``columns`` only."""
-        wanted, read = self._with_noise_columns(columns)
-        scanner = ds.Scanner.from_fragment(unit.fragment, schema=self.schema, columns=read,
+        drawn = self._drawn(columns)
+        scanner = ds.Scanner.from_fragment(unit.fragment, schema=self.schema,
+                                           columns=self._read_columns(columns, drawn),
                                            filter=_filter_expression(None, split),
                                            batch_size=batch_size)
         try:
             for batch in scanner.to_batches():
-                yield self._completed(batch, wanted)
+                yield self._completed(batch, drawn)
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{unit.fragment.path}: cannot read the shard: "
                                f"{first_line(exc)}") from None
