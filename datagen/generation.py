@@ -211,10 +211,11 @@ def _start(root: Path, header: dict, done: dict[int, dict]) -> None:
     write_atomic(root / JOURNAL, ("\n".join(lines) + "\n").encode())
 
 
-def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
-                  ) -> tuple[Sweep, list[dict] | None]:
+def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None,
+                  layout: str | None) -> tuple[Sweep, list[dict] | None]:
     """The sweep to resume and its journal's shard entries (None: the dataset is
-    complete); ``seed``, when given without a config, must be the stored one."""
+    complete); ``seed``, when given without a config, and ``layout``, when given, must
+    be the stored ones (without --layout, the stored layout is kept)."""
     if (root / JOURNAL).is_file():
         header, entries = _read_journal(root)
     elif (root / MANIFEST).is_file():
@@ -242,6 +243,11 @@ def _resume_state(root: Path, sweep: Sweep | None, config: Any, seed: int | None
         stored = load_sweep(header["config"])
     except ConfigError as err:
         raise _damaged(source, f"its config is not valid ({err})") from None
+    if layout is not None and layout != stored.layout:
+        raise GenerationError(f"{root}: is being generated in layout {stored.layout}, not "
+                              f"{layout}; resume without --layout, or use --overwrite")
+    if sweep is not None and layout is None and sweep.layout != stored.layout:
+        sweep = load_sweep(sweep.tree, layout=stored.layout)
     if sweep is None:
         if seed is not None and seed != stored.seed:
             raise GenerationError(f"{root}: was generated with seed {stored.seed}, not {seed}; "
@@ -298,10 +304,7 @@ def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | Non
     """generate's work on root, whose lock the caller holds."""
     entries: list[dict] | None = []
     if resume and root.is_dir() and not is_empty_dir(root):
-        sweep, entries = _resume_state(root, sweep, config, seed)
-        if layout is not None and layout != sweep.layout:
-            raise GenerationError(f"{root}: is being generated in layout {sweep.layout}, not "
-                                  f"{layout}; resume without --layout, or use --overwrite")
+        sweep, entries = _resume_state(root, sweep, config, seed, layout)
         check_size(sweep, max_runs)
     else:
         size = check_size(sweep, max_runs)

@@ -154,6 +154,12 @@ def test_verify_finds_a_noisy_record_that_lost_its_run_s_clean_signal(layouts, t
         open_dataset(root).read(columns=["acc_bR1_x"], filters={"noise_kind": "white"})
 
 
+def test_a_resume_with_the_config_and_no_layout_keeps_the_stored_layout(layouts):
+    config = layouts["noise_at_read"].parent / "sweep.toml"
+    manifest = generate(config, layouts["noise_at_read"], resume=True, progress=False)
+    assert manifest["layout"] == "noise_at_read"
+
+
 def test_bad_layouts_are_one_line_errors(tmp_path, layouts):
     config = layouts["noise_at_read"].parent / "sweep.toml"
     with pytest.raises(ConfigError, match=r"output.layout = 'sideways': expected one of "
