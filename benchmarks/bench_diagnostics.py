@@ -32,9 +32,8 @@ and prints:
 Every method runs with the CLI's defaults unless ``--options METHOD=FLAGS`` adds
 ``diagnostics train`` flags for it, e.g. the CNN of the report's table:
 
-    .venv/bin/python benchmarks/bench_diagnostics.py --options "cnn=--epochs 8 \
-        --length 8192 --channels acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y \
-        --config configs/bench/cnn.toml"
+    .venv/bin/python benchmarks/bench_diagnostics.py --options "cnn=--channels \
+        acc_bR1_x,acc_bR1_y,acc_bL1_x,acc_bL1_y,acc_c_x,acc_c_y --config configs/bench/cnn.toml"
     .venv/bin/python benchmarks/bench_diagnostics.py --config configs/quick.toml \
         --dataset data/quick --out data/bench-quick --options "cnn=--epochs 2"   # small
 

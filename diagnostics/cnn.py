@@ -127,15 +127,16 @@ class Augment:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Training. epochs: at most; lr: AdamW's peak learning rate, annealed by a
-    cosine schedule over the epochs; patience: epochs without improvement of
+    """Training. epochs: at most (8, the validation split's choice: the cosine
+    schedule then anneals the rate within them); lr: AdamW's peak learning rate,
+    annealed by a cosine schedule over the epochs; patience: epochs without improvement of
     ``monitor`` (val_loss or val_accuracy) before stopping (the best epoch's
     weights are kept); device: ``auto`` (CUDA when present), ``cpu``, ``cuda``...;
     num_threads: CPU threads (None: every core); augment: None or an Augment;
     class_weights: weight of each class in the loss (None: equal), e.g. inverse
     class frequencies so that a rare class is not sacrificed to a common one."""
 
-    epochs: int = 30
+    epochs: int = 8
     lr: float = 3e-3
     weight_decay: float = 1e-4
     patience: int = 5

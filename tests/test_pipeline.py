@@ -49,7 +49,7 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained, quick):
     assert tried["default" if chosen is None else f"{chosen:g}"] == max(tried.values())
     # Its window is the whole record (every record of the quick sweep is as long).
     records = read_records(quick, columns=["n_samples"])
-    assert info["window"]["length"] == records["n_samples"].min() == 12800
+    assert info["window"]["length"] == records["n_samples"].min() == 25600
     bpfi = json.loads((trained / "envelope" / "eval" / "metrics.json").read_text())["bpfi"]
     assert bpfi["n_inner_windows"] > 0
     assert bpfi["found_rate"] >= 0.8
@@ -58,20 +58,20 @@ def test_envelope_fits_thresholds_on_val_and_finds_bpfi(trained, quick):
 
 def test_records_too_short_for_a_window_are_counted_not_dropped_silently(trained, tmp_path,
                                                                           capsys):
-    """The envelope's window is a whole quick record (0.5 s); on a dataset that also
-    holds 0.3 s records, evaluate and predict say how many they leave out."""
+    """The envelope's window is a whole quick record (1 s); on a dataset that also
+    holds 0.5 s records, evaluate and predict say how many they leave out."""
     sweep = tmp_path / "mixed.toml"
     sweep.write_text(
         'seed = 3\n[base]\nsimulation.settle_s = 0.1\noperating.hp_speed_hz = 30.0\n'
-        '[sweep.grid]\n"simulation.duration_s" = [0.3, 0.5]\n'
+        '[sweep.grid]\n"simulation.duration_s" = [0.5, 1.0]\n'
         '[[sweep.group]]\nname = "normal"\ngrid = { "fault.type" = "normal" }\n'
         '[noise]\nclean = true\n[split]\ntrain = 0.0\nval = 0.0\ntest = 1.0\n')
     mixed = tmp_path / "mixed"
     generate(sweep, mixed, workers=1, progress=False)
-    assert sorted(read_records(mixed, columns=["n_samples"])["n_samples"]) == [7680, 12800]
+    assert sorted(read_records(mixed, columns=["n_samples"])["n_samples"]) == [12800, 25600]
     rundir = trained / "envelope"
     assert main(["evaluate", str(rundir), str(mixed), "--out", str(tmp_path / "eval")]) == 0
-    assert "1 test record(s) shorter than one window (12800 samples" in capsys.readouterr().err
+    assert "1 test record(s) shorter than one window (25600 samples" in capsys.readouterr().err
     report = json.loads((tmp_path / "eval" / "metrics.json").read_text())
     assert report["records_without_window"] == 1 and report["records"]["overall"]["n"] == 1
     assert main(["predict", str(rundir), str(mixed), "--out", str(tmp_path / "p.csv")]) == 0
@@ -334,7 +334,7 @@ def test_a_retraining_replaces_the_run_only_once_it_is_saved(trained, quick, tmp
     train = ["train", str(quick), "--method", "features-linear", "--out", str(rundir),
              "--overwrite"]
     assert main([*train, "--target-fs", "10"]) == 1             # fails while fitting
-    assert "holds a window of 2048 samples once resampled" in capsys.readouterr().err
+    assert "holds a window of 8192 samples once resampled" in capsys.readouterr().err
     assert {p.relative_to(rundir): p.read_bytes()
             for p in rundir.rglob("*") if p.is_file()} == before
     assert main(train) == 0
