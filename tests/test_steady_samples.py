@@ -22,7 +22,7 @@ from datagen.dataset import open_dataset
 
 GOLDEN = Path(__file__).parent / "data" / "steady_samples.npz"
 RECORDED_ON = ("rocketlake", "0.68.1")
-QUICK_SAMPLES_SHA256 = "6e9ea1df2338caa2a1159afb131dc551dc260b58252b3856224b09c0a308856b"
+QUICK_SAMPLES_SHA256 = "20f5186fac334d93014cabca29566fa27339f5acdeab92308da6bf9cdda2814f"
 CASES = {"paper_case": {},
          "rolling_element_left": {"fault.type": "rolling_element", "fault.location": "support_left",
                                   "fault.width_mm": 1.0, "fault.depth_mm": 0.5}}

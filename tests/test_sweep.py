@@ -35,7 +35,7 @@ def tiny(**changes):
 def test_the_packaged_configs_expand_and_validate():
     quick = plan_runs(load_sweep(config_dir() / "quick.toml"))
     assert 16 <= len(quick) <= 64
-    assert all(r.n_samples <= 0.5 * 25600 for r in quick)
+    assert all(r.n_samples == 1.0 * 25600 for r in quick)     # three 8192-sample windows
     default = load_sweep(config_dir() / "default.toml")
     runs = plan_runs(default)
     types = {r.params["fault.type"] for r in runs}
@@ -242,7 +242,7 @@ def test_the_parsed_tree_is_not_modified():
     assert tree == before and sweep.tree["seed"] == 11 and sweep.seed == 11
 
 
-@pytest.mark.parametrize("name, samples", [("quick.toml", 0.5 * 25600),
+@pytest.mark.parametrize("name, samples", [("quick.toml", 1.0 * 25600),
                                            ("cwru_like.toml", 1.0 * 48000),   # its top rate
                                            ("default.toml", 1.0 * 25600)])
 def test_a_sweeps_size_is_known_before_it_is_planned(name, samples):
