@@ -89,7 +89,6 @@ def main() -> None:
                         help="the sweep the methods are trained on")
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     parser.add_argument("--out", default=str(REPO / "data"))
-    parser.add_argument("--epochs", type=int, default=15, help="cnn: at most this many epochs")
     add_options_argument(parser, "diagnostics train flags for one method")
     parser.add_argument("--adapt", action="store_true",
                         help="also adapt each CNN to the measured windows, labels unread")
@@ -110,10 +109,8 @@ def main() -> None:
 
     rows, bpfi_rows, recordings = [], [], []
     for name in args.methods:
-        extra = ["--epochs", str(args.epochs)] if name == "cnn" else []
-        extra += flags.get(name, [])
         _run(["train", str(sim), "--method", name, "--out", str(runs / name), "--overwrite",
-              "--target-fs", f"{target_fs:g}", *extra], diagnostics_main)
+              "--target-fs", f"{target_fs:g}", *flags.get(name, [])], diagnostics_main)
         variants = [(name, runs / name)]
         if args.adapt and name == "cnn":
             _run(["adapt", str(runs / name), str(real), "--out", str(runs / f"{name}-adapted"),
