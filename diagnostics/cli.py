@@ -266,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--channels", help="comma-separated channel columns (default: the "
                                           "dataset's first preferred channel; envelope: "
                                           "both seats' vertical channels)")
-    train.add_argument("--length", type=int, help="window length in samples (default 2048; "
+    train.add_argument("--length", type=int, help="window length in samples (default 8192; "
                                                   "envelope: the shortest train or val "
                                                   "record, up to 65536)")
     train.add_argument("--overlap", type=int, default=0,
@@ -280,7 +280,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--highpass-hz", type=float,
                        help="high-pass records above this frequency (Hz) before windowing")
     train.add_argument("--epochs", type=int, help="at most this many epochs (the [train] "
-                                                  "epochs of a method that has one: cnn)")
+                                                  "epochs of a method that has one: cnn, "
+                                                  "default 8)")
     train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
                                         "of diagnostics.cnn.TrainConfig)")
     train.add_argument("--seed", type=int, help="seed of every random choice (default "

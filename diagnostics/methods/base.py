@@ -66,7 +66,9 @@ class Method:
 
     name: ClassVar[str] = ""
     PARAMS: ClassVar[dict[str, Param]] = {"seed": SEED}
-    DEFAULT_WINDOW: ClassVar[WindowSpec] = WindowSpec()
+    # 8192 samples: the validation split's choice for the CNN and the feature
+    # baselines (README, "Benchmarks").
+    DEFAULT_WINDOW: ClassVar[WindowSpec] = WindowSpec(length=8192)
     # Whether the method takes any number of channels (on a dataset lacking some of
     # those it was trained on, it keeps the ones there are).
     ANY_CHANNELS: ClassVar[bool] = False

@@ -72,9 +72,9 @@ class CNNMethod(Method):
                                       "draw a measurement chain per training record and "
                                       "epoch (MODEL.md §10.4)"),
               "train": Param({}, _check_train, "diagnostics.cnn.TrainConfig keys")}
-    # 8192 samples: the validation split's choice (README, "Benchmarks"); one channel,
-    # so that a trained network runs on a machine with a single accelerometer.
-    DEFAULT_WINDOW = WindowSpec(length=8192, normalization="window")
+    # One channel (the base's), so that a trained network runs on a machine with a
+    # single accelerometer.
+    DEFAULT_WINDOW = Method.DEFAULT_WINDOW.replace(normalization="window")
 
     def _front_end(self) -> str:
         return self.params["train"].get("model", {}).get("front_end", "raw")

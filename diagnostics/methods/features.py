@@ -11,7 +11,7 @@ import pandas as pd
 from datagen.dataset import CLASSES, first_line
 
 from ..errors import ArgumentError, MethodError
-from ..windows import BLOCK_SAMPLES, WindowSpec, iter_blocks
+from ..windows import BLOCK_SAMPLES, iter_blocks
 from .base import SEED, Method, Param
 
 PIPELINE_FILE = "pipeline.skops"
@@ -40,8 +40,6 @@ class FeatureMethod(Method):
 
     KIND = ""
     PARALLEL = True
-    # 8192 samples: the validation split's choice (README, "Benchmarks").
-    DEFAULT_WINDOW = WindowSpec(length=8192)
     PARAMS = {"seed": SEED,
               "time_features": Param(None, lambda where, v: None if v is None
                                      else _check_time_features(where, v),
