@@ -8,6 +8,9 @@ import numpy as np
 from .dynamics import accelerations
 from .model import GROUND, N_DOF, Model
 
+# Steps of the release, from none to the defect's, where the equilibrium is followed.
+CONTINUATION_STEPS = 8
+
 
 class EquilibriumError(RuntimeError):
     """No static equilibrium was found."""
@@ -94,21 +97,20 @@ def static_equilibrium(model: Model, release: np.ndarray, angles0: np.ndarray,
     the equilibrium is followed from the defect-free one as the release grows.
     Raises EquilibriumError when neither converges.
     """
+    guess = _linear_guess(model)
     try:
-        return _newton(model, release, angles0, _linear_guess(model), tol_n, max_iter)
+        return _newton(model, release, angles0, guess, tol_n, max_iter)
     except EquilibriumError:
         if not np.any(release):
             raise
     # A deep defect under the loaded balls can leave Newton's guess without the
     # contacts that hold it: follow the equilibrium from the defect-free one as the
     # defect deepens.
-    q = _newton(model, np.zeros_like(release), angles0, _linear_guess(model), tol_n, max_iter)
+    q = _newton(model, np.zeros_like(release), angles0, guess, tol_n, max_iter)
     for depth in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
         q = _newton(model, depth * release, angles0, q, tol_n, max_iter)
     return q
 
-
-CONTINUATION_STEPS = 8
 
 
 def _newton(model: Model, release: np.ndarray, angles0: np.ndarray, q: np.ndarray,

@@ -266,7 +266,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--channels", help="comma-separated channel columns (default: the "
                                           "dataset's first preferred channel; envelope: "
                                           "both seats' vertical channels)")
-    train.add_argument("--length", type=int, help="window length in samples (default 8192; "
+    train.add_argument("--length", type=int, help="window length in samples (default "
+                                                  f"{Method.DEFAULT_WINDOW.length}; "
                                                   "envelope: the shortest train or val "
                                                   "record, up to 65536)")
     train.add_argument("--overlap", type=int, default=0,
