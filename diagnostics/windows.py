@@ -479,26 +479,45 @@ class WindowArray:
                         yield RecordWindows(index, int(labels[index]), windows, starts, fs)
                     index += 1
 
+    def block_ranges(self, block_samples: int | None = BLOCK_SAMPLES
+                     ) -> list[tuple[int, int, int, int]]:
+        """(start, stop, first, end) of each block of whole records holding about
+        ``block_samples`` samples (at least one record; None: all in one block):
+        windows start:stop, those of records first:end."""
+        n, c, length = self.shape
+        per_block = n if block_samples is None else max(1, block_samples // (c * length))
+        counts = self.records["n_windows"].to_numpy()
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        return [(int(offsets[first]), int(offsets[end]), first, end)
+                for first, end in _block_records(counts, per_block)]
+
+    def read_records(self, first: int, end: int) -> np.ndarray:
+        """The windows (k, c, length) float32 of records first:end, reading only the
+        units (row groups) that hold them."""
+        units = [u for u, unit in enumerate(self.units)
+                 if unit.first < end and unit.first + unit.count > first]
+        parts = [rec.windows for rec in self.iter_records(units,
+                                                          keep=lambda i: first <= i < end)
+                 if len(rec.windows)]
+        _, c, length = self.shape
+        return np.concatenate(parts) if parts else np.zeros((0, c, length), np.float32)
+
+    def reader(self) -> "WindowArray":
+        """The same windows with no more of the records table than reading needs: a
+        light copy to send to the processes that read blocks (:meth:`read_records`)."""
+        view = copy.copy(self)
+        view.records = self.records[["label", "n_windows"]].copy()
+        return view
+
     def blocks(self, block_samples: int | None = BLOCK_SAMPLES
                ) -> Iterator[tuple[int, int, np.ndarray]]:
         """(start, stop, X[start:stop]) in blocks of whole records holding about
         ``block_samples`` samples (at least one record; None: all in one block)."""
-        n, c, length = self.shape
-        per_block = n if block_samples is None else max(1, block_samples // (c * length))
-        ends = _block_ends(self.records["n_windows"].to_numpy(), per_block)
-        block, start, filled = None, 0, 0
-        for rec in self.iter_records():
-            if len(rec.windows) == 0:      # too short for a window: in no block
-                continue
-            if block is None:
-                block = np.empty((ends[0] - start, c, length), dtype=np.float32)
-            k = len(rec.windows)
-            block[filled:filled + k] = rec.windows
-            filled += k
-            if start + filled == ends[0]:
-                yield start, ends[0], block
-                block, start, filled, ends = None, ends[0], 0, ends[1:]
-        if n == 0:
+        ranges = self.block_ranges(block_samples)
+        for start, stop, first, end in ranges:
+            yield start, stop, self.read_records(first, end)
+        if not ranges:
+            _, c, length = self.shape
             yield 0, 0, np.zeros((0, c, length), np.float32)
 
     def __array__(self, dtype=None, copy=None) -> np.ndarray:
@@ -506,19 +525,19 @@ class WindowArray:
         return X if dtype is None else X.astype(dtype)
 
 
-def _block_ends(counts: np.ndarray, per_block: int) -> list[int]:
-    """Window index where each block of whole records ends: a block closes at the first
-    record that brings it to per_block windows or more (the last one at the end)."""
-    ends, total, size = [], 0, 0
-    for count in counts:
-        total += int(count)
+def _block_records(counts: np.ndarray, per_block: int) -> list[tuple[int, int]]:
+    """Records first:end of each block, given every record's window count: a block
+    closes at the first record that brings it to per_block windows or more (the last
+    one at the last record with a window)."""
+    bounds, first, size = [], 0, 0
+    for index, count in enumerate(counts):
         size += int(count)
         if size >= per_block and size:
-            ends.append(total)
-            size = 0
+            bounds.append((first, index + 1))
+            first, size = index + 1, 0
     if size:
-        ends.append(total)
-    return ends
+        bounds.append((first, len(counts)))
+    return bounds
 
 
 def read_ahead(items: Iterator, depth: int = 1) -> Iterator:

@@ -121,3 +121,21 @@ def test_a_line_map_method_finds_the_faults_and_names_their_bearing(name, params
     faulty = predictions.y_pred != CLASSES.index("normal")
     located = predictions.extra["located_at"][faulty]
     assert faulty.any() and all("support_right" in where for where in located)
+
+
+def test_rows_read_by_worker_processes_are_those_of_the_windows_read_here(quick):
+    """A line-map method's worker processes read their own blocks of the shards; the
+    rows they give are those of the whole array read in this process."""
+    from datagen.dataset import open_dataset
+    from diagnostics.methods import make_method
+    from diagnostics.windows import load_windows
+
+    method = make_method("features-rf", representation="linemap")
+    X, _, meta = load_windows(quick, "test", method.choose_window(open_dataset(quick)))
+    here = method.set_execution(1).rows(np.asarray(X), meta)
+    blocks = len(X.block_ranges(2 * 25600 * 3))
+    assert blocks > 2
+    there = method.set_execution(2).rows(X, meta, block_samples=2 * 25600 * 3)
+    np.testing.assert_array_equal(there.maps, here.maps)
+    np.testing.assert_array_equal(there.window, here.window)
+    assert list(there.positions) == list(here.positions)

@@ -38,7 +38,7 @@ from datagen.validation import Field, check_value
 
 from ..errors import ArgumentError, MethodError
 from ..runfolder import FILES, METHOD_FILE, file_digests
-from ..windows import BLOCK_SAMPLES, WindowSpec, is_finite_number, iter_blocks
+from ..windows import BLOCK_SAMPLES, WindowArray, WindowSpec, is_finite_number, iter_blocks
 
 # 4: method.json lists the method's files with their sha256; 5: the calibrated alarm.
 METHOD_VERSION = 5
@@ -165,22 +165,34 @@ class Method:
     def map_blocks(self, name: str, X, meta: pd.DataFrame,
                    block_samples: int | None = BLOCK_SAMPLES) -> list:
         """``getattr(self, name)(block, rows)`` of every block of windows X, in order: in
-        worker processes or on Dask for a PARALLEL method, else here."""
+        worker processes or on Dask for a PARALLEL method, else here. Local worker
+        processes read their blocks of a WindowArray from the shards themselves (reading
+        and resampling cost as much as most methods' work); Dask workers, which may not
+        see the dataset's folder, are sent the blocks."""
         sizes: collections.deque[int] = collections.deque()   # windows per block, in order
+        ranges = X.block_ranges(block_samples) if isinstance(X, WindowArray) else []
+        if self.PARALLEL and self.client is None and len(ranges) > 1:
+            def read_jobs():
+                for start, stop, first, end in ranges:
+                    sizes.append(stop - start)
+                    yield name, (first, end), meta.iloc[start:stop].reset_index(drop=True)
 
-        def jobs():
-            for block, rows in iter_blocks(X, meta, block_samples):
-                sizes.append(len(rows))
-                yield name, block, rows
-
-        blocks = jobs()
-        first = list(itertools.islice(blocks, 2))
-        if not self.PARALLEL or len(first) < 2:      # one block: nothing to share out
-            results = (_call_block(self, job) for job in itertools.chain(first, blocks))
+            results = run_jobs(_read_and_call, read_jobs(), shared=(self, X.reader()),
+                               workers=self.workers, ordered=True, preload=(__name__,))
         else:
-            results = run_jobs(_call_block, itertools.chain(first, blocks), shared=self,
-                               workers=self.workers, client=self.client, ordered=True,
-                               preload=(__name__,))
+            def jobs():
+                for block, rows in iter_blocks(X, meta, block_samples):
+                    sizes.append(len(rows))
+                    yield name, block, rows
+
+            blocks = jobs()
+            first = list(itertools.islice(blocks, 2))
+            if not self.PARALLEL or len(first) < 2:      # one block: nothing to share out
+                results = (_call_block(self, job) for job in itertools.chain(first, blocks))
+            else:
+                results = run_jobs(_call_block, itertools.chain(first, blocks), shared=self,
+                                   workers=self.workers, client=self.client, ordered=True,
+                                   preload=(__name__,))
         done = []
         with progress_bar(total=len(X), show=self.progress, unit="window",
                           desc=f"{self.name} {name.strip('_').replace('_', ' ')}") as bar:
@@ -399,6 +411,13 @@ class Method:
 def _call_block(method: "Method", job: tuple) -> Any:
     name, block, rows = job
     return getattr(method, name)(block, rows)
+
+
+def _read_and_call(shared: tuple, job: tuple) -> Any:
+    """A worker's block: records first:end read from the shards, then the method's call."""
+    method, windows = shared
+    name, (first, end), rows = job
+    return getattr(method, name)(windows.read_records(first, end), rows)
 
 
 def _json_default(value: Any) -> Any:
