@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from datagen.cli.main import main as datagen_main
 from datagen.config import ConfigError, config_dir
 from datagen.dataset import open_dataset
 from datagen.generation.generator import generate
@@ -59,7 +60,7 @@ def test_every_class_is_on_the_machines_of_every_split():
         s: {"normal", "inner", "outer"} for s in ("train", "val", "test")}
 
 
-def test_the_machine_draws_and_the_fault_contribution_are_recorded(tmp_path):
+def test_the_machine_draws_and_the_fault_contribution_are_recorded(tmp_path, capsys):
     root = tmp_path / "pop"
     generate(TINY, root, workers=1, progress=False)
     data = open_dataset(root)
@@ -79,6 +80,15 @@ def test_the_machine_draws_and_the_fault_contribution_are_recorded(tmp_path):
     # The records of one machine share its draws.
     for _, members in runs.groupby("machine_id"):
         assert members["bearings.support"].nunique() == 1
+    # What it covers, at a glance: machines per split, every draw's distribution.
+    figure = tmp_path / "coverage.png"
+    assert datagen_main(["info", str(root), "--coverage", "--figure", str(figure)]) == 0
+    out = capsys.readouterr().out
+    assert "machines per split: test 4, train 14, val 2" in out
+    assert "  operating.hp_speed_hz: " in out and "  bearings.support: " in out
+    assert "  fault_contribution_db: " in out
+    assert "healthy records, strongest shaft-order envelope line" in out
+    assert figure.stat().st_size > 10_000
 
 
 def test_a_wider_fault_adds_more_to_its_record(tmp_path):

@@ -49,6 +49,12 @@ def _count(n: int, noun: str) -> str:
 
 def _info(args: argparse.Namespace) -> None:
     print(describe(args.dir))
+    if args.coverage or args.figure:
+        from ..dataset.coverage import coverage, describe_coverage, plot_coverage
+        cov = coverage(args.dir, max_healthy=args.max_healthy)
+        print(describe_coverage(cov))
+        if args.figure:
+            print(f"coverage figure: {plot_coverage(cov, args.figure)}")
 
 
 def _verify(args: argparse.Namespace) -> None:
@@ -88,6 +94,15 @@ def add_commands(subparsers) -> None:
 
     info = subparsers.add_parser("info", help="counts, size and schema of a dataset")
     info.add_argument("dir", metavar="DIR")
+    info.add_argument("--coverage", action="store_true",
+                      help="also what the dataset covers: machines per split, the distribution "
+                           "of every drawn parameter, healthy source and sensor, and the "
+                           "healthy records' strongest shaft-order envelope line")
+    info.add_argument("--figure", metavar="PNG", default=None,
+                      help="with the coverage, a histogram of each distribution (implies "
+                           "--coverage)")
+    info.add_argument("--max-healthy", type=positive_int, default=200, metavar="N",
+                      help="healthy clean records read for the envelope line (default 200)")
     info.set_defaults(func=_info)
 
     ver = subparsers.add_parser("verify", help="check a dataset's checksums, row counts, schema and values")
