@@ -103,7 +103,7 @@ def scope_figures(predictions: pd.DataFrame) -> dict:
 
 def limits(report: dict) -> dict:
     """The detection limit (mm) of each SNR, None where not reached."""
-    return {f"{row['snr_db']:g}": row.get("limit_width_mm")
+    return {str(row["snr_db"]): row.get("limit_width_mm")
             for row in report.get("detection_limits", {}).get("by_snr", [])}
 
 
@@ -113,7 +113,7 @@ def figures(evaluation: Path, minutes: float) -> dict:
     detection = report.get("detection", {})
     return {"scopes": scope_figures(predictions), "limits": limits(report),
             "auc": detection.get("auc"), "train_minutes": minutes,
-            "auc_by_snr": {f"{r['snr_db']:g}": r["auc"] for r in detection.get("by_snr", [])}}
+            "auc_by_snr": {str(r["snr_db"]): r["auc"] for r in detection.get("by_snr", [])}}
 
 
 def pct(value) -> str:
