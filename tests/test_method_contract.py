@@ -79,6 +79,10 @@ def test_every_registered_method_keeps_the_estimator_contract(name, trained, qui
     assert method.alarm_threshold_ is not None
     called = method.predict(X, meta) != CLASSES.index("normal")
     np.testing.assert_array_equal(called, extra["faulty_score"] > method.alarm_threshold_)
+    # Without the alarm ("none", as a TOML writes it) the largest class score decides.
+    assert clone(method).set_params(false_alarm_rate="none").false_alarm_rate is None
+    with pytest.raises(ArgumentError, match="false_alarm_rate = 1"):
+        clone(method).set_params(false_alarm_rate=1)
     np.testing.assert_array_equal(method.decision_function(np.asarray(X), meta), scores)
     method.save(tmp_path / "again", trained_on={})
     np.testing.assert_array_equal(load_method(tmp_path / "again").decision_function(X, meta),

@@ -55,6 +55,8 @@ SEED = Field(check=check_seed, default=0, doc="seed of every random choice")
 
 
 def check_alarm_rate(where: str, value: Any) -> float | None:
+    if value == "none":                 # TOML has no null
+        return None
     if value is not None and not (is_finite_number(value) and 0 < value < 1):
         raise ArgumentError(f"{where} = {value!r}: expected a false-alarm rate in (0, 1), or "
                             "none for the classifier's own choice")
