@@ -186,7 +186,7 @@ def test_the_summary_gives_speeds_and_lines_and_warns_of_a_far_speed(tmp_path, c
                              "(30 Hz), BPFI 162.46, BPFO 107.54, BSF 70.70, FTF 11.95 Hz, "
                              "1 record(s)"), out[0]
     warning = ("t.toml row 3 (c): speed 600 Hz (36000 rpm), 20 x the median 30 Hz of "
-               "machine 'measured''s recordings (is the speed in the right unit?)")
+               "the recordings of machine 'measured' (is the speed in the right unit?)")
     assert f"warning: {warning}" in out
     assert open_dataset(tmp_path / "ds").manifest["config"]["warnings"] == [warning]
     assert set(read_records(tmp_path / "ds")["fault_type"]) == {"normal"}

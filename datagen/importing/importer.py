@@ -55,8 +55,8 @@ def speed_warnings(recordings: list[Recording]) -> list[str]:
         median = statistics.median(peers)
         if len(peers) >= SPEED_PEERS and not median / SPEED_FACTOR <= speed <= median * SPEED_FACTOR:
             warnings.append(f"{recording.row.where}: speed {speed:g} Hz ({60 * speed:g} rpm), "
-                            f"{speed / median:.3g} x the median {median:g} Hz of machine "
-                            f"{machine!r}'s recordings (is the speed in the right unit?)")
+                            f"{speed / median:.3g} x the median {median:g} Hz of the "
+                            f"recordings of machine {machine!r} (is the speed in the right unit?)")
     return warnings
 
 
