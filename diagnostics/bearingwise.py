@@ -21,6 +21,7 @@ from .linemaps import SHAPE, window_maps
 from .lines import lines_of
 
 NORMAL = CLASSES.index("normal")
+CENTRAL = 5         # the offsets nearest a line (of linemaps.OFFSETS): within +-2 %
 LOCATED_AT = "located_at"
 
 
@@ -36,8 +37,13 @@ class Rows:
 
     @property
     def features(self) -> np.ndarray:
-        """(rows, prod(SHAPE)) the maps flattened, as a feature model reads them."""
-        return self.maps.reshape(len(self.maps), -1)
+        """(rows, 3 x bands x lines) what a feature model reads of each map: per band and
+        line, the strongest offset, the strongest of the CENTRAL offsets around the line
+        and the median over the offsets (the line's background)."""
+        centre = self.maps.shape[-1] // 2
+        near = self.maps[..., centre - CENTRAL // 2:centre + CENTRAL // 2 + 1]
+        summary = (self.maps.max(axis=-1), near.max(axis=-1), np.median(self.maps, axis=-1))
+        return np.concatenate(summary, axis=-1).reshape(len(self.maps), -1)
 
 
 def block_rows(X: np.ndarray, meta: pd.DataFrame) -> Rows:

@@ -81,6 +81,20 @@ def test_a_band_above_the_rate_reads_zero():
     assert maps[0, 0, 1].max() > 10
 
 
+def test_a_feature_model_reads_a_line_its_neighbours_and_its_background():
+    maps = np.zeros((2, *SHAPE), dtype=np.float32)
+    centre = len(OFFSETS) // 2
+    maps[0, 1, 0, centre + 1] = 12.0           # on the line (within the central offsets)
+    maps[1, 1, 0, 0] = 9.0                     # at the edge of the offsets: not on it
+    maps[:, 2, 3, :] = 4.0                     # a raised background
+    features = Rows(maps, np.arange(2), np.array(["a", "a"], dtype=object)).features
+    per_line = features.reshape(2, SHAPE[0], 3, SHAPE[1])   # (rows, bands, summary, lines)
+    np.testing.assert_array_equal(per_line[:, 1, 0, 0], [12.0, 9.0])   # strongest offset
+    np.testing.assert_array_equal(per_line[:, 1, 1, 0], [12.0, 0.0])   # strongest central
+    np.testing.assert_array_equal(per_line[:, 2, 2, 3], [4.0, 4.0])    # median
+    assert features.shape == (2, 3 * SHAPE[0] * SHAPE[1])
+
+
 def test_rows_are_labelled_on_their_own_bearing_and_judged_by_the_worst():
     rows = Rows(np.zeros((4, *SHAPE)), np.array([0, 0, 1, 1]),
                 np.array(["support_right|support_left", "intermediate_right|intermediate_left"] * 2,
