@@ -28,6 +28,8 @@ from datagen.reading import read_json, regular_size
 from datagen.progress import progress_bar
 
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
+CHECKPOINT_CONFIG, CHECKPOINT_WEIGHTS = "model.json", "model.pt"
+CHECKPOINT_FILES = (CHECKPOINT_CONFIG, CHECKPOINT_WEIGHTS)
 CHECKPOINT_VERSION = 1
 MONITORS = ("val_loss", "val_accuracy")
 FRONT_ENDS = ("raw", "envelope_spectrum")
@@ -497,8 +499,8 @@ def save_checkpoint(directory: str | Path, model: WDCNN, config: dict[str, Any])
     except (TypeError, ValueError) as exc:
         raise CheckpointError(f"checkpoint config is not JSON-ready: {exc}") from None
     state = {k: v.detach().cpu() for k, v in model.state_dict().items()}
-    for name, write in (("model.pt", lambda p: torch.save(state, p)),
-                        ("model.json", lambda p: p.write_text(text + "\n"))):
+    for name, write in ((CHECKPOINT_WEIGHTS, lambda p: torch.save(state, p)),
+                        (CHECKPOINT_CONFIG, lambda p: p.write_text(text + "\n"))):
         partial = directory / f".{name}.partial"
         write(partial)
         partial.replace(directory / name)
@@ -508,7 +510,7 @@ def save_checkpoint(directory: str | Path, model: WDCNN, config: dict[str, Any])
 def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[WDCNN, dict[str, Any]]:
     """The model (eval mode, on device) and the model.json dict of a checkpoint."""
     directory = Path(directory)
-    paths = directory / "model.json", directory / "model.pt"
+    paths = tuple(directory / name for name in CHECKPOINT_FILES)
     for path in paths:
         if not path.is_file():
             raise CheckpointError(f"{path}: no such checkpoint file")

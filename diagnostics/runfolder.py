@@ -101,6 +101,16 @@ def read_method_info(rundir: Path, version: int) -> dict:
     return info
 
 
+def require_listed(rundir: Path, info: dict, names: tuple[str, ...]) -> None:
+    """Every file a method reads (names) is among those method.json lists: a list cut
+    since the run was saved would let an edited file through unchecked."""
+    unlisted = [name for name in names if name not in info[FILES]]
+    if unlisted:
+        raise MethodError(f"{rundir / METHOD_FILE}: {FILES} does not list "
+                          f"{', '.join(unlisted)}, which the {info['method']} method reads: "
+                          "edited since the run was saved; train the run again")
+
+
 def read_json_table(path: Path, what: str) -> dict:
     """A JSON file holding a table, read with its size and nesting bounded; MethodError
     naming the file where it is unreadable or not ``what``."""

@@ -70,6 +70,10 @@ def _evaluate(rundir, quick, tmp_path):
      "model.pt: not the file this run saved"),
     ("method.json", lambda i: i.update(files="model.pt"), True,
      "method.json: files = model.pt: expected a table of file names and their sha256"),
+    ("method.json", lambda i: i.update(files={}), True,
+     "method.json: files does not list model.json, model.pt, which the cnn method reads"),
+    ("method.json", lambda i: i["files"].pop("model.json"), True,
+     "method.json: files does not list model.json, which the cnn method reads"),
 ])
 def test_an_edited_cnn_run_is_refused(trained, quick, tmp_path, capsys, file, edit, listed,
                                       needle):

@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ArgumentError, MethodError
-from ..runfolder import read_method_info
+from ..runfolder import read_method_info, require_listed
 from ..windows import WindowSpec, is_finite_number
 from .base import METHOD_FILE, METHOD_VERSION, Method
 from .cnn import CNNMethod
@@ -103,6 +103,7 @@ def load_method(rundir: str | Path) -> Method:
         raise MethodError(f"{path}: {err}") from None
     if method.window.length is None or method.window.channels is None:
         raise MethodError(f"{path}: window without a length or channels (not a trained run)")
+    require_listed(rundir, info, method.run_files())
     method.load_state(info["fitted"], rundir)
     threshold = info.get("alarm_threshold")
     if threshold is not None and not is_finite_number(threshold):

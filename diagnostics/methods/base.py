@@ -383,6 +383,11 @@ class Method:
     def save_files(self, rundir: Path) -> None:
         """Write the method's own files (a fitted model) into rundir."""
 
+    def run_files(self) -> tuple[str, ...]:
+        """The names of the files save_files writes and load_state reads: each must be
+        listed, with its sha256, in a run folder's method.json."""
+        return ()
+
     def save(self, rundir: str | Path, trained_on: dict) -> Path:
         """Write the run folder: the method's files, then method.json (atomically).
 

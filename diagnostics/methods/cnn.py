@@ -207,6 +207,13 @@ class CNNMethod(LineMaps, Method):
     def fitted_state(self):
         return {"history": self.history_}
 
+    def run_files(self):
+        if self.linemap:
+            from .. import linemap_net
+            return (linemap_net.CONFIG_FILE, linemap_net.WEIGHTS_FILE)
+        from ..cnn import CHECKPOINT_FILES
+        return CHECKPOINT_FILES
+
     def save_files(self, rundir):
         if self.linemap:
             from .. import linemap_net

@@ -117,6 +117,9 @@ class FeatureMethod(LineMaps, Method):
             self.fit_summary_.update(val_windows=int(len(y_val)), val_accuracy=accuracy)
         return self
 
+    def run_files(self):
+        return (PIPELINE_FILE,)
+
     def save_files(self, rundir):
         import skops.io
         write_atomic(rundir / PIPELINE_FILE, skops.io.dumps(self.pipeline_))
