@@ -53,10 +53,20 @@ class Spy:
                 assert (X.records["label"] == -1).all(), "labels given to decide"
 
 
-@pytest.mark.parametrize("name", list(METHODS))
-def test_a_method_sees_inputs_only(name, quick, monkeypatch, tmp_path):
-    method = diagnostics.make_method(name, **({"train": {"epochs": 1}}
-                                              if "train" in METHODS[name].PARAMS else {}))
+def _variants():
+    """Every registered method at its defaults, and on line maps where it reads them."""
+    for name, kind in METHODS.items():
+        quick_params = {"train": {"epochs": 1}} if "train" in kind.PARAMS else {}
+        yield pytest.param(name, quick_params, id=name)
+        if "linemap" in (getattr(kind.PARAMS.get("representation"), "choices", None) or ()):
+            extra = {"linemap_net": {"epochs": 2}} if "linemap_net" in kind.PARAMS else {}
+            yield pytest.param(name, {"representation": "linemap", **extra},
+                               id=f"{name}-linemap")
+
+
+@pytest.mark.parametrize("name, params", list(_variants()))
+def test_a_method_sees_inputs_only(name, params, quick, monkeypatch, tmp_path):
+    method = diagnostics.make_method(name, **params)
     spy = Spy(method)
     read = DatasetInfo.read
 
@@ -70,7 +80,7 @@ def test_a_method_sees_inputs_only(name, quick, monkeypatch, tmp_path):
     assert report["windows"]["overall"]["n"] > 0
     allowed = set(INPUT_COLUMNS) | {"fs"}
     assert spy.seen["decide"] and spy.seen["decide"] <= allowed, spy.seen["decide"] - allowed
-    assert spy.seen["fit"] <= allowed | set(method.FIT_LABELS), spy.seen["fit"] - allowed
+    assert spy.seen["fit"] <= allowed | set(method.fit_labels()), spy.seen["fit"] - allowed
     assert not (spy.seen["window"] & TRUTH), spy.seen["window"] & TRUTH
     assert spy.seen["window"] <= WINDOW_CHOICE
 

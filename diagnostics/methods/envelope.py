@@ -104,8 +104,9 @@ def line_scores(decided: BpfiDetection, bearing: BearingLines, band_hz: tuple[fl
                         for line in (decided.fundamental, *decided.sidebands)])
     out = {"line_db_inner": float(inner_db)}
     freqs, spectrum = envelope
-    for name in ("outer", "rolling_element"):
-        field_name, mult = FAULT_LINES[name]
+    for name, (field_name, mult) in FAULT_LINES.items():
+        if name == "inner":                     # scored above, with its sidebands
+            continue
         f0 = getattr(bearing, field_name) * mult
         tolerance_hz = max(decided.tolerance_hz * f0 / bearing.bpfi_hz, 0.5 * decided.bin_hz)
         found = detect_line(freqs, spectrum, f0, tolerance_hz) \
