@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 import sys
 import time
@@ -116,6 +117,29 @@ def figures(evaluation: Path, minutes: float) -> dict:
             "auc_by_snr": {str(r["snr_db"]): r["auc"] for r in detection.get("by_snr", [])}}
 
 
+def limit_checks(found: dict) -> list[tuple[str, bool]]:
+    """At each SNR >= -6 dB, the best learned method's detection limit (its worst over
+    the seeds) at or below the envelope's; none where either is missing."""
+    learned = [m for m in found if m in LEARNED]
+    if "envelope" not in found or not learned:
+        return []
+    worst = {m: {} for m in found}
+    for method, by_seed in found.items():
+        for f in by_seed.values():
+            for snr, limit in f["limits"].items():
+                if snr != "inf" and float(snr) >= -6:
+                    value = math.inf if limit is None else limit
+                    worst[method][snr] = max(worst[method].get(snr, 0.0), value)
+    checks = []
+    for snr, envelope in sorted(worst["envelope"].items(), key=lambda kv: -float(kv[0])):
+        best = min(learned, key=lambda m: worst[m].get(snr, math.inf))
+        limit = worst[best].get(snr, math.inf)
+        checks.append((f"{float(snr):g} dB: the best learned method's detection limit ({best}: "
+                       f"{limit:.3g} mm) at or below the envelope's ({envelope:.3g} mm)",
+                       math.isfinite(limit) and limit <= envelope))
+    return checks
+
+
 def pct(value) -> str:
     return "  n/a" if value is None else f"{100 * value:5.1f}"
 
@@ -167,6 +191,7 @@ def main(argv=None) -> int:
             worst = max(f["train_minutes"] for f in by_seed.values())
             checks.append((f"{method} trains in at most {MAX_TRAIN_MINUTES:g} min: "
                            f"{worst:.1f} min at most", worst <= MAX_TRAIN_MINUTES))
+    checks += limit_checks(found)
     print("\ntargets")
     for text, ok in checks:
         print(f"  {'PASS' if ok else 'FAIL'}  {text}")

@@ -253,7 +253,9 @@ def test_class_weights_are_checked():
 
 
 @pytest.mark.parametrize("name, method", [("cnn.toml", "cnn"), ("ratios.toml", "features-rf"),
-                                          ("ratios.toml", "features-linear")])
+                                          ("ratios.toml", "features-linear"),
+                                          *(("linemap.toml", m) for m in
+                                            ("features-rf", "features-linear", "cnn"))])
 def test_the_bench_parameter_files_are_valid_method_parameters(name, method):
     import tomllib
     from pathlib import Path
