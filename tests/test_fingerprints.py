@@ -4,9 +4,7 @@ test window as it did when tests/data/demo_predictions.json was recorded. The re
 was taken before the packages were reorganized (commit 28cbfdd), held through the
 reorganization, and was taken again when every method's healthy-or-not decision became
 the calibrated alarm (a threshold for a 5 % false-alarm rate on the validation
-split's healthy windows), which changes predictions by design; the forest's were taken
-again when it came to read line maps by default (the other methods' stayed the same).
-The samples themselves
+split's healthy windows), which changes predictions by design. The samples themselves
 are pinned by tests/test_steady_samples.py.
 
 numba and torch compile for the CPU they run on, so the predictions are compared

@@ -222,13 +222,8 @@ def trust_pickle(rundir: Path) -> Path:
 
 
 class RandomForestMethod(FeatureMethod):
-    """The forest reads line maps by default: on the population's validation machines
-    (docs/benchmarks.md) they gave it a higher AUC, inner-race recall and accuracy
-    than the classic features, and detection limits where those had none."""
-
     name = "features-rf"
     KIND = "rf"
-    PARAMS = {**FeatureMethod.PARAMS, **linemap_params(("classic", LINEMAP), LINEMAP)}
 
 
 class LinearMethod(FeatureMethod):
