@@ -89,6 +89,13 @@ def test_the_machine_draws_and_the_fault_contribution_are_recorded(tmp_path, cap
     assert "  fault_contribution_db: " in out
     assert "healthy records, strongest shaft-order envelope line" in out
     assert figure.stat().st_size > 10_000
+    # A figure it cannot write is refused before the coverage is read, in one line.
+    for bad, needle in ((tmp_path / "cov.txt", "expected a file ending in"),
+                        (tmp_path, "a folder; give the figure's file name")):
+        assert datagen_main(["info", str(root), "--figure", str(bad)]) == 2
+        captured = capsys.readouterr()
+        assert captured.out == "" and captured.err.count("\n") == 1 and needle in captured.err
+    assert not (tmp_path / "cov.txt").exists()
 
 
 def test_a_wider_fault_adds_more_to_its_record(tmp_path):

@@ -6,12 +6,15 @@ setting ``func``; the main CLI turns their errors into one line on stderr.
 from __future__ import annotations
 
 import argparse
+import io
 from pathlib import Path
 import sys
 
-from .runner import (add_execution_arguments, add_progress_argument, positive_int, seed_number,
-                     wants_progress)
-from ..dataset import LAYOUTS, PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir, verify
+from .runner import (PLOT_SUFFIXES, add_execution_arguments, add_progress_argument,
+                     check_writable, positive_int, seed_number, wants_progress)
+from ..config import ConfigError
+from ..dataset import (LAYOUTS, PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir,
+                       verify, write_atomic)
 from ..generation.generator import generate
 from ..generation.sweep import MAX_RUNS
 
@@ -48,13 +51,21 @@ def _count(n: int, noun: str) -> str:
 
 
 def _info(args: argparse.Namespace) -> None:
+    if args.figure:                 # before the coverage is spent on it
+        check_writable("--figure", Path(args.figure), "figure")
+        if Path(args.figure).suffix.lower() not in PLOT_SUFFIXES:
+            raise ConfigError(f"--figure {args.figure}: expected a file ending in "
+                              + ", ".join(PLOT_SUFFIXES))
     print(describe(args.dir))
     if args.coverage or args.figure:
         from ..dataset.coverage import coverage, describe_coverage, plot_coverage
         cov = coverage(args.dir, max_healthy=args.max_healthy)
         print(describe_coverage(cov))
         if args.figure:
-            print(f"coverage figure: {plot_coverage(cov, args.figure)}")
+            figure = io.BytesIO()
+            plot_coverage(cov, figure, format=Path(args.figure).suffix[1:].lower())
+            write_atomic(Path(args.figure), figure.getvalue())
+            print(f"coverage figure: {args.figure}")
 
 
 def _verify(args: argparse.Namespace) -> None:

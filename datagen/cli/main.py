@@ -15,7 +15,7 @@ from pathlib import Path
 
 from . import dataset as cli_dataset, importing as cli_import
 from ..physics.bearings import machine_position
-from .runner import Parser, run_command
+from .runner import PLOT_SUFFIXES, Parser, check_writable, run_command
 from ..config import ConfigError, default_config_path, load_config, parse_assignment
 from ..dataset import (DatasetError, encode_shard, records_table, simulated_record,
                        write_all_atomic)
@@ -37,23 +37,11 @@ def _print_frequencies(meta: dict) -> None:
         print(f"  {name.upper():5s} {meta[name + '_hz']:9.3f} Hz  {meta[name + '_order']:8.4f} x")
 
 
-PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-
-def _check_writable(option: str, path: Path, what: str) -> None:
-    """A file the command will write: not a folder, in a folder it may write in."""
-    if path.is_dir():
-        raise ConfigError(f"{option} {path}: a folder; give the {what}'s file name")
-    folder = next(p for p in Path(os.path.abspath(path)).parents if p.exists())
-    if not (folder.is_dir() and os.access(folder, os.W_OK | os.X_OK)):
-        raise ConfigError(f"{option} {path}: {folder} cannot be written in")
-
-
 def _check_outputs(args: argparse.Namespace) -> None:
     """The output paths and the plotted channel, before a simulation is spent on them."""
-    _check_writable("--out", Path(args.out), "record (e.g. run.parquet)")
+    check_writable("--out", Path(args.out), "record (e.g. run.parquet)")
     if args.plot:
-        _check_writable("--plot", Path(args.plot), "figure")
+        check_writable("--plot", Path(args.plot), "figure")
         if Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
             raise ConfigError(f"--plot {args.plot}: expected a file ending in "
                               + ", ".join(PLOT_SUFFIXES))

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+from pathlib import Path
 import signal
 import sys
 import threading
 
 from ..dataset.errors import first_line
+from ..validation import ConfigError
 
 EXIT_USAGE, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_TERMINATED = 2, 1, 130, 143
 
@@ -26,6 +29,18 @@ class Parser(argparse.ArgumentParser):
 class Terminated(BaseException):
     """SIGTERM, raised in the main thread so that the work stops as on Ctrl-C: the
     worker processes are shut down and what is written stays consistent."""
+
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check_writable(option: str, path: Path, what: str) -> None:
+    """A file the command will write: not a folder, in a folder it may write in."""
+    if path.is_dir():
+        raise ConfigError(f"{option} {path}: a folder; give the {what}'s file name")
+    folder = next(p for p in Path(os.path.abspath(path)).parents if p.exists())
+    if not (folder.is_dir() and os.access(folder, os.W_OK | os.X_OK)):
+        raise ConfigError(f"{option} {path}: {folder} cannot be written in")
 
 
 def positive_int(text: str) -> int:

@@ -163,8 +163,9 @@ def describe_coverage(cov: Coverage) -> str:
     return "\n".join(lines)
 
 
-def plot_coverage(cov: Coverage, path: str | Path) -> Path:
-    """A PNG of every distribution: a histogram per number, bars per choice."""
+def plot_coverage(cov: Coverage, out, format: str = "png") -> None:
+    """A figure of every distribution, a histogram per number and bars per choice,
+    written to out (a path or a binary file) in format (png, pdf, svg)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -188,6 +189,5 @@ def plot_coverage(cov: Coverage, path: str | Path) -> Path:
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(out, dpi=90, format=format)
     plt.close(fig)
-    return Path(path)
