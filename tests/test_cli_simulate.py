@@ -79,9 +79,17 @@ def test_bad_input_from_the_shell_has_no_traceback(tmp_path):
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_no_static_equilibrium_exits_1_in_one_line(tmp_path, capsys):
+def test_no_static_equilibrium_exits_1_in_one_line(tmp_path, capsys, monkeypatch):
+    import datagen.physics.simulation
+    from datagen.physics.equilibrium import EquilibriumError
+
+    def lost(*args):
+        raise EquilibriumError("no static equilibrium: followed from the plain machine, it "
+                               "is lost 0.5 of the way to the run's ball offsets")
+
+    monkeypatch.setattr(datagen.physics.simulation, "static_equilibrium", lost)
     out = tmp_path / "never.parquet"
-    assert main(["simulate", "--out", str(out), "--set", "loads.gravity_m_per_s2=1e-7"]) == 1
+    assert main(["simulate", "--out", str(out)]) == 1
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "no static equilibrium" in lines[0]
     assert not out.exists()

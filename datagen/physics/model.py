@@ -73,19 +73,37 @@ class Model:
     bearings: tuple[Bearing, ...]
     ring_speeds_hz: tuple[tuple[float, float], ...]   # (inner, outer) per bearing
     ring_orders: tuple[tuple[float, float], ...]      # the same as orders of the HP speed
+    static_load_n: float = 0.0                        # on the HP disc, downwards, in gravity
 
     def machine_bearings(self) -> list[MachineBearing]:
         """Every bearing position, in BEARING_LOCATIONS order (a record's machine)."""
         return [MachineBearing.of(name, self.bearings[i], *self.ring_orders[i])
                 for i, name in enumerate(BEARING_LOCATIONS)]
 
+    def _cage_slots(self) -> tuple[np.ndarray, np.ndarray]:
+        """(4, z_max) each ball's nominal angle in its cage, 2 pi j / Z (rad), and
+        whether the slot holds a ball (the others pad to z_max)."""
+        z = np.array([b.n_balls for b in self.bearings])
+        slots = np.arange(self.ball_cos.shape[1])[None, :]
+        return 2 * math.pi * slots / z[:, None], slots < z[:, None]
+
     def with_ball_offsets(self, offsets_rad: np.ndarray) -> "Model":
         """The model with each ball moved by offsets_rad (4, z_max) within its pocket."""
-        z = np.array([b.n_balls for b in self.bearings])
-        alpha = 2 * math.pi * np.arange(self.ball_cos.shape[1])[None, :] / z[:, None]
-        real = np.arange(self.ball_cos.shape[1])[None, :] < z[:, None]
+        alpha, real = self._cage_slots()
         return replace(self, ball_cos=np.where(real, np.cos(alpha + offsets_rad), 0.0),
                        ball_sin=np.where(real, np.sin(alpha + offsets_rad), 0.0))
+
+    def ball_offsets_rad(self) -> np.ndarray:
+        """(4, z_max) each ball's offset in its pocket (rad; 0 for padding)."""
+        alpha, real = self._cage_slots()
+        angle = np.arctan2(self.ball_sin, self.ball_cos) - alpha
+        return np.where(real, np.angle(np.exp(1j * angle)), 0.0)
+
+    def with_static_load(self, load_n: float) -> "Model":
+        """The model with ``load_n`` (N, downwards) on the HP disc instead of its own."""
+        gravity = self.gravity.copy()
+        gravity[2 * BODY["rp1"] + 1] += self.static_load_n - load_n
+        return replace(self, gravity=gravity, static_load_n=load_n)
 
     def kernel_args(self) -> tuple:
         """The arrays in the order the numba kernels take them."""
@@ -175,4 +193,5 @@ def build_model(scenario: "Scenario") -> Model:
         ring_speeds_hz=tuple((f1, 0.0) if location.startswith("support") else (f2, f1)
                              for location in BEARING_LOCATIONS),
         ring_orders=orders,
+        static_load_n=loads.hp_static_load_n,
     )
