@@ -14,7 +14,7 @@ from .runner import (PLOT_SUFFIXES, add_execution_arguments, add_progress_argume
                      check_writable, positive_int, seed_number, wants_progress)
 from ..config import ConfigError
 from ..dataset import (LAYOUTS, PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir,
-                       verify, write_atomic)
+                       redraw_lines, verify, write_atomic)
 from ..generation.generator import generate
 from ..generation.sweep import MAX_RUNS
 
@@ -40,6 +40,8 @@ def _generate(args: argparse.Namespace) -> None:
     size = sum(s["bytes"] for s in manifest["shards"]) / 1e6
     print(f"{args.out}: {_count(counts['runs'], 'run')}, {_count(counts['records'], 'record')} "
           f"in {_count(counts['shards'], 'shard')} ({size:.1f} MB)")
+    for line in redraw_lines(manifest):
+        print(line)
     empty = [split for split in SPLITS if not counts["split"].get(split)]
     if empty:
         print(f"note: no record in split {', '.join(empty)}: methods train on train and fit "

@@ -8,7 +8,7 @@ from . import journal
 from .errors import DatasetError, first_line
 from .files import (check_output_dir, clear_output_dir, is_dataset_dir, is_empty_dir,
                     sha256_file, write_all_atomic, write_atomic, write_json_atomic)
-from .info import describe
+from .info import describe, redraw_lines
 from .locks import FolderBusy, folder_lock
 from .reader import (DatasetInfo, RecordUnit, channel_names, open_dataset, read_records,
                      read_runs, record_signals, split_names)
@@ -30,6 +30,7 @@ __all__ = [
     "RECORD_LEVEL", "RECORDS_DIR", "RUN_COLUMNS", "REQUIRED_COLUMNS", "RUNS", "RecordUnit", "SCHEMA_VERSION",
     "SIGNAL", "SPLITS", "TMP_SUFFIX", "UNIT", "channel_names", "channels_of",
     "check_output_dir", "clear_output_dir", "describe", "encode_shard", "first_line",
+    "redraw_lines",
     "is_dataset_dir", "is_empty_dir", "journal", "machine_of", "open_dataset", "read_records",
     "read_runs", "record_schema", "record_signals", "records_table", "sha256_file",
     "shard_entry", "shard_name", "signal_column", "simulated_record", "split_names", "table_bytes", "verify",

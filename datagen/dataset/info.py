@@ -54,5 +54,20 @@ def describe(root: str | Path) -> str:
              "schema:", *(f"  {f.name}: {f.type}"
                           + (f" [{UNIT}]" if f.name in data.channels else "")
                           for f in data.schema)]
+    lines += redraw_lines(data.manifest)
     lines += [f"note: {problem}; run datagen verify" for problem in problems]
     return "\n".join(lines)
+
+
+def redraw_lines(manifest: dict, most: int = 3) -> list[str]:
+    """What a generation drew again (its manifest's ``runs_redrawn``): a count and the
+    first ``most`` runs with why; nothing where no run was drawn again."""
+    redrawn = manifest.get("runs_redrawn") or {}
+    runs = redrawn.get("runs") or {}
+    if not runs:
+        return []
+    shown = [f"  run {index}: {'; '.join(reasons)}" for index, reasons in list(runs.items())[:most]]
+    more = [f"  ... and {len(runs) - most} more (runs.parquet: run_redraws, run_rejected)"] \
+        if len(runs) > most else []
+    return [f"runs drawn again: {len(runs)} ({redrawn.get('count', 0)} draws rejected, "
+            "each without a static equilibrium or diverging):", *shown, *more]

@@ -27,10 +27,12 @@ def shard_entry(root: Path, index: int, data: bytes, rows: int) -> dict:
 
 def write_manifest(root: Path, *, source: str, config: dict, seed: int | None,
                    channels: list[str], shards: list[dict], runs: dict,
-                   package_version: str = __version__, layout: str = STORED_NOISE) -> dict:
+                   package_version: str = __version__, layout: str = STORED_NOISE,
+                   extra: dict | None = None) -> dict:
     """Count the records of ``shards`` and write manifest.json (the last file written).
 
-    layout: how the shards hold the noisy records' signals (schema.LAYOUTS)."""
+    layout: how the shards hold the noisy records' signals (schema.LAYOUTS); extra:
+    further entries (a sweep's machines, its runs drawn again)."""
     shards = sorted(shards, key=lambda s: s["index"])
     meta = pd.concat([pq.read_table(root / s["path"], columns=["split", "fault_type"]).to_pandas()
                       for s in shards]) if shards else pd.DataFrame(columns=["split", "fault_type"])
@@ -51,6 +53,7 @@ def write_manifest(root: Path, *, source: str, config: dict, seed: int | None,
                       for col in ("split", "fault_type")}},
         "runs": runs,
         "shards": shards,
+        **(extra or {}),
     }
     write_json_atomic(root / MANIFEST, manifest)
     return manifest

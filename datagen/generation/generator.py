@@ -13,7 +13,7 @@ depends only on the config and seed, not on the worker count or the scheduler
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import hashlib
 import json
 import math
@@ -29,7 +29,7 @@ from ..config import ConfigError, config_dir, load_config
 from ..dataset import (JOURNAL, MANIFEST, NOISE_AT_READ, SCHEMA_VERSION, STORED_NOISE,
                        DatasetError, check_output_dir, encode_shard, first_line, folder_lock,
                        is_dataset_dir, is_empty_dir, journal, records_table, shard_entry,
-                       simulated_record, write_json_atomic, write_manifest, write_runs)
+                       simulated_record, write_manifest, write_runs)
 from ..physics.equilibrium import EquilibriumError
 from ..physics.faults import HEALTHY
 from ..reading import read_json
@@ -39,12 +39,13 @@ from ..physics.simulation import SimulationDiverged, simulate
 from ..progress import progress_bar
 from .executors import WorkerDied, available_cores, connect_scheduler, run_jobs
 from .sweep import (MAX_RUNS, NoiseLevel, Run, Sweep, SweepSize, check_size, load_sweep, plan,
-                    runs_per_shard)
+                    redrawn, runs_per_shard)
 
 # Imported by the workers' forkserver: the kernels compiled once, before the workers fork.
 WARM_MODULE = "datagen.generation.warm"
-# A journal entry's key for what its shard's runs add to runs.parquet.
-RUN_COLUMNS_KEY = "run_columns"
+# A journal entry's keys for what its shard's runs add to runs.parquet and for the runs
+# of it drawn again.
+RUN_COLUMNS_KEY, REDRAWS_KEY = "run_columns", "run_redraws"
 
 
 class GenerationError(DatasetError):
@@ -61,7 +62,9 @@ class ShardJob:
     """Shard ``index``: its runs and what the sweep stores of them (noise levels,
     layout, channels, each fault's contribution); ``root``: the dataset folder, where
     a local worker writes the shard itself (None: it sends the bytes back, as a Dask
-    worker on another machine does)."""
+    worker on another machine does); ``redraw``: the sweep a run that cannot be
+    simulated is drawn again from (sweep.redrawn), at most ``max_redraws`` times (None:
+    such a run fails the generation)."""
 
     index: int
     runs: tuple[Run, ...]
@@ -70,63 +73,104 @@ class ShardJob:
     channels: tuple[str, ...] = tuple(CHANNELS)
     fault_contribution: bool = False
     root: str | None = None
+    redraw: Sweep | None = None
+    max_redraws: int = 0
 
 
 @dataclass(frozen=True)
 class ShardResult:
     """A finished shard: its index and rows, its bytes (where the worker did not write
-    it) or its manifest entry (where it did), and per run what runs.parquet adds (the
-    fault's contribution)."""
+    it) or its manifest entry (where it did), per run what runs.parquet adds (the
+    fault's contribution), and the runs drawn again (planned run_id -> ``redraws``,
+    how many times, and ``rejected``, why)."""
 
     index: int
     rows: int
     data: bytes | None
     entry: dict | None
     run_columns: dict[str, dict]
+    redraws: dict[str, dict] = field(default_factory=dict)
+
+
+def _failed(run: Run, why: str) -> RunFailed:
+    machine = "" if run.machine_id == "nominal" else f", machine {run.machine_id}"
+    return RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}{machine}): {why}")
 
 
 def _simulated(run: Run, overrides: dict, channels: tuple[str, ...]):
     try:
         return simulate(load_config(None, overrides), channels=channels)
-    except (ConfigError, SimulationDiverged, EquilibriumError) as err:
-        machine = "" if run.machine_id == "nominal" else f", machine {run.machine_id}"
-        raise RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}{machine}): "
-                        f"{err}") from None
+    except ConfigError as err:
+        raise _failed(run, str(err)) from None
 
 
-def fault_contribution_db(faulty: dict[str, np.ndarray], healthy: dict[str, np.ndarray]
+def simulated_run(run: Run, channels: tuple[str, ...], contribution: bool,
+                  redraw: Sweep | None = None, max_redraws: int = 0):
+    """Simulate ``run`` (and, with ``contribution``, its healthy twin), drawing it again
+    from the sweep ``redraw`` (sweep.redrawn) while it has no static equilibrium or
+    diverges, at most max_redraws times. Returns the run simulated, its result, the
+    twin's channels (or None) and why each earlier draw was rejected; RunFailed when no
+    draw can be simulated."""
+    rejected: list[str] = []
+    while True:
+        try:
+            result = _simulated(run, run.overrides, channels)
+            twin = None
+            if contribution and result.metadata["fault_type"] != HEALTHY:
+                twin = _simulated(run, {**run.overrides, "fault.type": HEALTHY},
+                                  channels).channels
+            return run, result, twin, rejected
+        except (SimulationDiverged, EquilibriumError) as err:
+            why = str(err) + ("" if not rejected else f" (after {len(rejected)} redraws)")
+            if redraw is None or len(rejected) >= max_redraws:
+                raise _failed(run, why) from None
+            again = redrawn(redraw, run, len(rejected) + 1)
+            if again.run_id == run.run_id:
+                raise _failed(run, f"{why}; nothing of the run is drawn at random to draw "
+                                   "it again") from None
+            rejected.append(str(err))
+            run = again
+
+
+def contribution_columns(channels: Iterable[str]) -> list[str]:
+    """runs.parquet's columns of a fault's contribution, in order: the largest, then
+    the channels'."""
+    return ["fault_contribution_db", *(f"fault_contribution_db_{name}" for name in channels)]
+
+
+def fault_contribution_db(faulty: dict[str, np.ndarray], healthy: dict[str, np.ndarray] | None
                           ) -> dict[str, float]:
     """How much a fault adds to each channel: 20 log10 of the RMS of (faulty - healthy)
-    over the healthy RMS (dB; -inf: nothing); ``fault_contribution_db``: the largest."""
+    over the healthy RMS (dB; -inf: nothing, as for a healthy run, ``healthy`` None);
+    ``fault_contribution_db``: the largest (contribution_columns)."""
     out = {}
     for name, x in faulty.items():
-        added = np.asarray(x, dtype=np.float64) - healthy[name]
-        ratio = np.sqrt(np.mean(np.square(added)) / np.mean(np.square(healthy[name])))
+        ratio = 0.0
+        if healthy is not None:
+            added = np.asarray(x, dtype=np.float64) - healthy[name]
+            ratio = np.sqrt(np.mean(np.square(added)) / np.mean(np.square(healthy[name])))
         out[f"fault_contribution_db_{name}"] = float(20 * np.log10(ratio)) if ratio > 0 \
             else -math.inf
     return {"fault_contribution_db": max(out.values()), **out}
 
 
 def run_records(run: Run, noise: tuple[NoiseLevel, ...], layout: str = STORED_NOISE,
-                channels: tuple[str, ...] = tuple(CHANNELS), contribution: bool = False
-                ) -> tuple[list[dict], dict]:
-    """Simulate ``run`` once: one record dict per noise level (schema of datagen.dataset),
-    the channels asked for; and what runs.parquet adds for it (with ``contribution``,
-    fault_contribution_db: the run simulated again without its defect).
+                channels: tuple[str, ...] = tuple(CHANNELS), contribution: bool = False,
+                redraw: Sweep | None = None, max_redraws: int = 0
+                ) -> tuple[list[dict], dict, list[str]]:
+    """Simulate ``run`` once (:func:`simulated_run`: drawn again while it cannot be, with
+    ``redraw``): one record dict per noise level (schema of datagen.dataset), the
+    channels asked for; what runs.parquet adds for it (with ``contribution``,
+    fault_contribution_db: the run simulated again without its defect); and why each
+    rejected draw was (empty: the run as planned).
 
     The noise is added to the float32 clean signal, so that a reader of the
     noise_at_read layout (whose noisy records hold no signals) draws the same samples.
     """
-    result = _simulated(run, run.overrides, channels)
-    extra = {}
-    if contribution:
-        faulty = {name: result.channels[name] for name in channels}
-        if result.metadata["fault_type"] == HEALTHY:
-            extra = {"fault_contribution_db": -math.inf,
-                     **{f"fault_contribution_db_{name}": -math.inf for name in channels}}
-        else:
-            twin = _simulated(run, {**run.overrides, "fault.type": HEALTHY}, channels).channels
-            extra = fault_contribution_db(faulty, twin)
+    run, result, twin, rejected = simulated_run(run, channels, contribution, redraw,
+                                                max_redraws)
+    extra = fault_contribution_db({name: result.channels[name] for name in channels},
+                                  twin) if contribution else {}
     clean = {name: result.channels[name].astype(np.float32) for name in channels}
     records = []
     for level, seed in zip(noise, run.noise_seeds):
@@ -142,23 +186,25 @@ def run_records(run: Run, noise: tuple[NoiseLevel, ...], layout: str = STORED_NO
                                         machine_id=run.machine_id,
                                         snr_db=level.snr_db, noise_kind=level.kind,
                                         noise_seed=seed))
-    return records, extra
+    return records, extra, rejected
 
 
 def build_shard(job: ShardJob) -> ShardResult:
     """One shard, built in a worker: written there (job.root) or its bytes sent back."""
-    tables, run_columns = [], {}
+    tables, run_columns, redraws = [], {}, {}
     for run in job.runs:
-        records, extra = run_records(run, job.noise, job.layout, job.channels,
-                                     job.fault_contribution)
+        records, extra, rejected = run_records(run, job.noise, job.layout, job.channels,
+                                               job.fault_contribution, job.redraw,
+                                               job.max_redraws)
         tables.append(records_table(records, list(job.channels)))
         if extra:
             run_columns[run.run_id] = extra
+        if rejected:
+            redraws[run.run_id] = {"redraws": len(rejected), "rejected": rejected}
     data, rows = encode_shard(tables), sum(t.num_rows for t in tables)
-    if job.root is None:
-        return ShardResult(job.index, rows, data, None, run_columns)
-    return ShardResult(job.index, rows, None, shard_entry(Path(job.root), job.index, data, rows),
-                       run_columns)
+    entry = None if job.root is None else shard_entry(Path(job.root), job.index, data, rows)
+    return ShardResult(job.index, rows, data if entry is None else None, entry, run_columns,
+                       redraws)
 
 
 def _build(_, job: ShardJob) -> ShardResult:
@@ -169,9 +215,10 @@ def shard_jobs(sweep: Sweep, runs: list[Run], root: Path | None = None) -> list[
     """Runs cut into shards of ``runs_per_shard`` consecutive runs; with ``root``, each
     written by its worker there."""
     size = runs_per_shard(sweep, runs, len(sweep.channels))
+    redraw = sweep if sweep.runs_on_failure == "redraw" else None
     return [ShardJob(i // size, tuple(runs[i:i + size]), sweep.noise, sweep.layout,
                      sweep.channels, sweep.fault_contribution,
-                     None if root is None else str(root))
+                     None if root is None else str(root), redraw, sweep.runs_max_redraws)
             for i in range(0, len(runs), size)]
 
 
@@ -380,18 +427,45 @@ def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | Non
     finally:
         if client is not None:
             client.close()
-    added = {run_id: columns for entry in done.values()
-             for run_id, columns in entry.get(RUN_COLUMNS_KEY, {}).items()}
+    runs, added, redrawn_runs = _as_simulated(sweep, runs, done.values())
     runs_entry = write_runs(root, runs_table(runs, added))
-    shards = [{k: v for k, v in entry.items() if k != RUN_COLUMNS_KEY} for entry in done.values()]
+    shards = [{k: v for k, v in entry.items() if k not in (RUN_COLUMNS_KEY, REDRAWS_KEY)}
+              for entry in done.values()]
+    # The drawn machines and their rejected draws, and the runs drawn again.
+    extra = {"runs_redrawn": redrawn_runs,
+             **({} if planned.machines is None else {"machines": planned.machines})}
     manifest = write_manifest(root, source="datagen generate", config=sweep.tree, seed=sweep.seed,
                               channels=list(sweep.channels), shards=shards, runs=runs_entry,
-                              package_version=__version__, layout=sweep.layout)
-    if planned.machines is not None:     # the drawn machines and their rejected draws
-        manifest["machines"] = planned.machines
-        write_json_atomic(root / MANIFEST, manifest)
+                              package_version=__version__, layout=sweep.layout, extra=extra)
     journal.finish(root)
     return manifest
+
+
+def _as_simulated(sweep: Sweep, runs: list[Run], entries: Iterable[dict]
+                  ) -> tuple[list[Run], dict[str, dict], dict]:
+    """The runs as the shards' journal entries say they were simulated (each redrawn
+    run drawn again as many times as its shard's worker did), what runs.parquet adds to
+    each (by its run_id: the fault's contribution, ``run_redraws`` and
+    ``run_rejected``), and the manifest's ``runs_redrawn``: how many draws were
+    rejected and, per run index, why."""
+    columns, redraws = {}, {}
+    for entry in entries:
+        columns.update(entry.get(RUN_COLUMNS_KEY, {}))
+        redraws.update(entry.get(REDRAWS_KEY, {}))
+    order = contribution_columns(sweep.channels)     # the journal's JSON sorts its keys
+    simulated, added = [], {}
+    for run in runs:
+        info = redraws.get(run.run_id, {"redraws": 0, "rejected": []})
+        final = redrawn(sweep, run, info["redraws"]) if info["redraws"] else run
+        simulated.append(final)
+        contribution = columns.get(run.run_id, {})
+        added[final.run_id] = {**{k: contribution[k] for k in order if k in contribution},
+                               "run_redraws": info["redraws"],
+                               "run_rejected": "; ".join(info["rejected"])}
+    by_index = {str(run.index): redraws[run.run_id]["rejected"] for run in runs
+                if run.run_id in redraws}
+    return simulated, added, {"count": sum(len(v) for v in by_index.values()),
+                              "runs": by_index}
 
 
 def _collect(root: Path, results: Iterable, done: dict[int, dict], jobs: list[ShardJob],
@@ -404,6 +478,8 @@ def _collect(root: Path, results: Iterable, done: dict[int, dict], jobs: list[Sh
             entry = result.entry or shard_entry(root, result.index, result.data, result.rows)
             if result.run_columns:
                 entry = {**entry, RUN_COLUMNS_KEY: result.run_columns}
+            if result.redraws:
+                entry = {**entry, REDRAWS_KEY: result.redraws}
             journal.append(root, entry)
             done[result.index] = entry
             bar.update(size[result.index])

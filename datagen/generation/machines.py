@@ -15,6 +15,7 @@ their runs all go to test, or to val.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import hashlib
 import json
@@ -24,9 +25,11 @@ import numpy as np
 
 from ..config import ConfigError, load_config
 from ..physics.equilibrium import EquilibriumError, linear_modes, static_equilibrium
+from ..physics.faults import HEALTHY
 from ..physics.kinematics import build_kinematics
 from ..physics.model import build_model
 from ..physics.scenario import Scenario
+from ..physics.simulation import prepare
 
 if TYPE_CHECKING:
     from .sweep import RandomFactor
@@ -83,6 +86,21 @@ def rejection(scenario: Scenario, step_s: float) -> str | None:
         return (f"a mode at {abs(worst) / (2 * np.pi):.4g} Hz is unstable under RK4 at "
                 f"{STABILITY_MARGIN:g} x the {step_s * 1e6:.3g} us step; raise "
                 "simulation.steps_per_sample or narrow the ranges")
+    return None
+
+
+def run_rejection(scenario: Scenario, twin: bool = False) -> str | None:
+    """Why a run of this validated config cannot start (no static equilibrium; with
+    ``twin``, none for its healthy twin either), or None."""
+    scenarios = [scenario]
+    if twin and scenario.fault.type != HEALTHY:
+        scenarios.append(scenario.replace(fault=dataclasses.replace(scenario.fault,
+                                                                    type=HEALTHY)))
+    for each in scenarios:
+        try:
+            prepare(each)
+        except EquilibriumError as err:
+            return str(err) + (" (its healthy twin)" if each is not scenario else "")
     return None
 
 

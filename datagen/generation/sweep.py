@@ -14,6 +14,8 @@ A sweep TOML (see configs/quick.toml, configs/default.toml) has::
     "fault.phase_deg" = { uniform = [0.0, 360.0] }   # or loguniform = [a, b], choice = [...],
     #   normal = [mean, sd, low, high] (truncated), integer = [a, b] (a seed);
     #   factor = true: times the base value
+    on_failure = "redraw"         # a run without equilibrium, or diverging: drawn again
+    max_redraws = 20              #   from derived seeds (redrawn), or "fail": checked at planning
     [[sweep.group]]               # conditional groups, each its own grid / random factors
     name = "inner"
     grid = { "fault.type" = "inner", "fault.width_mm" = [0.1, 0.3] }
@@ -75,7 +77,7 @@ from scipy.special import ndtr, ndtri
 from ..config import ConfigError, load_config, read_toml
 from ..dataset import CLASSES, LAYOUTS, NOISE_AT_READ, SPLITS, STORED_NOISE
 from .machines import (FAILURE_POLICIES, Machine, MachineSpec, deal, draw_machine, held_out,
-                       summary)
+                       run_rejection, summary)
 from ..physics.measurement import chains
 from ..physics.scenario import SCHEMA, Scenario, field_of
 from ..physics.faults import HEALTHY
@@ -187,6 +189,8 @@ class Sweep:
     layout: str = STORED_NOISE
     channels: tuple[str, ...] = tuple(CHANNELS)
     fault_contribution: bool = False
+    runs_on_failure: str = "redraw"
+    runs_max_redraws: int = 20
 
     @property
     def stored_records_per_run(self) -> int:
@@ -360,7 +364,8 @@ def _bounds(here: str, kind: str, values: list) -> list[float]:
 
 
 def _groups(sweep: dict, base: dict) -> tuple[Group, ...]:
-    _known_keys("sweep", sweep, ("realizations", "grid", "random", "group"))
+    _known_keys("sweep", sweep, ("realizations", "grid", "random", "group", "on_failure",
+                                 "max_redraws"))
     realizations = _int("sweep.realizations", sweep.get("realizations", 1), 1)
     grid = _grid("sweep.grid", sweep.get("grid", {}), base)
     random = _random("sweep.random", sweep.get("random", {}), base)
@@ -488,10 +493,7 @@ def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec 
         return None
     table = _table("machines", table)
     _known_keys("machines", table, ("count", "on_failure", "max_redraws", "random"))
-    on_failure = table.get("on_failure", "redraw")
-    if on_failure not in FAILURE_POLICIES:
-        raise ConfigError(f"machines.on_failure = {on_failure!r}: expected one of "
-                          + ", ".join(FAILURE_POLICIES))
+    on_failure, max_redraws = _failure_policy("machines", table)
     random = _random("machines.random", table.get("random", {}), base)
     if not random:
         raise ConfigError("machines.random: expected at least one parameter to draw per machine")
@@ -506,9 +508,18 @@ def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec 
     if count > runs:
         raise ConfigError(f"machines.count = {count}: more than the sweep's {runs} runs (each "
                           "machine is drawn for runs of its own)")
-    return MachineSpec(count=count, random=random,
-                       on_failure=on_failure,
-                       max_redraws=_int("machines.max_redraws", table.get("max_redraws", 20), 0))
+    return MachineSpec(count=count, random=random, on_failure=on_failure,
+                       max_redraws=max_redraws)
+
+
+def _failure_policy(where: str, table: dict) -> tuple[str, int]:
+    """``on_failure`` (redraw or fail) and ``max_redraws`` of a [machines] or [sweep]
+    table."""
+    on_failure = table.get("on_failure", "redraw")
+    if on_failure not in FAILURE_POLICIES:
+        raise ConfigError(f"{where}.on_failure = {on_failure!r}: expected one of "
+                          + ", ".join(FAILURE_POLICIES))
+    return on_failure, _int(f"{where}.max_redraws", table.get("max_redraws", 20), 0)
 
 
 def load_sweep(source: str | Path | dict, seed: int | None = None,
@@ -571,7 +582,9 @@ def _parse(tree: dict, seed: int | None, layout: str | None) -> Sweep:
         _partial(base)
     except ConfigError as err:
         raise ConfigError(f"base: {err}") from None
-    groups = _groups(_table("sweep", tree.get("sweep", {})), base)
+    sweep_table = _table("sweep", tree.get("sweep", {}))
+    groups = _groups(sweep_table, base)
+    runs_on_failure, runs_max_redraws = _failure_policy("sweep", sweep_table)
     noise = _noise(tree.get("noise", {}))
     machines = _machines(tree.get("machines"), base, groups)
     fractions, holdouts, n_held, n_val = _split(tree.get("split", {}), [g.name for g in groups], base,
@@ -592,7 +605,8 @@ def _parse(tree: dict, seed: int | None, layout: str | None) -> Sweep:
                  holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree, machines=machines,
                  holdout_machines=n_held, val_machines=n_val, layout=layout,
                  channels=tuple(c for c in CHANNELS if c in channels),
-                 fault_contribution=contribution)
+                 fault_contribution=contribution, runs_on_failure=runs_on_failure,
+                 runs_max_redraws=runs_max_redraws)
 
 
 def _layout(layout: Any, noise: tuple[NoiseLevel, ...]) -> str:
@@ -628,10 +642,13 @@ def _validated(where: str, overrides: dict) -> Scenario:
 
 
 def _scenario(sweep: Sweep, group: Group, point: dict, index: int,
-              defaults: Scenario) -> tuple[dict, Scenario]:
+              defaults: Scenario, attempt: int = 0) -> tuple[dict, Scenario]:
     """The overrides and scenario of run ``index`` (raises ConfigError naming it), with
-    a derived seed for each random table it uses."""
-    rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(0, index)))
+    a derived seed for each random table it uses; ``attempt`` > 0: its redraw of that
+    number (other draws and seeds, from spawn keys (7, index, attempt) and (8, index,
+    attempt, j))."""
+    draws_key = (0, index) if attempt == 0 else (7, index, attempt)
+    rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=draws_key))
     overrides = {**sweep.base, **point, **{k: f.draw(rng) for k, f in group.random.items()}}
     where = f"sweep.group[{group.name}], run {index}"
     scenario = _validated(where, overrides)
@@ -642,7 +659,8 @@ def _scenario(sweep: Sweep, group: Group, point: dict, index: int,
         in_use = dataclasses.replace(table, seed=getattr(defaults, section).seed) \
             != getattr(defaults, section)
         if in_use and key not in overrides:
-            seeds[key] = _derived_seed(sweep.seed, (3, index, j))
+            seeds[key] = _derived_seed(sweep.seed, (3, index, j) if attempt == 0
+                                       else (8, index, attempt, j))
     if seeds:
         overrides = {**overrides, **seeds}
         scenario = _validated(where, overrides)
@@ -685,14 +703,13 @@ def _distractor_column(scenario: Scenario) -> dict[str, float]:
     i = scenario.interference
     if not (i.distractor_rel > 0 or i.distractor_modulation > 0):
         return {}
-    return {"interference_distractor_order": run_distractor_order(scenario,
-                                                                  build_model(scenario))}
+    return {DISTRACTOR_COLUMN: run_distractor_order(scenario, build_model(scenario))}
 
 
 def _chain_columns(scenario: Scenario) -> dict[str, float]:
     """What each channel's measurement chain drew (empty without a chain)."""
     drawn = chains(scenario.measurement, scenario.simulation.internal_fs_hz) or {}
-    return {f"chain_{name}_{key}": value for name, chain in drawn.items()
+    return {f"{CHAIN_PREFIX}{name}_{key}": value for name, chain in drawn.items()
             for key, value in chain.as_dict().items()}
 
 
@@ -788,7 +805,7 @@ def plan(sweep: Sweep) -> Plan:
                             for m in machine_of])
     if held or validating:
         _check_classes(splits, [cfg.fault.type for *_, cfg in drafts])
-    chain_values = [{**_chain_columns(cfg), **_distractor_column(cfg)} for *_, cfg in drafts]
+    chain_values = [_derived_columns(cfg) for *_, cfg in drafts]
     chain_keys = list(dict.fromkeys(itertools.chain(*chain_values)))
     runs, seen = [], {}
     for index, ((name, realization, overrides, cfg), split) in enumerate(zip(drafts, splits)):
@@ -800,8 +817,8 @@ def plan(sweep: Sweep) -> Plan:
         params = {k: cfg.get(k) for k in swept}
         machine = machines[machine_of[index]] if machines else None
         if machine is not None:
-            params.update({"machine_index": machine.index, "machine_id": machine.machine_id,
-                           "machine_redraws": machine.redraws})
+            params.update(dict(zip(MACHINE_COLUMNS, (machine.index, machine.machine_id,
+                                                     machine.redraws))))
         params.update({k: chain_values[index].get(k, math.nan) for k in chain_keys})
         runs.append(Run(
             index=index, run_id=run_id, group=name, realization=realization,
@@ -810,7 +827,54 @@ def plan(sweep: Sweep) -> Plan:
                               for k, level in enumerate(sweep.noise)),
             n_samples=cfg.simulation.n_samples, params=params,
             machine_id="nominal" if machine is None else machine.machine_id))
+    if sweep.runs_on_failure == "fail":
+        _check_runs(runs, [cfg for *_, cfg in drafts], sweep.fault_contribution)
     return Plan(runs, summary(machines, held, validating) if machines else None)
+
+
+# runs.parquet's columns of a run's machine, and the prefix and name of what is derived
+# from a run's draws (each channel's chain, the distractor's order).
+MACHINE_COLUMNS = ("machine_index", "machine_id", "machine_redraws")
+CHAIN_PREFIX, DISTRACTOR_COLUMN = "chain_", "interference_distractor_order"
+
+
+def _derived_columns(scenario: Scenario) -> dict[str, float]:
+    """runs.parquet's columns derived from a run's scenario: what each channel's chain
+    drew and the order of its distractor."""
+    return {**_chain_columns(scenario), **_distractor_column(scenario)}
+
+
+def _check_runs(runs: list[Run], scenarios: list[Scenario], twins: bool) -> None:
+    """With sweep.on_failure = "fail": ConfigError naming the first run (or, with
+    ``twins``, its healthy twin) without a static equilibrium."""
+    for run, scenario in zip(runs, scenarios):
+        why = run_rejection(scenario, twin=twins)
+        if why is not None:
+            machine = "" if run.machine_id == "nominal" else f", machine {run.machine_id}"
+            raise ConfigError(f"sweep.group[{run.group}], run {run.index} (run_id {run.run_id}"
+                              f"{machine}): {why}; set sweep.on_failure = 'redraw' to draw it "
+                              "again")
+
+
+def redrawn(sweep: Sweep, run: Run, attempt: int) -> Run:
+    """Run ``run`` drawn again, its redraw number ``attempt`` (>= 1): its group's random
+    factors and its derived seeds drawn anew (:func:`_scenario`), its base, grid point
+    and machine kept, its run_id and runs.parquet row made to match. The same run where
+    nothing of it is drawn."""
+    group = next(g for g in sweep.groups if g.name == run.group)
+    point = {key: run.overrides[key] for key in group.grid}
+    overrides, _ = _scenario(sweep, group, point, run.index, load_config(None), attempt)
+    if sweep.machines is not None:
+        overrides.update({key: run.overrides[key] for key in sweep.machines.random})
+    scenario = _validated(f"sweep.group[{group.name}], run {run.index}, redraw {attempt}",
+                          overrides)
+    derived = _derived_columns(scenario)
+    params = {key: value if key in MACHINE_COLUMNS
+              else derived.get(key, math.nan) if key.startswith(CHAIN_PREFIX)
+              or key == DISTRACTOR_COLUMN else scenario.get(key)
+              for key, value in run.params.items()}
+    return dataclasses.replace(run, run_id=_run_id(overrides), overrides=overrides,
+                               params=params)
 
 
 def assign_splits(sweep: Sweep, runs: list[tuple[str, Scenario]],
