@@ -4,8 +4,11 @@ Prints simulated seconds per wall second, the relative L2 error of the right
 seat's vertical acceleration against a converged reference, and the same for
 scipy's solve_ivp (RK45, rtol 1e-6) and for a plain fixed-step RK4 that steps
 over the defect's jumps, as ratios against the project's integrator measured
-in the same run; and the integrator on the same case with slipping balls and a
-speed ramp (docs/model.md §10.1-10.2), timed alternately with the steady one.
+in the same run; the integrator against the aligned reference (a textbook RK4 on
+the same steps and defect events that evaluates every angle afresh at each stage,
+tests/reference.py), timed alternately, as the integrator's speed over the
+reference's; and the integrator on the same case with slipping balls and a speed
+ramp (docs/model.md §10.1-10.2), timed alternately with the steady one.
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_simulate.py [--duration 4]
 """
@@ -25,7 +28,7 @@ import numpy as np  # noqa: E402
 
 from datagen.config import load_config  # noqa: E402
 from datagen.physics.simulation import integrate_prepared, prepare, simulate  # noqa: E402
-from reference import solve_ivp_accelerations  # noqa: E402
+from reference import plain_rk4_accelerations, solve_ivp_accelerations  # noqa: E402
 
 CHANNEL = 1     # acc_bR1_y
 # Slip of measured bearings (1 % mean, 2 % fluctuation, a pocket play) and a run-up
@@ -39,11 +42,13 @@ def rel_l2(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def best_of(fn, repeats: int) -> float:
+    """The least CPU time (s) of this process over ``repeats`` calls: one core's work,
+    the wall time on a quiet machine, and not inflated by other work on the cores."""
     best = np.inf
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return best
 
 
@@ -54,6 +59,8 @@ def main() -> None:
                         help="seconds compared against the converged reference")
     parser.add_argument("--scipy-window", type=float, default=0.05,
                         help="seconds run through solve_ivp RK45")
+    parser.add_argument("--aligned-window", type=float, default=1.0,
+                        help="recorded seconds timed against the aligned reference")
     parser.add_argument("--repeats", type=int, default=7,
                         help="alternate timings of the steady and the slipping, ramping case")
     args = parser.parse_args()
@@ -96,11 +103,21 @@ def main() -> None:
     plain_err = rel_l2(integrate_prepared(plain_prep, split=False)[0][:, CHANNEL], converged)
     plain_rate = (args.error_window + 0.2) / plain_wall
 
+    # The aligned reference: the same steps and events, everything evaluated afresh.
+    aligned_prep = prepare(cfg(args.aligned_window))
+    ours_wall = aligned_wall = np.inf
+    for _ in range(args.repeats):
+        ours_wall = min(ours_wall, best_of(lambda: integrate_prepared(aligned_prep), 1))
+        aligned_wall = min(aligned_wall, best_of(lambda: plain_rk4_accelerations(aligned_prep), 1))
+    aligned_err = rel_l2(integrate_prepared(aligned_prep)[0][:, CHANNEL],
+                         plain_rk4_accelerations(aligned_prep)[:, CHANNEL])
+    aligned_simulated = args.aligned_window + 0.2
+
     # scipy's solve_ivp RK45 on the same compiled right-hand side, from rest.
     short = prepare(cfg(args.scipy_window, settle=0.0))
-    start = time.perf_counter()
+    start = time.process_time()
     rk45, nfev = solve_ivp_accelerations(short, method="RK45", rtol=1e-6, atol=1e-12)
-    scipy_wall = time.perf_counter() - start
+    scipy_wall = time.process_time() - start
     short_ours = integrate_prepared(short)[0][:, CHANNEL]
     short_ref = integrate_prepared(prepare(cfg(args.scipy_window, settle=0.0, **{
         "simulation.steps_per_sample": 16})))[0][:, CHANNEL]
@@ -114,6 +131,14 @@ def main() -> None:
           f"{plain_rate / rate:7.3f} {plain_err:14.2e}")
     print(f"{'solve_ivp RK45 rtol 1e-6 (' + str(nfev) + ' evaluations)':44s} {scipy_rate:14.3f} "
           f"{scipy_rate / rate:7.4f} {rel_l2(rk45[:, CHANNEL], short_ref):14.2e}")
+    print(f"integrator alone against the aligned reference, best of {args.repeats} alternate "
+          f"runs of {aligned_simulated:.1f} s:")
+    print(f"{'RK4, steps split at defect edges, 1/sample':44s} "
+          f"{aligned_simulated / ours_wall:14.1f} {1.0:7.2f}")
+    print(f"{'aligned reference (textbook RK4, same steps)':44s} "
+          f"{aligned_simulated / aligned_wall:14.2f} {ours_wall / aligned_wall:7.3f} "
+          f"{aligned_err:14.2e}")
+    print(f"speed against the aligned reference: {aligned_wall / ours_wall:.2f} (goal >= 2)")
     print(f"timed run: {simulated:.1f} s simulated (settle included) in {wall:.3f} s")
     print(f"error windows: {args.error_window} s after 0.2 s settle against RK4 x16; "
           f"solve_ivp {args.scipy_window} s from rest against RK4 x16")

@@ -105,3 +105,149 @@ def solve_ivp_accelerations(prep: Prepared, method: str = "DOP853", rtol: float 
     acc = np.array([rhs_at(t, z, *args)[dofs] for t, z in
                     zip(np.concatenate(out_t), np.concatenate(out_y))])
     return acc, nfev
+
+
+@njit(cache=True)
+def _plain_rhs(y, angles, unbalance, release, force, dy, inv_mass, gravity, conn_idx,
+               conn_coef, unbalance_dof, bear_idx, bear_coef, ball_angle, n_balls):
+    """dy/dt (44,) written out plainly: every spring and damper, each disc's unbalance,
+    and each ball of each bearing at its own angle (cage angle plus its place in the
+    cage), with its cosine and sine taken there; force (22,) is work space."""
+    n = N_DOF
+    for i in range(n):
+        dy[i] = y[n + i]
+        force[i] = gravity[i]
+    for c in range(conn_idx.shape[0]):
+        a, b = conn_idx[c, 0], conn_idx[c, 1]
+        for axis in range(2):
+            ia = 2 * a + axis
+            dq, dv = y[ia], y[n + ia]
+            if b < n // 2:                      # to another body, not the ground
+                ib = 2 * b + axis
+                dq -= y[ib]
+                dv -= y[n + ib]
+            f = conn_coef[c, axis] * dq + conn_coef[c, 2 + axis] * dv
+            force[ia] -= f
+            if b < n // 2:
+                force[2 * b + axis] += f
+    for r in range(2):
+        ix = unbalance_dof[r]
+        phi = angles[4 + r]
+        force[ix] += unbalance[r, 0] * math.cos(phi) + unbalance[r, 1] * math.sin(phi)
+        force[ix + 1] += unbalance[r, 0] * math.sin(phi) - unbalance[r, 1] * math.cos(phi)
+    for br in range(4):
+        ii, io = 2 * bear_idx[br, 0], 2 * bear_idx[br, 1]
+        x = y[ii] - y[io]
+        z = y[ii + 1] - y[io + 1]
+        fx = 0.0
+        fz = 0.0
+        for j in range(n_balls[br]):
+            theta = angles[br] + ball_angle[br, j]
+            cos_t, sin_t = math.cos(theta), math.sin(theta)
+            delta = x * cos_t + z * sin_t - bear_coef[br, 1] - release[br, j]
+            if delta > 0.0:
+                f = bear_coef[br, 0] * delta ** 1.5
+                fx += f * cos_t
+                fz += f * sin_t
+        force[ii] -= fx
+        force[ii + 1] -= fz
+        force[io] += fx
+        force[io + 1] += fz
+    for i in range(n):
+        dy[n + i] = force[i] * inv_mass[i]
+
+
+@njit(cache=True)
+def _plain_stage(y, t, seg, knot_s, angle_coef, speed_coef, kg_m, release, work, dy, model):
+    """dy (44,) at time t (s) on piece seg of the kinematics: the angles and the discs'
+    speeds evaluated there; work = (angles (6,), unbalance (2, 2), force (22,))."""
+    angles, unbalance, force = work
+    u = t - knot_s[seg]
+    for k in range(N_ANGLES):
+        angles[k] = _cubic(angle_coef[seg, :, k], u)
+    for r in range(2):
+        omega = speed_coef[seg, r, 0] + speed_coef[seg, r, 1] * u
+        unbalance[r, 0] = kg_m[r] * omega * omega
+        unbalance[r, 1] = kg_m[r] * speed_coef[seg, r, 1]
+    _plain_rhs(y, angles, unbalance, release, force, dy, *model)
+
+
+@njit(cache=True)
+def _plain_rk4(y, h, n_steps, steps_per_sample, first_record_step, n_samples, knot_step,
+               knot_s, angle_coef, speed_coef, kg_m, ev_t, ev_w, win_ball, ev_state,
+               fault_bearing, depth, count, dofs, model):
+    n_state = 2 * N_DOF
+    acc = np.zeros((n_samples, dofs.shape[0]))
+    release = np.zeros((4, model[7].shape[1]))
+    for b in range(count.shape[0]):
+        if count[b] > 0:
+            release[fault_bearing, b] = depth
+    k1, k2, k3, k4, stage = (np.empty(n_state), np.empty(n_state), np.empty(n_state),
+                             np.empty(n_state), np.empty(n_state))
+    args = (knot_s, angle_coef, speed_coef, kg_m, release,
+            (np.empty(N_ANGLES), np.empty((2, 2)), np.empty(N_DOF)))
+    seg = 0
+    ei = 0
+    t = 0.0
+    for step in range(n_steps):
+        t_end = (step + 1) * h
+        while knot_step[seg + 1] <= step:
+            seg += 1
+        first = True
+        while True:
+            # The step ends at t_end or at the next defect event, whichever comes first.
+            t_stop = t_end
+            if ei < ev_t.shape[0] and ev_t[ei] < t_end:
+                t_stop = ev_t[ei]
+            dt = t_stop - t
+            if dt > 0.0:
+                _plain_stage(y, t, seg, *args, k1, model)
+                if first and step >= first_record_step and \
+                        (step - first_record_step) % steps_per_sample == 0:
+                    row = (step - first_record_step) // steps_per_sample
+                    for i in range(dofs.shape[0]):
+                        acc[row, i] = k1[N_DOF + dofs[i]]
+                first = False
+                for i in range(n_state):
+                    stage[i] = y[i] + 0.5 * dt * k1[i]
+                _plain_stage(stage, t + 0.5 * dt, seg, *args, k2, model)
+                for i in range(n_state):
+                    stage[i] = y[i] + 0.5 * dt * k2[i]
+                _plain_stage(stage, t + 0.5 * dt, seg, *args, k3, model)
+                for i in range(n_state):
+                    stage[i] = y[i] + dt * k3[i]
+                _plain_stage(stage, t + dt, seg, *args, k4, model)
+                for i in range(n_state):
+                    y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                t = t_stop
+            if t_stop == t_end:
+                break
+            while ei < ev_t.shape[0] and ev_t[ei] <= t_stop:
+                ball = win_ball[ev_w[ei]]
+                count[ball] += 1 if ev_state[ei] == 1 else -1
+                release[fault_bearing, ball] = depth if count[ball] > 0 else 0.0
+                ei += 1
+        t = t_end
+        for i in range(n_state):
+            if not math.isfinite(y[i]):
+                raise FloatingPointError("the plain RK4's state became non-finite")
+    return acc
+
+
+def plain_rk4_accelerations(prep: Prepared) -> np.ndarray:
+    """Accelerations (n_samples, 6) of a prepared scenario by a textbook RK4: the same
+    step, split at the same defect events as the simulator's, but every stage evaluates
+    the whole right-hand side afresh from the kinematics at its time (each ball's angle,
+    cosine and sine; the unbalances), with nothing carried across stages or steps."""
+    model = prep.model
+    ball_angle = np.arctan2(model.ball_sin, model.ball_cos)
+    n_balls = np.array([b.n_balls for b in model.bearings], dtype=np.int64)
+    knot_step, knot_s, angle_coef, speed_coef, _ = prep.kinematics.kernel_tracks(
+        prep.steps_per_sample)
+    ev_t, ev_w, ev_state = prep.events
+    plain_model = (*model.kernel_args()[:7], ball_angle, n_balls)
+    return _plain_rk4(prep.y0.copy(), prep.step_s, prep.n_steps, prep.steps_per_sample,
+                      prep.n_settle * prep.steps_per_sample, prep.n_samples, knot_step,
+                      knot_s, angle_coef, speed_coef, model.unbalance_kg_m, ev_t, ev_w,
+                      prep.windows.ball, ev_state, prep.fault_bearing, prep.windows.depth_m,
+                      prep.open_count.copy(), acc_dofs(), plain_model)

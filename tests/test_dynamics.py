@@ -12,7 +12,7 @@ from datagen.physics.faults import FAULT_KINDS
 from datagen.physics.dynamics import accelerations
 from datagen.physics.kinematics import steady_kinematics
 from datagen.physics.model import BODY, N_DOF, build_model
-from reference import solve_ivp_accelerations
+from reference import plain_rk4_accelerations, solve_ivp_accelerations
 from datagen.physics.simulation import SimulationDiverged, integrate_prepared, prepare, simulate
 
 
@@ -182,6 +182,20 @@ def test_split_steps_keep_fourth_order_and_plain_steps_do_not(dop853_inner):
     plain_order = np.log2(plain[0] / plain[1]) / 2
     assert plain_order < 2.0, plain_order
     assert plain[1] > 10 * split[1]
+
+
+@pytest.mark.parametrize("extra", [{}, {"slip.std": 0.05, "slip.seed": 5, "speed.profile": "ramp",
+                                         "speed.ramp_end_factor": 1.5}])
+def test_agrees_to_rounding_with_a_textbook_rk4_on_the_same_steps(extra):
+    """The aligned reference (tests/reference.py): the same steps, split at the same
+    defect events, with every angle's cosine and sine and each ball's taken afresh at
+    every stage. What the kernel carries across stages and steps (rotated angles, the
+    cage frame) changes the accelerations by rounding only."""
+    prep = short_window("inner", **extra)
+    acc, _ = integrate_prepared(prep)
+    reference = plain_rk4_accelerations(prep)
+    for channel in range(acc.shape[1]):
+        assert rel_l2(acc[:, channel], reference[:, channel]) < 1e-9
 
 
 VARYING = {
