@@ -31,8 +31,7 @@ def _piece(knots, t):
 def rhs_at(t, y, knot_s, angle_coef, speed_coef, kg_m, win_knots, win_coef, win_ball,
            win_offset, win_half, depth, fault_bearing, model):
     """dy/dt (44,) at time t (s), every angle, speed and defect window evaluated at t."""
-    (inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos,
-     ball_sin) = model
+    inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin = model
     seg = _piece(knot_s, t)
     u = t - knot_s[seg]
     cos_a = np.empty(N_ANGLES)
@@ -57,8 +56,7 @@ def rhs_at(t, y, knot_s, angle_coef, speed_coef, kg_m, win_knots, win_coef, win_
     dy = np.empty(2 * N_DOF)
     dy[:N_DOF] = y[N_DOF:]
     _accelerations(y[:N_DOF], y[N_DOF:], cos_a, sin_a, release, unbalance, dy[N_DOF:],
-                   inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef,
-                   ball_cos, ball_sin)
+                   inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
     return dy
 
 
@@ -245,7 +243,8 @@ def plain_rk4_accelerations(prep: Prepared) -> np.ndarray:
     knot_step, knot_s, angle_coef, speed_coef, _ = prep.kinematics.kernel_tracks(
         prep.steps_per_sample)
     ev_t, ev_w, ev_state = prep.events
-    plain_model = (*model.kernel_args()[:7], ball_angle, n_balls)
+    plain_model = (model.inv_mass, model.gravity, model.conn_idx, model.conn_coef,
+                   model.unbalance_dof, model.bear_idx, model.bear_coef, ball_angle, n_balls)
     return _plain_rk4(prep.y0.copy(), prep.step_s, prep.n_steps, prep.steps_per_sample,
                       prep.n_settle * prep.steps_per_sample, prep.n_samples, knot_step,
                       knot_s, angle_coef, speed_coef, model.unbalance_kg_m, ev_t, ev_w,

@@ -13,24 +13,27 @@ cubic in time on every piece between knots that lie on step boundaries
 (:meth:`datagen.physics.kinematics.Kinematics.kernel_tracks`); a step turns it by the cubic's
 increments, and the unbalance forces follow the speed and the angular acceleration
 of each disc (docs/model.md §10.2).
+
+The bodies each spring-damper and each bearing joins are compile-time constants
+(:data:`datagen.physics.model.CONN_IDX`, :data:`~datagen.physics.model.BEAR_IDX`):
+the loops over them unroll with their indices folded in, a fifth of the kernel's
+time. The force arithmetic is the same, operation by operation, as with the indices
+read from arrays.
 """
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numba import njit
 
-if TYPE_CHECKING:
-    from .model import Model
+from .model import BEAR_IDX, CONN_IDX, Model
 
 N_DOF = 22
 N_ANGLES = 6          # four cage angles, then the HP and LP unbalance angles
 STATUS_OK, STATUS_NONFINITE, STATUS_RUNAWAY = 0, 1, 2
 
 
-def accelerations(model: "Model", q: np.ndarray, v: np.ndarray, angles_rad: np.ndarray,
+def accelerations(model: Model, q: np.ndarray, v: np.ndarray, angles_rad: np.ndarray,
                   release: np.ndarray | None = None,
                   unbalance: np.ndarray | None = None) -> np.ndarray:
     """The 22 accelerations (m/s^2) of the model at one instant.
@@ -70,8 +73,8 @@ def accelerations(model: "Model", q: np.ndarray, v: np.ndarray, angles_rad: np.n
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravity, conn_idx,
-                  conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
+def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravity, conn_coef,
+                   unbalance_dof, bear_coef, ball_cos, ball_sin):
     """Write the 22 accelerations (m/s^2) for displacements q and velocities v (22,).
 
     cos_a, sin_a (6,): cosine and sine of the cage and unbalance angles at this
@@ -82,9 +85,9 @@ def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravit
     """
     for i in range(N_DOF):
         out[i] = gravity[i]
-    for n in range(conn_idx.shape[0]):
-        a = conn_idx[n, 0]
-        b = conn_idx[n, 1]
+    for n in range(CONN_IDX.shape[0]):
+        a = CONN_IDX[n, 0]
+        b = CONN_IDX[n, 1]
         for ax in range(2):
             ia = 2 * a + ax
             if b < N_DOF // 2:
@@ -102,8 +105,8 @@ def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravit
         out[ix + 1] -= unbalance[r, 1] * cos_a[4 + r]
     n_ball = ball_cos.shape[1]
     for br in range(4):
-        ii = 2 * bear_idx[br, 0]
-        io = 2 * bear_idx[br, 1]
+        ii = 2 * BEAR_IDX[br, 0]
+        io = 2 * BEAR_IDX[br, 1]
         x = q[ii] - q[io]
         y = q[ii + 1] - q[io + 1]
         c = cos_a[br]
@@ -117,12 +120,14 @@ def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravit
         bc = ball_cos[br]
         bs = ball_sin[br]
         rel = release[br]
-        # Branch-free over a fixed count: padding balls (cos = sin = 0) never touch.
+        # Only the balls in contact take a square root (padding balls, cos = sin = 0,
+        # add nothing): a ball out of contact would add a zero, which changes no sum.
         for j in range(n_ball):
-            delta = max(xc * bc[j] + yc * bs[j] - d0 - rel[j], 0.0)
-            f = delta * math.sqrt(delta)
-            fx += f * bc[j]
-            fy += f * bs[j]
+            delta = xc * bc[j] + yc * bs[j] - d0 - rel[j]
+            if delta > 0.0:
+                f = delta * math.sqrt(delta)
+                fx += f * bc[j]
+                fy += f * bs[j]
         cb = bear_coef[br, 0]
         fx_frame = cb * (fx * c - fy * s)
         fy_frame = cb * (fx * s + fy * c)
@@ -135,13 +140,13 @@ def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravit
 
 
 @njit(cache=True, inline="always")
-def _rhs(y, dy, cos_a, sin_a, release, unbalance, inv_mass, gravity, conn_idx, conn_coef,
-         unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin):
+def _rhs(y, dy, cos_a, sin_a, release, unbalance, inv_mass, gravity, conn_coef, unbalance_dof,
+         bear_coef, ball_cos, ball_sin):
     n = N_DOF
     for i in range(n):
         dy[i] = y[n + i]
     _accelerations(y[:n], y[n:], cos_a, sin_a, release, unbalance, dy[n:], inv_mass, gravity,
-                  conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                   conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
 
 
 @njit(cache=True, inline="always")
@@ -240,8 +245,7 @@ def _integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
     status, time of failure): status 1 for a non-finite state, 2 for a bearing
     displacement beyond ``max_disp`` (m).
     """
-    (inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx,
-     bear_coef, ball_cos, ball_sin) = model
+    inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin = model
     knot_step, knot_s, angle_coef, speed_coef, kg_m, small = tracks
     varying = knot_step.shape[0] > 0
     n = N_DOF
@@ -324,7 +328,7 @@ def _integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                     ei = _apply_events(t, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
                 _rhs(y, k1, c0, s0, release, ub0,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                     inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
                 if first and record:
                     row = (step - first_record_step) // steps_per_sample
                     for i in range(acc_dofs.shape[0]):
@@ -338,18 +342,18 @@ def _integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                     ei = _apply_events(t + 0.5 * dt, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
                 _rhs(tmp, k2, ch, sh, release, ubh,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                     inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     tmp[i] = y[i] + 0.5 * dt * k2[i]
                 _rhs(tmp, k3, ch, sh, release, ubh,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                     inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     tmp[i] = y[i] + dt * k3[i]
                 if not split:
                     ei = _apply_events(t + dt, ei, ev_t, ev_w, ev_state, win_ball, depth,
                                        count, release[fault_bearing])
                 _rhs(tmp, k4, c1, s1, release, ub1,
-                     inv_mass, gravity, conn_idx, conn_coef, unbalance_dof, bear_idx, bear_coef, ball_cos, ball_sin)
+                     inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
                 for i in range(n_state):
                     y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 for k in range(N_ANGLES):
@@ -362,8 +366,8 @@ def _integrate(y, h, n_steps, steps_per_sample, first_record_step, n_samples,
                                count, release[fault_bearing])
         t = t_end
         for br in range(4):
-            dx = y[2 * bear_idx[br, 0]] - y[2 * bear_idx[br, 1]]
-            dyy = y[2 * bear_idx[br, 0] + 1] - y[2 * bear_idx[br, 1] + 1]
+            dx = y[2 * BEAR_IDX[br, 0]] - y[2 * BEAR_IDX[br, 1]]
+            dyy = y[2 * BEAR_IDX[br, 0] + 1] - y[2 * BEAR_IDX[br, 1] + 1]
             if not (math.isfinite(dx) and math.isfinite(dyy)):
                 return acc, states, STATUS_NONFINITE, t
             if abs(dx) > max_disp or abs(dyy) > max_disp:

@@ -25,6 +25,17 @@ N_DOF = 2 * len(BODIES)
 # Bearings in kernel order; inner ring body, outer ring body.
 BEARING_LOCATIONS = ("support_right", "support_left", "intermediate_right", "intermediate_left")
 BEARING_BODIES = (("rR1", "wR1"), ("rL1", "wL1"), ("rR2", "rR1"), ("rL2", "rL1"))
+# The linear spring-dampers (docs/model.md §1-2): body a, body b (None: the ground);
+# the force on a is -k (q_a - q_b) - c (v_a - v_b).
+CONNECTIONS = (("rp1", "rR1"), ("rp1", "rL1"), ("rp1", None), ("rR1", None), ("rL1", None),
+               ("rp2", "rR2"), ("rp2", "rL2"), ("rp2", None), ("rR2", None), ("rL2", None),
+               ("wR1", "bR1"), ("bR1", "c"), ("wL1", "bL1"), ("bL1", "c"), ("c", None))
+# The same as body indices. The kernels (:mod:`.dynamics`) are compiled for them as
+# constants: numba's cache does not see an edit here, so clear .numba_cache after one
+# (tests/test_dynamics.py's table of springs and dampers fails on a stale kernel).
+CONN_IDX = np.array([(BODY[a], GROUND if b is None else BODY[b]) for a, b in CONNECTIONS],
+                    dtype=np.int64)
+BEAR_IDX = np.array([(BODY[i], BODY[o]) for i, o in BEARING_BODIES], dtype=np.int64)
 
 
 
@@ -49,11 +60,11 @@ class Model:
     """Kernel arrays (SI) for one scenario.
 
     inv_mass (22,) 1/kg; gravity (22,) N, the static loads included; conn_idx (n_conn, 2): the two bodies of
-    each linear spring-damper (``GROUND`` for the foundation), conn_coef
+    each linear spring-damper (``GROUND`` for the foundation; CONN_IDX), conn_coef
     (n_conn, 4): kx, ky (N/m), cx, cy (N s/m); unbalance_amp (2,) N on the
     unbalance_dof (2,) (x DOF of rp1, rp2) at operating.hp_speed_hz, from the
     unbalances unbalance_kg_m (2,) (disc mass times eccentricity); bear_idx (4, 2):
-    inner and outer ring body of each bearing, bear_coef (4, 2): C_b (N/m^1.5) and
+    inner and outer ring body of each bearing (BEAR_IDX), bear_coef (4, 2): C_b (N/m^1.5) and
     clearance (m); ball_cos, ball_sin (4, z_max) of each ball's angle in its cage,
     2 pi j / Z, zero for padding balls. The angles that turn (cages, unbalances) are
     the run's :mod:`datagen.physics.kinematics`.
@@ -106,9 +117,10 @@ class Model:
         return replace(self, gravity=gravity, static_load_n=load_n)
 
     def kernel_args(self) -> tuple:
-        """The arrays in the order the numba kernels take them."""
-        return (self.inv_mass, self.gravity, self.conn_idx, self.conn_coef,
-                self.unbalance_dof, self.bear_idx, self.bear_coef, self.ball_cos, self.ball_sin)
+        """The arrays in the order the numba kernels take them (the bodies each
+        connection and bearing joins are theirs: CONN_IDX, BEAR_IDX)."""
+        return (self.inv_mass, self.gravity, self.conn_coef, self.unbalance_dof,
+                self.bear_coef, self.ball_cos, self.ball_sin)
 
     def steady_unbalance(self) -> np.ndarray:
         """(2, 2): each disc's m e omega^2 and m e alpha (N) at a constant speed."""
@@ -131,29 +143,24 @@ def build_model(scenario: "Scenario") -> Model:
     def iso(value):
         return (value, value)
 
-    # (body a, body b, (kx, ky), (cx, cy)); the force on a is -k (q_a - q_b) - c (v_a - v_b).
-    conns = [
-        ("rp1", "rR1", iso(k.hp_shaft_n_per_m), iso(0.0)),
-        ("rp1", "rL1", iso(k.hp_shaft_n_per_m), iso(0.0)),
-        ("rp1", None, iso(0.0), iso(c.hp_disc_ns_per_m)),
-        ("rR1", None, iso(0.0), iso(c.hp_end_ns_per_m)),
-        ("rL1", None, iso(0.0), iso(c.hp_end_ns_per_m)),
-        ("rp2", "rR2", iso(k.lp_shaft_n_per_m), iso(0.0)),
-        ("rp2", "rL2", iso(k.lp_shaft_n_per_m), iso(0.0)),
-        ("rp2", None, iso(0.0), iso(c.lp_disc_ns_per_m)),
-        ("rR2", None, iso(0.0), iso(c.lp_end_ns_per_m)),
-        ("rL2", None, iso(0.0), iso(c.lp_end_ns_per_m)),
-    ]
+    # (kx, ky) (N/m), (cx, cy) (N s/m) of each of CONNECTIONS.
+    coef = {("rp1", "rR1"): (iso(k.hp_shaft_n_per_m), iso(0.0)),
+            ("rp1", "rL1"): (iso(k.hp_shaft_n_per_m), iso(0.0)),
+            ("rp1", None): (iso(0.0), iso(c.hp_disc_ns_per_m)),
+            ("rR1", None): (iso(0.0), iso(c.hp_end_ns_per_m)),
+            ("rL1", None): (iso(0.0), iso(c.hp_end_ns_per_m)),
+            ("rp2", "rR2"): (iso(k.lp_shaft_n_per_m), iso(0.0)),
+            ("rp2", "rL2"): (iso(k.lp_shaft_n_per_m), iso(0.0)),
+            ("rp2", None): (iso(0.0), iso(c.lp_disc_ns_per_m)),
+            ("rR2", None): (iso(0.0), iso(c.lp_end_ns_per_m)),
+            ("rL2", None): (iso(0.0), iso(c.lp_end_ns_per_m)),
+            ("c", None): ((k.casing_foundation_h_n_per_m, k.casing_foundation_v_n_per_m),
+                          (c.casing_foundation_h_ns_per_m, c.casing_foundation_v_ns_per_m))}
     for side in "RL":
-        conns.append((f"w{side}1", f"b{side}1",
-                      (k.support_h_n_per_m, k.support_v_n_per_m),
-                      (c.support_h_ns_per_m, c.support_v_ns_per_m)))
-        conns.append((f"b{side}1", "c",
-                      (k.seat_casing_h_n_per_m, k.seat_casing_v_n_per_m),
-                      (c.seat_casing_h_ns_per_m, c.seat_casing_v_ns_per_m)))
-    conns.append(("c", None,
-                  (k.casing_foundation_h_n_per_m, k.casing_foundation_v_n_per_m),
-                  (c.casing_foundation_h_ns_per_m, c.casing_foundation_v_ns_per_m)))
+        coef[f"w{side}1", f"b{side}1"] = ((k.support_h_n_per_m, k.support_v_n_per_m),
+                                          (c.support_h_ns_per_m, c.support_v_ns_per_m))
+        coef[f"b{side}1", "c"] = ((k.seat_casing_h_n_per_m, k.seat_casing_v_n_per_m),
+                                  (c.seat_casing_h_ns_per_m, c.seat_casing_v_ns_per_m))
 
     gravity = np.zeros(N_DOF)
     gravity[1::2] = -mass * loads.gravity_m_per_s2
@@ -177,15 +184,14 @@ def build_model(scenario: "Scenario") -> Model:
     return Model(
         inv_mass=np.repeat(1.0 / mass, 2),
         gravity=gravity,
-        conn_idx=np.array([(BODY[a], GROUND if b is None else BODY[b]) for a, b, *_ in conns],
-                          dtype=np.int64),
-        conn_coef=np.array([(*kk, *cc) for *_, kk, cc in conns], dtype=float),
+        conn_idx=CONN_IDX.copy(),
+        conn_coef=np.array([(*coef[pair][0], *coef[pair][1]) for pair in CONNECTIONS], dtype=float),
         unbalance_amp=np.array([
             mass[BODY["rp1"]] * loads.hp_eccentricity_m * omega1 ** 2,
             mass[BODY["rp2"]] * loads.lp_eccentricity_m * omega2 ** 2]),
         unbalance_kg_m=unbalance,
         unbalance_dof=np.array([2 * BODY["rp1"], 2 * BODY["rp2"]], dtype=np.int64),
-        bear_idx=np.array([(BODY[i], BODY[o]) for i, o in BEARING_BODIES], dtype=np.int64),
+        bear_idx=BEAR_IDX.copy(),
         bear_coef=np.array([(b.contact_stiffness, b.clearance_m) for b in bearings]),
         ball_cos=ball_cos,
         ball_sin=ball_sin,
