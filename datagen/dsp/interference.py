@@ -59,7 +59,7 @@ def harmonics(angle_rad: np.ndarray, first_order: int, amplitudes: np.ndarray,
     tones at consecutive orders of one angle (n,) in rad; amplitudes and phases
     (..., k), (..., n) out. Orders whose mean frequency is fs / 2 or more (they would
     alias) are left out. Summed as the real part of a polynomial in exp(i angle)
-    (Horner's rule), so no tone needs a cosine."""
+    (Horner's rule, in place), so no tone needs a cosine."""
     n = angle_rad.shape[-1]
     mean_hz = abs(angle_rad[-1] - angle_rad[0]) / max(n - 1, 1) * fs / TWO_PI
     orders = first_order + np.arange(np.shape(amplitudes)[-1])
@@ -67,8 +67,10 @@ def harmonics(angle_rad: np.ndarray, first_order: int, amplitudes: np.ndarray,
     turn = np.exp(1j * angle_rad)
     total = np.broadcast_to(coef[..., -1:], (*coef.shape[:-1], n)).astype(complex)
     for j in range(coef.shape[-1] - 2, -1, -1):
-        total = total * turn + coef[..., j:j + 1]
-    return (total * np.exp(1j * first_order * angle_rad)).real
+        total *= turn
+        total += coef[..., j:j + 1]
+    total *= np.exp(1j * first_order * angle_rad)
+    return total.real
 
 
 def impulses(n: int, fs: float, rate_hz: float, peak: float, freq_hz: tuple[float, float],
