@@ -69,7 +69,7 @@ def harmonics(angle_rad: np.ndarray, first_order: int, amplitudes: np.ndarray,
     for j in range(coef.shape[-1] - 2, -1, -1):
         total *= turn
         total += coef[..., j:j + 1]
-    total *= np.exp(1j * first_order * angle_rad)
+    total *= turn if first_order == 1 else np.exp(1j * first_order * angle_rad)
     return total.real
 
 
