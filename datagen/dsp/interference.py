@@ -236,8 +236,9 @@ def periodic_impacts(angle_rad: np.ndarray, order: float, fs: float, peak: float
     t = np.arange(length) / fs
     kernel = np.exp(-t / tau) * np.sin(TWO_PI * f * t + rng.uniform(0, TWO_PI))
     out = np.zeros(n + length)
-    np.add.at(out, starts[:, None] + np.arange(length)[None, :],
-              peak * rng.uniform(0.7, 1.0, len(starts))[:, None] * kernel[None, :])
+    # One slice a pass, in order: each sample sums its impacts as np.add.at would.
+    for start, amplitude in zip(starts, peak * rng.uniform(0.7, 1.0, len(starts))):
+        out[start:start + length] += amplitude * kernel
     return out[:n]
 
 
