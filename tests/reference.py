@@ -55,7 +55,7 @@ def rhs_at(t, y, knot_s, angle_coef, speed_coef, kg_m, win_knots, win_coef, win_
             release[fault_bearing, win_ball[w]] = depth
     dy = np.empty(2 * N_DOF)
     dy[:N_DOF] = y[N_DOF:]
-    _accelerations(y[:N_DOF], y[N_DOF:], cos_a, sin_a, release, unbalance, dy[N_DOF:],
+    _accelerations(y[:N_DOF], y[N_DOF:], cos_a, sin_a, release, unbalance, dy[N_DOF:], False,
                    inv_mass, gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
     return dy
 

@@ -68,19 +68,23 @@ def accelerations(model: Model, q: np.ndarray, v: np.ndarray, angles_rad: np.nda
     out = np.zeros(N_DOF)
     angles = checked["angles_rad"]
     _accelerations(checked["q"], checked["v"], np.cos(angles), np.sin(angles),
-                   checked["release"], checked["unbalance"], out, *model.kernel_args())
+                   checked["release"], checked["unbalance"], out, False, *model.kernel_args())
     return out
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravity, conn_coef,
-                   unbalance_dof, bear_coef, ball_cos, ball_sin):
+def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, loaded_only, inv_mass, gravity,
+                   conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin):
     """Write the 22 accelerations (m/s^2) for displacements q and velocities v (22,).
 
     cos_a, sin_a (6,): cosine and sine of the cage and unbalance angles at this
     time; release (4, z_max): the defect's clearance release per ball (m);
     unbalance (2, 2): for each disc m e omega^2 and m e alpha (N), the force
     m e (omega^2 cos phi + alpha sin phi, omega^2 sin phi - alpha cos phi);
+    loaded_only: skip the balls out of contact, as the integrator does (inlined
+    there, where fastmath does not hold and the loop stays scalar); False, every
+    ball slot branch-free, which vectorizes where this function is compiled on its
+    own with fastmath (:func:`accelerations`) and keeps the sums it always had;
     the remaining arrays are ``MODEL``.
     """
     for i in range(N_DOF):
@@ -120,14 +124,16 @@ def _accelerations(q, v, cos_a, sin_a, release, unbalance, out, inv_mass, gravit
         bc = ball_cos[br]
         bs = ball_sin[br]
         rel = release[br]
-        # Only the balls in contact take a square root (padding balls, cos = sin = 0,
-        # add nothing): a ball out of contact would add a zero, which changes no sum.
+        # Padding balls (cos = sin = 0) add nothing. loaded_only: a square root only
+        # for the balls in contact (a ball out of it adds an exact zero).
         for j in range(n_ball):
             delta = xc * bc[j] + yc * bs[j] - d0 - rel[j]
-            if delta > 0.0:
-                f = delta * math.sqrt(delta)
-                fx += f * bc[j]
-                fy += f * bs[j]
+            if loaded_only and delta <= 0.0:
+                continue
+            delta = max(delta, 0.0)
+            f = delta * math.sqrt(delta)
+            fx += f * bc[j]
+            fy += f * bs[j]
         cb = bear_coef[br, 0]
         fx_frame = cb * (fx * c - fy * s)
         fy_frame = cb * (fx * s + fy * c)
@@ -145,8 +151,8 @@ def _rhs(y, dy, cos_a, sin_a, release, unbalance, inv_mass, gravity, conn_coef, 
     n = N_DOF
     for i in range(n):
         dy[i] = y[n + i]
-    _accelerations(y[:n], y[n:], cos_a, sin_a, release, unbalance, dy[n:], inv_mass, gravity,
-                   conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
+    _accelerations(y[:n], y[n:], cos_a, sin_a, release, unbalance, dy[n:], True, inv_mass,
+                   gravity, conn_coef, unbalance_dof, bear_coef, ball_cos, ball_sin)
 
 
 @njit(cache=True, inline="always")
