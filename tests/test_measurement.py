@@ -1,5 +1,6 @@
 """The measurement chain and the interference of a simulated run (datagen.physics.measurement,
 docs/model.md §10.4): where they put their lines, how they are seeded per channel."""
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -13,6 +14,7 @@ from datagen.dsp.interference import interference
 from datagen.physics.measurement import chains, interfered, interference_spec, sensed
 from datagen.config import load_config
 from datagen.physics.model import CHANNELS
+from datagen.physics.simulation import simulate as run_scenario
 
 SHORT = {"simulation.duration_s": 0.5}
 
@@ -89,5 +91,32 @@ def test_with_the_tables_at_their_defaults_the_channels_are_untouched():
     cfg = load_config(overrides=SHORT)
     channels = {name: np.ones(8) for name in CHANNELS}
     assert sensed(cfg.measurement, cfg.simulation.fs_hz, channels) is channels
-    assert interfered(cfg.interference, cfg.simulation.fs_hz, channels,
+    assert interfered(cfg.interference, cfg.simulation.fs_hz, channels, [1.0] * len(channels),
                       lambda: np.zeros((2, 8))) is channels
+
+
+def test_interference_relative_to_the_healthy_machine_is_the_healthy_twins():
+    """interference.reference = "healthy": a faulty run's interference is that of the same
+    run without its defect (its tones and noise stand at the healthy machine's RMS, not
+    at a level the defect raised), so the record minus its clean self equals the twin's;
+    with "record" (the default) it grows with the defect; given or simulated, the
+    healthy RMS is the same."""
+    tones = {**SHORT, "interference.shaft_harmonics": 3, "interference.shaft_rel": 0.5,
+             "interference.process_noise_rel": 0.3, "interference.seed": 5}
+    fault = {"fault.type": "inner", "fault.width_mm": 1.0}
+
+    def added(overrides):
+        measured = simulate(overrides={**overrides, **tones}).channels
+        clean = simulate(overrides={**overrides, **SHORT}).channels
+        return {name: measured[name] - clean[name] for name in CHANNELS}
+
+    healthy = added({"fault.type": "normal"})
+    for reference, same in (("healthy", True), ("record", False)):
+        faulty = added({**fault, "interference.reference": reference})
+        gaps = [np.std(faulty[n] - healthy[n]) / np.std(healthy[n]) for n in CHANNELS]
+        assert (max(gaps) < 1e-9) if same else (max(gaps) > 0.05), (reference, gaps)
+    scenario = load_config(overrides={**fault, **tones, "interference.reference": "healthy"})
+    twin = run_scenario(scenario.replace(fault=replace(scenario.fault, type="normal")))
+    given = run_scenario(scenario, reference_rms=twin.sensed_rms)
+    for name in CHANNELS:
+        np.testing.assert_array_equal(given.channels[name], run_scenario(scenario).channels[name])

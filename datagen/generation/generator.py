@@ -13,7 +13,7 @@ depends only on the config and seed, not on the worker count or the scheduler
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import hashlib
 import json
 import math
@@ -97,9 +97,18 @@ def _failed(run: Run, why: str) -> RunFailed:
     return RunFailed(f"run {run.index} (run_id {run.run_id}, group {run.group}{machine}): {why}")
 
 
-def _simulated(run: Run, overrides: dict, channels: tuple[str, ...]):
+def _simulated(run: Run, channels: tuple[str, ...], contribution: bool):
+    """The run's result and, with ``contribution`` and a defect, its healthy twin's, simulated
+    first: a run whose interference is relative to the healthy machine
+    (interference.reference) takes its RMS from the twin."""
     try:
-        return simulate(load_config(None, overrides), channels=channels)
+        scenario = load_config(None, run.overrides)
+        twin = None
+        if contribution and not scenario.fault.healthy:
+            twin = simulate(scenario.replace(fault=replace(scenario.fault, type=HEALTHY)),
+                            channels=channels)
+        return simulate(scenario, channels=channels,
+                        reference_rms=None if twin is None else twin.sensed_rms), twin
     except ConfigError as err:
         raise _failed(run, str(err)) from None
 
@@ -114,12 +123,8 @@ def simulated_run(run: Run, channels: tuple[str, ...], contribution: bool,
     rejected: list[str] = []
     while True:
         try:
-            result = _simulated(run, run.overrides, channels)
-            twin = None
-            if contribution and result.metadata["fault_type"] != HEALTHY:
-                twin = _simulated(run, {**run.overrides, "fault.type": HEALTHY},
-                                  channels).channels
-            return run, result, twin, rejected
+            result, twin = _simulated(run, channels, contribution)
+            return run, result, None if twin is None else twin.channels, rejected
         except (SimulationDiverged, EquilibriumError) as err:
             why = str(err) + ("" if not rejected else f" (after {len(rejected)} redraws)")
             if redraw is None or len(rejected) >= max_redraws:

@@ -9,12 +9,12 @@ spawn_key=(i,)), its tones and impulses from SeedSequence(interference.seed,
 spawn_key=(i,)) and the healthy machine's modulation, impacts and noise from
 spawn_key=(i, 1); the distractor's order is drawn once for the run, from
 spawn_key=(DISTRACTOR_STREAM,). Interference amplitudes are relative to the RMS of
-that channel as measured (after its chain). With both tables at their defaults the
-channels are returned untouched.
+that channel as measured (after its chain), of the record itself or of the healthy
+machine (interference.reference). With both tables at their defaults the channels
+are returned untouched.
 """
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Callable
 
 import numpy as np
@@ -124,21 +124,22 @@ def sampled(internal_fs: float, fs: float, pad: int, n: int,
 
 
 def interfered(i: "Interference", fs: float, channels: dict[str, np.ndarray],
-               shaft_angles_rad: Callable[[], np.ndarray], distractor: float = 0.0
-               ) -> dict[str, np.ndarray]:
+               rms: list[float], shaft_angles_rad: Callable[[], np.ndarray],
+               distractor: float = 0.0) -> dict[str, np.ndarray]:
     """Each sensed channel (n,) at the record's rate fs (Hz) plus its interference and
     what the healthy machine adds, drawn from the channel's index in CHANNELS.
 
-    shaft_angles_rad: gives the HP and LP shaft angles (2, n) at the samples (rad),
-    called only when there is interference to add; distractor: the order of the
-    HP shaft of the healthy machine's distractor (:func:`distractor_order`; 0: none).
+    rms: each channel's RMS the amplitudes are relative to (m/s^2; the record's, or
+    the healthy machine's: interference.reference); shaft_angles_rad: gives the HP and
+    LP shaft angles (2, n) at the samples (rad), called only when there is interference
+    to add; distractor: the order of the HP shaft of the healthy machine's distractor
+    (:func:`distractor_order`; 0: none).
     """
     if not i.on:
         return channels
     out = dict(channels)
     index = [list(CHANNELS).index(name) for name in out]
     angles = shaft_angles_rad()
-    rms = [math.sqrt(float(np.mean(np.square(y)))) for y in out.values()]
     if i.tones_on:
         added = interference(angles, fs, rms, interference_spec(i),
                              [_rng(i.seed, k) for k in index])

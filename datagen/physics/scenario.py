@@ -232,6 +232,9 @@ class Measurement:
                 or self.bits_high > 0 or self.clip_level_high > 0)
 
 
+INTERFERENCE_REFERENCES = ("record", "healthy")
+
+
 @dataclass(frozen=True)
 class Interference:
     """Non-fault sources added to each channel (docs/model.md §10.4, :mod:`.measurement`)."""
@@ -260,6 +263,9 @@ class Interference:
     process_noise_high_hz: float = _hz()
     distractor_rel: float = _nonneg(1000.0)
     distractor_modulation: float = key(float, 0.0, 1.0)
+    # What the amplitudes are relative to: each channel's RMS as sensed, of the record
+    # itself, or of the same run without its defect (docs/model.md §10.4).
+    reference: str = key(str, choices=INTERFERENCE_REFERENCES)
     seed: int = _seed()
 
     @property

@@ -1,7 +1,7 @@
 """One scenario in, named accelerometer channels and their metadata out."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import os
 from pathlib import Path
@@ -14,7 +14,7 @@ from .bearings import characteristic_frequencies
 from .defects import Windows, open_at_start, window_events
 from .dynamics import SMALL_ANGLE, STATUS_NONFINITE, STATUS_OK, _integrate
 from .equilibrium import static_equilibrium
-from .faults import fault_kind
+from .faults import HEALTHY, fault_kind
 from .kinematics import Kinematics, build_kinematics
 from .measurement import converted, distractor_order, interfered, sampled, sensed
 from .model import BEARING_LOCATIONS, BODY, CHANNELS, N_DOF, Model, build_model
@@ -30,12 +30,15 @@ class SimulationDiverged(RuntimeError):
 class SimResult:
     """channels: name -> (n_samples,) acceleration in m/s^2; states: ``x_rp1``,
     ``vy_bR1``, ... -> (n_samples,) in m or m/s, for the DOFs asked for;
-    t: (n_samples,) s, from the end of the settle time; metadata: scalars."""
+    t: (n_samples,) s, from the end of the settle time; metadata: scalars;
+    sensed_rms: name -> the channel's RMS (m/s^2) through its sensor, before any
+    interference (what the interference's amplitudes are relative to)."""
 
     channels: dict[str, np.ndarray]
     t: np.ndarray
     metadata: dict[str, Any]
     states: dict[str, np.ndarray] = field(default_factory=dict)
+    sensed_rms: dict[str, float] = field(default_factory=dict)
 
 
 def _state_index(name: str) -> int:
@@ -251,7 +254,8 @@ def memory_problem(prep: "Prepared", n_states: int) -> str | None:
 
 
 def simulate(scenario: Scenario, states: tuple[str, ...] = (),
-             channels: tuple[str, ...] | None = None) -> SimResult:
+             channels: tuple[str, ...] | None = None,
+             reference_rms: dict[str, float] | None = None) -> SimResult:
     """Simulate one scenario (:func:`datagen.simulate` reads one from a config first).
 
     Parameters
@@ -263,12 +267,18 @@ def simulate(scenario: Scenario, states: tuple[str, ...] = (),
     channels : tuple of str, optional
         The measured channels to give (default all, CHANNELS); each is what it would
         be among all of them.
+    reference_rms : dict, optional
+        Each channel's RMS (m/s^2) the interference's amplitudes are relative to, where
+        ``interference.reference`` is "healthy" and the run has a defect: the
+        ``sensed_rms`` of the same run without it (default: that run is simulated
+        here for it).
 
     Returns
     -------
     SimResult
         The six accelerometer channels (m/s^2), the times, the record's metadata
-        (rate, speeds, the fault and its bearing's lines) and the states asked for.
+        (rate, speeds, the fault and its bearing's lines), the states asked for and
+        the channels' RMS as sensed.
 
     Raises
     ------
@@ -277,11 +287,7 @@ def simulate(scenario: Scenario, states: tuple[str, ...] = (),
     SimulationDiverged
         A run whose state becomes non-finite or runs away.
     """
-    prep = prepare(scenario)
-    problem = memory_problem(prep, len(states))
-    if problem:
-        raise ConfigError(problem)
-    acc, rec = integrate_prepared(prep, states)
+    prep, at_fs, recorded = _sensed_run(scenario, states, channels)
     op, kin, sim = scenario.operating, prep.kinematics, scenario.simulation
     fs, q, n = sim.fs_hz, sim.internal_factor, sim.n_samples
     # The record's samples, at its rate (the dynamics ran q times faster, pad more).
@@ -297,18 +303,40 @@ def simulate(scenario: Scenario, states: tuple[str, ...] = (),
         "tacho_hz": None if constant else kin.hp_hz(times),
         **fault_metadata(scenario, prep.model, kin, hp_hz),
     }
-    # The sensors at the dynamics' rate, the converter's anti-alias filter and rate,
-    # then what is added to the signal (at the record's rate), then the converter.
+    sensed_rms = {name: math.sqrt(float(np.mean(np.square(x)))) for name, x in at_fs.items()}
+    reference = sensed_rms
+    if (scenario.interference.on and scenario.interference.reference == "healthy"
+            and not scenario.fault.healthy):
+        reference = reference_rms if reference_rms is not None else simulate(
+            scenario.replace(fault=replace(scenario.fault, type=HEALTHY)),
+            channels=tuple(at_fs)).sensed_rms
+    # Then what is added to the signal (at the record's rate), then the converter.
+    measured = interfered(scenario.interference, fs, at_fs, [reference[name] for name in at_fs],
+                          lambda: np.stack([a(times) for a in kin.angles[4:]]),
+                          run_distractor_order(scenario, prep.model))
+    return SimResult(channels=converted(scenario.measurement, prep.fs, measured),
+                     t=np.arange(n) / fs, metadata=metadata, states=recorded,
+                     sensed_rms=sensed_rms)
+
+
+def _sensed_run(scenario: Scenario, states: tuple[str, ...],
+                channels: tuple[str, ...] | None
+                ) -> tuple[Prepared, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """A scenario prepared and integrated, its channels through their sensors (its
+    chain) at the dynamics' rate, then through the converter's anti-alias filter at
+    the record's rate, (n_samples,) each; and the states asked for."""
+    prep = prepare(scenario)
+    problem = memory_problem(prep, len(states))
+    if problem:
+        raise ConfigError(problem)
+    acc, rec = integrate_prepared(prep, states)
+    sim = scenario.simulation
+    fs, q, n = sim.fs_hz, sim.internal_factor, sim.n_samples
     names = [name for name in CHANNELS if channels is None or name in channels]
     clean = {name: acc[:, list(CHANNELS).index(name)].copy() for name in names}
     at_fs = sampled(prep.fs, fs, prep.pad // q, n, sensed(scenario.measurement, prep.fs, clean))
-    measured = interfered(scenario.interference, fs, at_fs,
-                          lambda: np.stack([a(times) for a in kin.angles[4:]]),
-                          run_distractor_order(scenario, prep.model))
-    channels = converted(scenario.measurement, prep.fs, measured)
     recorded = {name: rec[prep.pad::q, i][:n].copy() for i, name in enumerate(states)}
-    t = np.arange(n) / fs
-    return SimResult(channels=channels, t=t, metadata=metadata, states=recorded)
+    return prep, at_fs, recorded
 
 
 def run_distractor_order(scenario: Scenario, model: Model) -> float:
