@@ -5,6 +5,9 @@ generates it), against the targets of the learned envelope analysis:
 - on the held-out machines, faults >= 0.2 mm with the healthy windows: at SNR >= 0 dB
   inner-race recall >= 95 % and 4-class window accuracy >= 90 % with at most 5 % of the
   healthy windows called faulty; at -6 dB >= 90 % and >= 85 %;
+- on the held-out faults that add at least the healthy machine's response
+  (runs.parquet's fault_contribution_db >= 0 dB) at SNR >= 0 dB, inner-race recall
+  >= 95 % with at most 5 % of the healthy windows called faulty ("supported");
 - a detection limit at every SNR >= -6 dB for every method, the best learned method's at
   or below the envelope's;
 - each learned method trained in at most 20 minutes on 2 cores.
@@ -36,7 +39,9 @@ from method_options import add_options_argument, method_flags
 REPO = Path(__file__).resolve().parent.parent
 MIN_WIDTH_MM = 0.2
 TARGETS = {">=0 dB": {"inner_recall": 0.95, "accuracy": 0.90},
-           "-6 dB": {"inner_recall": 0.90, "accuracy": 0.85}}
+           "-6 dB": {"inner_recall": 0.90, "accuracy": 0.85},
+           # the faults that add at least the healthy response (fault_contribution_db >= 0)
+           "supported": {"inner_recall": 0.95, "accuracy": 0.0}}
 MAX_FALSE_ALARMS = 0.05
 MAX_TRAIN_MINUTES = 20.0
 LEARNED = ("features-rf", "features-linear", "cnn")
@@ -82,14 +87,19 @@ def run(method: str, seed: int, args) -> tuple[Path, float]:
     return evaluation, minutes
 
 
-def scope_figures(predictions: pd.DataFrame) -> dict:
-    """Per SNR scope, on the healthy windows and the faults >= MIN_WIDTH_MM: inner-race
-    recall, 4-class accuracy and the share of healthy windows called faulty."""
-    wide = (predictions["true"] == "normal") | (predictions["fault_width_mm"] >= MIN_WIDTH_MM)
+def scope_figures(predictions: pd.DataFrame, contribution_db: pd.Series) -> dict:
+    """Per scope, on the healthy windows and the faults >= MIN_WIDTH_MM at SNR >= 0 dB
+    and at -6 dB, and on the faults whose run's contribution_db (by run_id) is at
+    least 0 dB at SNR >= 0 dB ("supported"): inner-race recall, 4-class accuracy and
+    the share of healthy windows called faulty."""
+    healthy = predictions["true"] == "normal"
+    wide = healthy | (predictions["fault_width_mm"] >= MIN_WIDTH_MM)
+    supported = healthy | (predictions["run_id"].map(contribution_db) >= 0.0)
     snr = predictions["snr_db"].astype(float)
     out = {}
-    for label, keep in ((">=0 dB", snr >= 0), ("-6 dB", np.isclose(snr, -6.0))):
-        part = predictions[wide & keep]
+    for label, keep in ((">=0 dB", wide & (snr >= 0)), ("-6 dB", wide & np.isclose(snr, -6.0)),
+                        ("supported", supported & (snr >= 0))):
+        part = predictions[keep]
         inner = part["true"] == "inner"
         healthy = part["true"] == "normal"
         out[label] = {
@@ -108,11 +118,11 @@ def limits(report: dict) -> dict:
             for row in report.get("detection_limits", {}).get("by_snr", [])}
 
 
-def figures(evaluation: Path, minutes: float) -> dict:
+def figures(evaluation: Path, minutes: float, contribution_db: pd.Series) -> dict:
     report = json.loads((evaluation / "metrics.json").read_text())
     predictions = pd.read_csv(evaluation / "predictions.csv")
     detection = report.get("detection", {})
-    return {"scopes": scope_figures(predictions), "limits": limits(report),
+    return {"scopes": scope_figures(predictions, contribution_db), "limits": limits(report),
             "auc": detection.get("auc"), "train_minutes": minutes,
             "auc_by_snr": {str(r["snr_db"]): r["auc"] for r in detection.get("by_snr", [])}}
 
@@ -156,11 +166,13 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     methods = args.methods.split(",")
     seeds = [int(s) for s in args.seeds.split(",")]
+    from datagen.dataset import read_runs
+    contribution_db = read_runs(args.dataset).set_index("run_id")["fault_contribution_db"]
     found: dict = {}
     for method in methods:
         for seed in (seeds if method in LEARNED else seeds[:1]):
             evaluation, minutes = run(method, seed, args)
-            found.setdefault(method, {})[seed] = figures(evaluation, minutes)
+            found.setdefault(method, {})[seed] = figures(evaluation, minutes, contribution_db)
     print(f"\n{args.dataset.name}, {args.eval_split} split (machines never trained on); "
           f"faults >= {MIN_WIDTH_MM:g} mm and the healthy windows")
     print(f"{'method':>16} {'seed':>4} {'scope':>7} {'n':>6} {'acc %':>6} {'inner %':>8} "
