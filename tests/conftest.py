@@ -10,15 +10,21 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
 
 CWRU_CANDIDATES = (os.environ.get("CWRU_DIR"), REPO.parent / "shared" / "realdata" / "cwru")
+HITSM_MFS_CANDIDATES = (os.environ.get("HITSM_MFS_DIR"),
+                        REPO.parent / "shared" / "realdata" / "hitsm_mfs")
+
+
+def _first_with_manifest(candidates) -> Path | None:
+    for candidate in candidates:
+        if candidate and (Path(candidate) / "MANIFEST.tsv").is_file():
+            return Path(candidate)
+    return None
 
 
 def find_cwru_dir() -> Path | None:
     """The folder of the shared CWRU recordings: $CWRU_DIR or ../shared/realdata/cwru
     (beside the repository), the first holding MANIFEST.tsv; None when absent."""
-    for candidate in CWRU_CANDIDATES:
-        if candidate and (Path(candidate) / "MANIFEST.tsv").is_file():
-            return Path(candidate)
-    return None
+    return _first_with_manifest(CWRU_CANDIDATES)
 
 
 @pytest.fixture(scope="session")
@@ -27,6 +33,17 @@ def cwru_dir() -> Path:
     if found is None:
         pytest.skip("CWRU recordings not found: set CWRU_DIR, or provide "
                     "../shared/realdata/cwru beside the repository")
+    return found
+
+
+@pytest.fixture(scope="session")
+def hitsm_mfs_dir() -> Path:
+    """The shared HIT-SM SpectraQuest recordings: $HITSM_MFS_DIR or
+    ../shared/realdata/hitsm_mfs, the first holding MANIFEST.tsv."""
+    found = _first_with_manifest(HITSM_MFS_CANDIDATES)
+    if found is None:
+        pytest.skip("HIT-SM MFS recordings not found: set HITSM_MFS_DIR, or provide "
+                    "../shared/realdata/hitsm_mfs beside the repository")
     return found
 
 

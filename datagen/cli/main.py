@@ -1,4 +1,4 @@
-"""Command line: ``datagen simulate | generate | info | verify | import``.
+"""Command line: ``datagen simulate | generate | info | verify | import | compare``.
 
 Every expected failure (a bad config, a missing file, a diverging run, a corrupt
 dataset) ends in one line on stderr and a non-zero exit: 2 for a bad config or
@@ -13,7 +13,7 @@ import json
 import os
 from pathlib import Path
 
-from . import dataset as cli_dataset, importing as cli_import
+from . import dataset as cli_dataset, importing as cli_import, realism as cli_realism
 from ..physics.bearings import machine_position
 from .runner import PLOT_SUFFIXES, Parser, check_writable, run_command
 from ..config import ConfigError, default_config_path, load_config, parse_assignment
@@ -92,6 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=cmd_simulate)
     cli_dataset.add_commands(sub)
     cli_import.add_commands(sub)
+    cli_realism.add_commands(sub)
     return parser
 
 
