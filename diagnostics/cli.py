@@ -3,7 +3,7 @@
     diagnostics train DATASET --method {envelope,features-rf,features-linear,cnn} --out RUNDIR
     diagnostics evaluate RUNDIR DATASET [--split test] [--out DIR]
     diagnostics predict RUNDIR DATASET [--split test] [--out FILE.csv]
-    diagnostics report RUNDIR... --out report.html
+    diagnostics report RUNDIR... --out report.html [--realism JSON]
     diagnostics demo [--config SWEEP.toml] [--out data/demo] [--seed N]
 
 Each command is a thin layer on :mod:`diagnostics.api`. A bad argument, a missing
@@ -224,7 +224,7 @@ def cmd_trust_pickle(args: argparse.Namespace) -> None:
 
 def cmd_report(args: argparse.Namespace) -> None:
     _check_output_file(Path(args.out), ".html")
-    out = write_report(args.rundirs, args.out)
+    out = write_report(args.rundirs, args.out, realism=args.realism)
     print(f"report: {out}")
 
 
@@ -370,6 +370,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("rundirs", nargs="+",
                         help="run or evaluation folders, or metrics.json files")
     report.add_argument("--out", required=True, help="HTML file")
+    report.add_argument("--realism", metavar="JSON",
+                        help="a realism report (datagen compare --out) to show (default: "
+                             "any realism.json below the run folders)")
     report.set_defaults(func=cmd_report)
 
     demo = sub.add_parser("demo", help="generate a small dataset, train and evaluate every "

@@ -1,6 +1,7 @@
 """One self-contained HTML report over evaluations: accuracy against SNR for every
 method on one plot, confusion matrices, accuracy against severity, and example
-records (waveform and envelope spectrum with BPFI marked). Images are embedded."""
+records (waveform and envelope spectrum with BPFI marked); and, where there is one, a
+realism report (``datagen compare``). Images are embedded."""
 from __future__ import annotations
 
 import base64
@@ -12,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from datagen.physics.bearings import machine_position
-from datagen.dataset import CLASSES, machine_of, open_dataset, write_atomic
+from datagen.dataset import CLASSES, FAULT_TYPES, machine_of, open_dataset, write_atomic
 from datagen.dsp import demodulation_band, envelope_spectrum
+from datagen.realism.output import LOW_COVERAGE, REALISM_FILE, read_realism
 
 from .errors import MethodError
 from .evaluation import EVALUATION_FILE
@@ -23,6 +25,7 @@ from .windows import CHANNEL_PREFERENCE
 
 
 REPORT_KEYS = ("method", "dataset", "dataset_name", "split", "windows")
+REALISM_SHOWN = 8               # the poorly covered statistics a class's realism row lists
 
 
 def find_evaluations(paths: list[str | Path]) -> list[dict]:
@@ -274,11 +277,64 @@ def measured_section(reports: list[dict]) -> str:
     return "<h2>Measured data</h2>" + "".join(parts) if parts else ""
 
 
-def write_report(paths: list[str | Path], out: str | Path) -> Path:
-    """Gather the evaluations under ``paths`` into one HTML file at ``out``."""
+def find_realism(paths: list[str | Path], given: str | Path | None = None) -> list[dict]:
+    """The realism report ``given``, else every REALISM_FILE found below the folders
+    in ``paths`` (datagen compare --out writes one), read back."""
+    if given is not None:
+        return [read_realism(given)]
+    found = [file for path in map(Path, paths) if path.is_dir()
+             for file in sorted(path.rglob(REALISM_FILE))]
+    return [read_realism(file) for file in found]
+
+
+def _realism_row(label: str, entry: dict) -> str:
+    """A table row of one class of a realism comparison: its windows, its classifier's
+    AUC and its REALISM_SHOWN least covered statistics below LOW_COVERAGE."""
+    classifier = entry["classifier"]
+    low = sorted(((name, s) for name, s in entry["statistics"].items()
+                  if s["coverage"] is not None and s["coverage"] < LOW_COVERAGE),
+                 key=lambda item: item[1]["coverage"])
+    shown = "; ".join(f"{html.escape(name)} {100 * s['coverage']:.0f} % (simulated p10-p90 "
+                      f"{s['simulated']['p10']:.1f} to {s['simulated']['p90']:.1f}, "
+                      f"measured {s['measured']['p10']:.1f} to {s['measured']['p90']:.1f})"
+                      for name, s in low[:REALISM_SHOWN]) or "none"
+    if len(low) > REALISM_SHOWN:
+        shown += f"; and {len(low) - REALISM_SHOWN} more"
+    auc = _fmt(classifier["auc"] if classifier["auc"] is not None else classifier.get("note"))
+    return (f"<tr><td>{_fmt(label)}</td><td>{entry['simulated']['windows']}</td>"
+            f"<td>{entry['measured']['windows']}</td><td>{auc}</td>"
+            f"<td><small>{shown}</small></td></tr>")
+
+
+def realism_section(realism: list[dict]) -> str:
+    """Per realism report, comparison and class: the classifier's AUC between
+    simulated and measured windows and the statistics whose coverage is below
+    LOW_COVERAGE (the least covered REALISM_SHOWN), with their p10 and p90."""
+    head = ("<tr><th>class</th><th>simulated windows</th><th>measured windows</th>"
+            f"<th>classifier AUC</th><th>statistics with coverage &lt; {100 * LOW_COVERAGE:.0f}"
+            " %</th></tr>")
+    parts = [f"<p><b>{_fmt(report['simulated']['name'])}</b> against "
+             f"<b>{_fmt(comparison['measured'])}</b>; classes not compared: "
+             f"{_fmt(', '.join(comparison['classes_left_out']) or 'none')}</p><table>{head}"
+             + "".join(_realism_row(label, comparison["classes"][label])
+                       for label in FAULT_TYPES if label in comparison["classes"]) + "</table>"
+             for report in realism for comparison in report["comparisons"]]
+    if not parts:
+        return ""
+    return ("<h2>Realism: simulated against measured windows</h2><p>The classifier's AUC "
+            "tells simulated from measured windows of a class (0.5: alike, 1: told apart; "
+            "folds grouped by recording); coverage: the share of measured windows inside "
+            "the simulated p1-p99 (docs/realism.md).</p>" + "".join(parts))
+
+
+def write_report(paths: list[str | Path], out: str | Path,
+                 realism: str | Path | None = None) -> Path:
+    """Gather the evaluations under ``paths`` into one HTML file at ``out``, with the
+    realism report ``realism`` (default: those found below ``paths``)."""
     import matplotlib
     matplotlib.use("Agg")
     reports = find_evaluations(paths)
+    realism_reports = find_realism(paths, realism)
     confusions = "".join(confusion(r) for r in reports)
     body = f"""<h1>Bearing-fault diagnosis: evaluation report</h1>
 <p>Every figure names the method, the dataset and the split it was measured on; the
@@ -287,6 +343,7 @@ source column gives the metrics file (written by <code>diagnostics evaluate</cod
 {bpfi_table(reports)}
 {limits_section(reports)}
 {measured_section(reports)}
+{realism_section(realism_reports)}
 <h2>Accuracy against SNR</h2>{accuracy_by_snr(reports)}
 <h2>Accuracy against severity</h2>{accuracy_by_severity(reports)}
 <h2>Accuracy against speed</h2>{accuracy_by_speed(reports)}
