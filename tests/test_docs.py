@@ -108,6 +108,7 @@ EXAMPLES = ("datagen.api", "datagen.config", "datagen.generation.generator",
             "datagen.generation.sweep",
             "datagen.dsp.spectra", "datagen.dsp.filters", "datagen.dsp.resampling",
             "datagen.dsp.angular", "datagen.dsp.kurtogram", "datagen.dsp.measurement",
+            "datagen.realism.statistics",
             "diagnostics.methods")
 
 

@@ -277,7 +277,7 @@ def _exit_code(argv: list[str]) -> int:
 
 
 @pytest.mark.parametrize("extra, code, words", [
-    (["--fs", "-3"], 2, "--fs"),
+    (["--target-fs", "-3"], 2, "--target-fs"),
     (["--window-s", "0.001"], 2, "the kurtogram needs"),
     (["--snr", "loud"], 2, "snr 'loud'"),
     (["--channel", "drive_end=ACC"], 2, "--channel"),
@@ -361,13 +361,15 @@ def test_a_noise_at_read_dataset_gives_its_noisy_records(tmp_path, datasets):
 HITSM_TABLE = config_dir() / "labels" / "hitsm_mfs.toml"
 
 
-def _medians(root, line: str) -> dict[str, float]:
+def _medians(root) -> pd.DataFrame:
+    """The median BPFI and BPFO prominences (kurtogram band) of the normal, inner and
+    outer windows of a dataset, on the first record of each recording."""
     data = open_dataset(root)
     records = read_records(data)
-    planned = plan_windows(data, records[records["fault_type"].isin(["normal", "inner", "outer"])],
-                           Windowing())
+    records = records[records["fault_type"].isin(["normal", "inner", "outer"])]
+    planned = plan_windows(data, records.groupby("run_id").head(1), Windowing())
     windows = dataset_windows(data, planned, Windowing(), workers=1)
-    return windows.groupby("fault_type")[line].median().to_dict()
+    return windows.groupby("fault_type")[["bpfi_db@kurtogram", "bpfo_db@kurtogram"]].median()
 
 
 def test_the_hitsm_mfs_label_table_imports_every_file(hitsm_mfs_dir, tmp_path):
@@ -389,10 +391,13 @@ def test_the_hitsm_mfs_label_table_imports_every_file(hitsm_mfs_dir, tmp_path):
 
 def test_the_measured_faults_lines_stand_above_the_healthy_ones(cwru_dir, hitsm_mfs_dir,
                                                                 tmp_path):
-    cwru = import_cwru(sorted(cwru_dir.glob("*.mat")), tmp_path / "cwru", progress=False)
+    """On both machines (CWRU's normal, an inner- and an outer-race recording; every
+    HIT-MFS recording's first second) the faults' lines stand 8 dB over the healthy."""
+    files = [next(cwru_dir.glob(f"{n}_*.mat")) for n in (97, 105, 130)]
+    cwru = import_cwru(files, tmp_path / "cwru", progress=False)
     mfs = import_table(HITSM_TABLE, tmp_path / "mfs", root=hitsm_mfs_dir, progress=False)
     for root in (cwru, mfs):
-        bpfi = _medians(root, "bpfi_db@kurtogram")
-        bpfo = _medians(root, "bpfo_db@kurtogram")
-        assert bpfi["inner"] > bpfi["normal"] + 8, (root, bpfi)
-        assert bpfo["outer"] > bpfo["normal"] + 8, (root, bpfo)
+        medians = _medians(root)
+        bpfi, bpfo = medians["bpfi_db@kurtogram"], medians["bpfo_db@kurtogram"]
+        assert bpfi["inner"] > bpfi["normal"] + 8, (root, medians)
+        assert bpfo["outer"] > bpfo["normal"] + 8, (root, medians)

@@ -89,7 +89,8 @@ def add_commands(subparsers) -> None:
     cmd.add_argument("--figure", metavar="PNG",
                      help="histograms of the key statistics, simulated against measured, "
                           "per class (or .pdf, .svg)")
-    cmd.add_argument("--fs", type=_positive_number, default=12000.0, metavar="HZ",
+    cmd.add_argument("--target-fs", dest="fs", type=_positive_number, default=12000.0,
+                     metavar="HZ",
                      help="the windows' rate: every record is resampled to it (default 12000)")
     cmd.add_argument("--window-s", type=_positive_number, default=1.0, metavar="S",
                      help="window length, seconds; a record gives as many as it holds, none "
