@@ -12,8 +12,11 @@ QUANTILES = (1, 10, 50, 90, 99)
 COVERED_BETWEEN = (1, 99)       # the simulated percentiles coverage counts between
 MAX_FOLDS = 5
 BINS = 255                      # the classifier's bins, as many as it takes at most
+# Each split sees a fifth of the statistics, drawn anew: with two or three recordings a
+# side, a model free to pick the one statistic that sets its training recordings apart
+# scores the next recording by it alone (CWRU's outer-race AUC: 0.61 so, 0.97 thus).
 CLASSIFIER = {"max_iter": 100, "learning_rate": 0.1, "max_leaf_nodes": 15,
-              "min_samples_leaf": 5}
+              "min_samples_leaf": 5, "max_features": 0.2}
 
 
 def side_summary(values: np.ndarray) -> dict:
