@@ -102,7 +102,7 @@ JUNK = st.one_of(st.text(max_size=12), st.sampled_from(["-1", "0", "nan", "inf",
 DATAGEN_ARGS = st.lists(st.one_of(st.sampled_from([
     "--out", "--plot", "--set", "--config", "--channel", "--workers", "--scheduler",
     "--connect-timeout", "--resume", "--overwrite", "--seed", "--no-progress", "--max-samples",
-    "--nyquist", "--root"]), JUNK), max_size=6)
+    "--nyquist", "--root", "--figure", "--target-fs", "--window-s", "--snr"]), JUNK), max_size=6)
 DIAGNOSTICS_ARGS = st.lists(st.one_of(st.sampled_from([
     "--method", "envelope", "cnn", "features-rf", "--out", "--split", "--channels", "--length",
     "--overlap", "--normalization", "--target-fs", "--samples-per-rev", "--highpass-hz",
@@ -120,7 +120,8 @@ def _fill(argv: list[str], folder: Path) -> list[str]:
 
 
 @SETTINGS
-@given(st.sampled_from(["simulate", "generate", "info", "verify", "import"]), DATAGEN_ARGS)
+@given(st.sampled_from(["simulate", "generate", "info", "verify", "import", "compare"]),
+       DATAGEN_ARGS)
 def test_datagen_refuses_bad_arguments_in_one_line_and_writes_nothing(command, args):
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
