@@ -223,6 +223,29 @@ def test_records_are_selected_by_noise_level_class_and_number():
         select_records(meta, "loud")
 
 
+def test_each_window_has_its_lines_at_its_own_speed_from_the_tachometer(tmp_path):
+    """A record whose shaft runs at 30 Hz for a second, then at 45 Hz, with impacts at
+    BPFI all along: with its tachometer trace each window's BPFI line stands out; at
+    the record's mean speed (37.5 Hz) neither would."""
+    rng = np.random.default_rng(8)
+    n = int(FS)
+    signal = np.concatenate([impacts(n, FS, BPFI_HZ, rng), impacts(n, FS, 1.5 * BPFI_HZ, rng)])
+    tacho = np.repeat([SHAFT_HZ, 1.5 * SHAFT_HZ], n)
+    mean_hz = float(tacho.mean())
+    row = synthetic_row("ramp/clean", "test", "inner", {"acc_DE": signal}, fs=FS,
+                        shaft_hz=mean_hz, fault_location="drive_end",
+                        machine_bearings=one_bearing_machine("drive_end"),
+                        tacho_hz=tacho.astype(np.float32))
+    write_records(tmp_path / "ramp", [row], {"source": "test"})
+    data = open_dataset(tmp_path / "ramp")
+    planned = plan_windows(data, read_records(data), Windowing())
+    windows = dataset_windows(data, planned, Windowing(), workers=1)
+    assert len(windows) == 2 and (windows["bpfi_db@kurtogram"] > 15).all()
+    at_mean = window_statistics(signal.reshape(2, n), FS,
+                                [[b * mean_hz / SHAFT_HZ for b in BEARING_HZ]] * 2)
+    assert (at_mean["bpfi_db@kurtogram"] < 10).all()
+
+
 def test_the_statistics_are_the_same_in_worker_processes(datasets):
     data = open_dataset(datasets["measured"])
     planned = plan_windows(data, read_records(data), Windowing(FS, 0.5))

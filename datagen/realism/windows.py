@@ -185,9 +185,11 @@ def _record_windows(x: np.ndarray, fs: float, tacho: np.ndarray | None, windowin
     windows = y[:k * windowing.length].reshape(k, windowing.length)
     if tacho is None:
         return windows, np.ones(k)
-    # The tachometer's samples under each window, at the record's rate.
-    edges = np.rint(np.arange(k + 1) * windowing.window_s * fs).astype(np.int64)
-    means = np.array([tacho[a:b].mean() for a, b in zip(edges[:-1], edges[1:])])
+    # The tachometer's mean under each window, at the record's rate.
+    edges = np.minimum(np.rint(np.arange(k + 1) * windowing.window_s * fs).astype(np.int64),
+                       len(tacho))
+    sums = np.concatenate([[0.0], np.cumsum(tacho, dtype=np.float64)])
+    means = (sums[edges[1:]] - sums[edges[:-1]]) / np.maximum(np.diff(edges), 1)
     return windows, means / tacho.mean()
 
 
