@@ -154,6 +154,48 @@ def test_verify_finds_a_noisy_record_that_lost_its_run_s_clean_signal(layouts, t
         open_dataset(root).read(columns=["acc_bR1_x"], filters={"noise_kind": "white"})
 
 
+def _edited_manifest(source, root, edit):
+    import shutil
+    shutil.copytree(source, root)
+    manifest = json.loads((root / "manifest.json").read_text())
+    edit(manifest)
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    return root
+
+
+def _set_layout(layout):
+    def edit(manifest):
+        manifest["layout"] = manifest["config"]["output"]["layout"] = layout
+    return edit
+
+
+@pytest.mark.parametrize("source, edit, expected", [
+    ("noise_at_read", _set_layout("stored_noise"),
+     "layout = stored_noise, but the shards hold layout noise_at_read"),
+    ("stored_noise", _set_layout("noise_at_read"),
+     "layout = noise_at_read, but the shards hold layout stored_noise"),
+    ("noise_at_read", lambda m: m.update(layout="stored_noise"),
+     "layout = stored_noise, its config's output.layout = noise_at_read (the shards hold "
+     "layout noise_at_read)"),
+    ("noise_at_read", lambda m: m.pop("layout"),
+     "no layout (expected one of stored_noise, noise_at_read) (the shards hold layout "
+     "noise_at_read)"),
+    ("stored_noise", lambda m: m.pop("layout"),
+     "no layout (expected one of stored_noise, noise_at_read) (the shards hold layout "
+     "stored_noise)")])
+def test_verify_finds_a_manifest_layout_edited_or_deleted(layouts, tmp_path, capsys, source,
+                                                          edit, expected):
+    """The manifest is not hashed: its layout is checked against its config and against
+    how the shards hold the noisy records' signals, and verify exits 1 on one line."""
+    from datagen.cli.main import main
+    root = _edited_manifest(layouts[source], tmp_path / "edited", edit)
+    assert verify(root) == [f"manifest.json: {expected}"]
+    capsys.readouterr()
+    assert main(["verify", str(root)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"verification failed: manifest.json: {expected}" in err
+
+
 def test_a_resume_with_the_config_and_no_layout_keeps_the_stored_layout(layouts):
     config = layouts["noise_at_read"].parent / "sweep.toml"
     manifest = generate(config, layouts["noise_at_read"], resume=True, progress=False)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
@@ -11,7 +12,7 @@ import pyarrow.parquet as pq
 
 from .files import sha256_file
 from .reader import open_dataset
-from .schema import MANIFEST, NOISE_AT_READ, RECORDS_DIR
+from .schema import LAYOUTS, MANIFEST, NOISE_AT_READ, RECORDS_DIR, STORED_NOISE
 from .values import RANGES, VOCABULARY, value_problems
 
 VALUE_COLUMNS = ["record_id", *VOCABULARY, *RANGES, "snr_db"]
@@ -49,20 +50,52 @@ def verify(root: str | Path) -> list[str]:
         for path in readable:
             problems += [f"{path.relative_to(data.root)}: {problem}"
                          for problem in value_problems(pq.read_table(path, columns=VALUE_COLUMNS))]
-        if data.layout == NOISE_AT_READ:
-            problems += _layout_problems(readable, data.channels[0])
+        problems += _layout_problems(data.manifest, readable, data.channels[0])
     return problems
 
 
-def _layout_problems(shards: list[Path], channel: str) -> list[str]:
-    """noise_at_read: every run holds one clean record with its signals, its noisy
-    records none."""
-    rows = ds.dataset([str(p) for p in shards], format="parquet").to_table(
-        columns=["run_id", "noise_kind", channel])
-    frame = pd.DataFrame({"run_id": rows["run_id"].to_numpy(zero_copy_only=False),
-                          "clean": pc.equal(rows["noise_kind"], "none").to_numpy(
-                              zero_copy_only=False),
-                          "held": pc.is_valid(rows[channel]).to_numpy(zero_copy_only=False)})
+def _held_signals(shards: list[Path], channel: str) -> pd.DataFrame:
+    """One row a record: run_id, clean (noise_kind none) and held (its ``channel``
+    signal stored), read batch by batch."""
+    run_ids, clean, held = [np.zeros(0, object)], [np.zeros(0, bool)], [np.zeros(0, bool)]
+    for batch in ds.dataset([str(p) for p in shards], format="parquet").to_batches(
+            columns=["run_id", "noise_kind", channel]):
+        run_ids.append(batch["run_id"].to_numpy(zero_copy_only=False))
+        clean.append(pc.equal(batch["noise_kind"], "none").to_numpy(zero_copy_only=False))
+        held.append(pc.is_valid(batch[channel]).to_numpy(zero_copy_only=False))
+    return pd.DataFrame({"run_id": np.concatenate(run_ids), "clean": np.concatenate(clean),
+                         "held": np.concatenate(held)})
+
+
+def _held_layout(frame: pd.DataFrame) -> str | None:
+    """The layout the records' signals are held in (frame: _held_signals): noise_at_read
+    where every noisy record lacks its signal, stored_noise where every one holds it,
+    None where there is no noisy record or they are mixed."""
+    noisy = frame.loc[~frame["clean"], "held"]
+    if noisy.empty or 0 < noisy.sum() < len(noisy):
+        return None
+    return STORED_NOISE if noisy.all() else NOISE_AT_READ
+
+
+def _layout_problems(manifest: dict, shards: list[Path], channel: str) -> list[str]:
+    """The manifest's layout is there, is its config's, and is how the shards hold
+    their signals: in stored_noise every record holds its signal; in noise_at_read
+    every run holds one clean record with its signals, its noisy records none."""
+    frame = _held_signals(shards, channel)
+    held = _held_layout(frame)
+    seen = f" (the shards hold layout {held})" if held else ""
+    if "layout" not in manifest:
+        return [f"{MANIFEST}: no layout (expected one of {', '.join(LAYOUTS)}){seen}"]
+    layout = manifest["layout"]
+    stated = ((manifest.get("config") or {}).get("output") or {}).get("layout")
+    if stated is not None and stated != layout:
+        return [f"{MANIFEST}: layout = {layout}, its config's output.layout = {stated}{seen}"]
+    if held is not None and held != layout:
+        return [f"{MANIFEST}: layout = {layout}, but the shards hold layout {held}"]
+    if layout == STORED_NOISE:
+        empty = frame[~frame["held"]]
+        return [f"run {empty['run_id'].iloc[0]!r}: a record without its signals "
+                f"({len(empty)} records; layout {STORED_NOISE})"] if len(empty) else []
     problems = []
     cleans = frame.groupby("run_id")["clean"].sum()
     if (cleans != 1).any():
