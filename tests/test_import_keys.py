@@ -181,12 +181,12 @@ def test_the_summary_gives_speeds_and_lines_and_warns_of_a_far_speed(tmp_path, c
         _row("a.npy", fs_hz=51200.0), {**_row("b.npy", fs_hz=51200.0), "speed_hz": 20.0},
         _row("c.npy", fs_hz=51200.0, speed_hz=600.0, fault_type="healthy")])
     code, out, err = run_cli(["import", "table", table, "--out", tmp_path / "ds"], capsys)
-    assert code == 0 and err == [], err
+    assert code == 0
     assert out[0].startswith("a          normal          de        fs 51200 Hz, 1800 rpm "
                              "(30 Hz), BPFI 162.46, BPFO 107.54, BSF 70.70, FTF 11.95 Hz, "
                              "1 record(s)"), out[0]
     warning = ("t.toml row 3 (c): speed 600 Hz (36000 rpm), 20 x the median 30 Hz of "
                "the recordings of machine 'measured' (is the speed in the right unit?)")
-    assert f"warning: {warning}" in out
+    assert err == [f"warning: {warning}"] and not any("warning" in line for line in out)
     assert open_dataset(tmp_path / "ds").manifest["config"]["warnings"] == [warning]
     assert set(read_records(tmp_path / "ds")["fault_type"]) == {"normal"}

@@ -293,10 +293,9 @@ def test_lines_above_nyquist_warn_on_request(tmp_path, capsys):
     table = _table(tmp_path, [row])
     code, out, err = run_cli(["import", "table", table, "--out", tmp_path / "ds",
                               "--nyquist", "warn"], capsys)
-    assert code == 0 and err == []
-    warnings = [line for line in out if line.startswith("warning:")]
-    assert len(warnings) == 1 and "not below fs/2 = 6000 Hz" in warnings[0]
-    assert open_dataset(tmp_path / "ds").manifest["config"]["warnings"] == [warnings[0][9:]]
+    assert code == 0 and not any("warning" in line for line in out)
+    assert len(err) == 1 and err[0].startswith("warning: ") and "not below fs/2 = 6000 Hz" in err[0]
+    assert open_dataset(tmp_path / "ds").manifest["config"]["warnings"] == [err[0][9:]]
 
 
 def test_the_command_prints_one_line_per_recording(tmp_path, capsys):

@@ -11,6 +11,7 @@ row, and nothing is written.
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..importing.cwru import import_cwru
 from ..dataset import open_dataset, read_records
@@ -52,8 +53,8 @@ def _lines(rows) -> str:
 
 def print_summary(out) -> None:
     """One line per recording (labels, rate, speed in rpm and Hz, the faulted
-    bearing's BPFI, BPFO, BSF and FTF, records, notes), the warnings, the channels
-    dropped, and the dataset's totals."""
+    bearing's BPFI, BPFO, BSF and FTF, records, notes), the channels dropped, and the
+    dataset's totals; the warnings (the manifest's, one line each) on stderr."""
     data = open_dataset(out)
     config = data.manifest["config"]
     meta = read_records(out)
@@ -66,7 +67,7 @@ def print_summary(out) -> None:
               f"fs {first['fs']:g} Hz, {_speed(entry, rows['hp_speed_hz'])}, "
               f"{_lines(rows)}, {len(rows)} record(s){notes}")
     for warning in config["warnings"]:
-        print(f"warning: {warning}")
+        print(f"warning: {warning}", file=sys.stderr)
     if config["dropped_channels"]:
         print("dropped " + ", ".join(config["dropped_channels"]) + ": not in every recording")
     counts = data.manifest["counts"]
