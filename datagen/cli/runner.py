@@ -14,6 +14,7 @@ from ..dataset.errors import first_line
 from ..validation import ConfigError
 
 EXIT_USAGE, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_TERMINATED = 2, 1, 130, 143
+EXIT_BROKEN_PIPE = 141     # 128 + SIGPIPE
 
 
 class Parser(argparse.ArgumentParser):
@@ -115,13 +116,40 @@ def _terminate(signum, frame):
     raise Terminated
 
 
+def _silence_stdout() -> None:
+    """stdout onto /dev/null, so that the interpreter's last flush of what is left
+    for a reader that has gone says nothing (where stdout is a file descriptor)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, sys.stdout.fileno())
+        finally:
+            os.close(devnull)
+    except (OSError, ValueError):
+        pass
+
+
 def run_command(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
                 usage_errors: tuple[type[BaseException], ...],
                 failures: tuple[type[BaseException], ...]) -> int:
     """Parse ``argv``, run the chosen command (``args.func(args)``), and turn an
     expected failure into one line on stderr: exit 2 for ``usage_errors`` (a bad
     argument or config), 1 for ``failures`` and OSError, 130 for Ctrl-C and 143 for
-    SIGTERM."""
+    SIGTERM. Where the reader of stdout has gone (``datagen info DIR | head -2``),
+    the command stops without a word and exits 141, as a Unix tool killed by SIGPIPE."""
+    try:
+        try:
+            return _run(prog, parser, argv, usage_errors, failures)
+        finally:
+            sys.stdout.flush()      # what is left fails here, not at the interpreter's exit
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _run(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
+         usage_errors: tuple[type[BaseException], ...],
+         failures: tuple[type[BaseException], ...]) -> int:
     args = parser.parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
@@ -133,6 +161,8 @@ def run_command(prog: str, parser: argparse.ArgumentParser, argv: list[str] | No
     except failures as err:
         print(f"{prog}: error: {shown(first_line(err))}", file=sys.stderr)
         return EXIT_FAILURE
+    except BrokenPipeError:
+        raise
     except OSError as err:
         where = err.filename or (str(err).splitlines()[0] if str(err) else "")
         why = err.strerror or ("no such file" if isinstance(err, FileNotFoundError)
