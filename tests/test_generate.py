@@ -416,6 +416,37 @@ def test_a_damaged_journal_is_named_and_resume_says_how_to_start_again(local, tm
     assert not (tmp_path / "x.parquet").exists()
 
 
+def test_the_journal_is_read_line_by_line_within_its_bounds(local, tmp_path, capsys,
+                                                            monkeypatch):
+    """A line past MAX_LINE_BYTES, more than MAX_LINES lines, a FIFO: one line each,
+    without reading it whole (or at all, for the FIFO); a last line torn by a kill is
+    dropped, a complete line that is not JSON is not."""
+    from datagen.dataset import journal
+    out = _unfinished(local, tmp_path / "killed")
+    path = out / JOURNAL
+    text = path.read_text()
+    header, entries = journal.read(out)
+    assert len(entries) == 3
+    path.write_text(text + text.splitlines()[1][:40])           # torn: no newline
+    assert journal.read(out) == (header, entries)
+    path.write_text(text + "{half a line\n")
+    with pytest.raises(journal.JournalError, match="line 5 is not JSON"):
+        journal.read(out)
+    monkeypatch.setattr(journal, "MAX_LINE_BYTES", 1000)
+    path.write_text(text + json.dumps({**entries[0], "pad": "x" * 5000}) + "\n")
+    with pytest.raises(journal.JournalError, match="line 5 is longer than 1000 bytes"):
+        journal.read(out)
+    monkeypatch.setattr(journal, "MAX_LINE_BYTES", 1 << 20)
+    monkeypatch.setattr(journal, "MAX_LINES", 3)
+    path.write_text(text)
+    code, _, err = _cli(["generate", "--out", str(out), "--resume", "--no-progress"], capsys)
+    assert code == 1 and "\n" not in err and "more than 3 lines" in err and "--overwrite" in err
+    path.unlink()
+    os.mkfifo(path)
+    with pytest.raises(journal.JournalError, match="unreadable \\(not a regular file\\)"):
+        journal.read(out)
+
+
 def test_a_damaged_manifest_is_named_on_resume(local, tmp_path, capsys):
     out = tmp_path / "done"
     shutil.copytree(local, out)

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 import shutil
 
-from ..reading import parse_json
+from ..reading import MAX_JSON_BYTES, parse_json, regular_size
 from .errors import DatasetError, first_line
 from .files import clear_output_dir, sha256_file, write_atomic
 from .schema import JOURNAL, MANIFEST, PREVIOUS, RECORDS_DIR, TMP_SUFFIX, shard_name
@@ -30,36 +30,60 @@ def damaged(path: Path, what: str) -> JournalError:
                            "to start the generation anew")
 
 
+# A line is a JSON document (the header holds the sweep config, as the manifest does;
+# a shard's line its runs' added columns), and a shard a line: a sweep of MAX_RUNS
+# (1e5) runs has at most as many shards.
+MAX_LINE_BYTES = MAX_JSON_BYTES
+MAX_LINES = 1_000_000
+MAX_BYTES = 1 << 30
+
+
 def read(root: Path) -> tuple[dict, list[dict]]:
     """The journal's header and its complete shard lines (a torn last line, cut by a
-    kill, is dropped); GenerationError naming whatever else is damaged."""
+    kill, is dropped), read line by line: at most MAX_LINES lines of MAX_LINE_BYTES,
+    MAX_BYTES in all. JournalError naming whatever else is damaged."""
     path = root / JOURNAL
+    entries, header = [], None
     try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as err:
+        regular_size(path, MAX_BYTES)
+        with open(path, "rb") as f:
+            for number, line in enumerate(iter(lambda: f.readline(MAX_LINE_BYTES + 1), b""),
+                                          start=1):
+                if len(line) > MAX_LINE_BYTES:
+                    raise damaged(path, f"line {number} is longer than {MAX_LINE_BYTES} bytes")
+                if number > MAX_LINES:
+                    raise damaged(path, f"more than {MAX_LINES} lines (a shard a line)")
+                if header is None:
+                    header = _json_line(path, line, 1)
+                    if not isinstance(header, dict):
+                        raise damaged(path, "line 1 is not the generation's header")
+                    continue
+                try:
+                    entry = parse_json(line)
+                except ValueError:
+                    if not line.endswith(b"\n"):
+                        break           # the last line, cut by a kill
+                    raise damaged(path, f"line {number} is not JSON") from None
+                entries.append(_checked_entry(path, number, entry, line))
+    except (OSError, ValueError) as err:      # not a regular file, too large, unreadable
         raise damaged(path, f"unreadable ({first_line(err)})") from None
-    header = _json_line(path, lines[0] if lines else "", 1)
-    if not isinstance(header, dict):
-        raise damaged(path, "line 1 is not the generation's header")
-    entries = []
-    for number, line in enumerate(lines[1:], start=2):
-        try:
-            entry = parse_json(line)
-        except ValueError:
-            if number == len(lines):
-                break                   # the last line, cut by a kill
-            raise damaged(path, f"line {number} is not JSON") from None
-        if not (isinstance(entry, dict) and all(
-                isinstance(entry.get(k), t) and not isinstance(entry.get(k), bool)
-                for k, t in _ENTRY_FIELDS.items())
-                and entry["index"] >= 0 and entry["path"] == shard_name(entry["index"])):
-            raise damaged(path, f"line {number} is not a shard of the dataset "
-                                 f"({str(line)[:80]})")
-        entries.append(entry)
+    if header is None:
+        raise damaged(path, "line 1 is not JSON")
     return header, entries
 
 
-def _json_line(path: Path, text: str, number: int):
+def _checked_entry(path: Path, number: int, entry, line: bytes) -> dict:
+    """A shard line's entry, JournalError unless it names a shard of the dataset."""
+    if not (isinstance(entry, dict) and all(
+            isinstance(entry.get(k), t) and not isinstance(entry.get(k), bool)
+            for k, t in _ENTRY_FIELDS.items())
+            and entry["index"] >= 0 and entry["path"] == shard_name(entry["index"])):
+        raise damaged(path, f"line {number} is not a shard of the dataset "
+                             f"({line[:80].decode('utf-8', 'replace').rstrip()})")
+    return entry
+
+
+def _json_line(path: Path, text: bytes, number: int):
     try:
         return parse_json(text)
     except ValueError:
