@@ -141,6 +141,79 @@ def test_info_notes_a_manifest_its_shards_disagree_with(noise_at_read, tmp_path,
     assert any(needle in note for note in notes), notes
 
 
+@pytest.fixture(scope="module")
+def three_shards(tmp_path_factory) -> Path:
+    """A stored_noise dataset of three runs, one shard each."""
+    records = [measured_record(f"run{i}", split, n=2000, **noise)
+               for i, split in enumerate(("train", "val", "test"))
+               for noise in ({}, {"snr": 6.0, "kind": "white", "seed": 7 + i})]
+    root = write_records(tmp_path_factory.mktemp("three") / "ds", records, {"source": "test"},
+                         max_shard_mb=0.01)
+    assert len(open_dataset(root).shard_paths) == 3 and verify(root) == []
+    return root
+
+
+def _shards_rewritten(root: Path, copy: Path, change, first: int) -> Path:
+    """A copy whose first ``first`` shards are ``change(table)``, sha256 fixed."""
+    shutil.copytree(root, copy)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    for entry in manifest["shards"][:first]:
+        path = copy / entry["path"]
+        path.write_bytes(encode_shard(change(pq.read_table(path))))
+        entry["sha256"], entry["bytes"] = sha256_file(path), path.stat().st_size
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    return copy
+
+
+def _fs_as_float32(table: pa.Table) -> pa.Table:
+    index = table.schema.get_field_index("fs")
+    return table.set_column(index, pa.field("fs", pa.float32()),
+                            table["fs"].cast(pa.float32()))
+
+
+@pytest.mark.parametrize("change, first, note", [
+    (lambda t: t.drop_columns(["acc_BA"]), 2,
+     "records/part-00000.parquet and 1 more shard: its columns are not those of manifest.json "
+     "(channels acc_DE, acc_FE; it lists acc_DE, acc_FE, acc_BA)"),
+    (_fs_as_float32, 1, "records/part-00000.parquet: its columns are not those of "
+                        "manifest.json (column fs of type float; it lists double)"),
+    (_fs_as_float32, 3, "every shard (3): its columns are not those of manifest.json "
+                        "(column fs of type float; it lists double)")])
+def test_info_notes_shards_of_other_columns_once_with_what_differs(three_shards, tmp_path,
+                                                                   change, first, note):
+    copy = _shards_rewritten(three_shards, tmp_path / "ds", change, first)
+    notes = [line for line in describe(copy).splitlines() if line.startswith("note:")]
+    assert len(notes) == 1 and note in notes[0], notes
+    problems = verify(copy)
+    difference = note.split("manifest.json (", 1)[1]
+    assert len(problems) == first and problems[0] == \
+        f"records/part-00000.parquet: schema differs from the record schema ({difference}"
+
+
+@pytest.mark.parametrize("edit, expected", [
+    (lambda m: m["counts"].update(records=99),
+     ["manifest.json: counts.records = 99, the shards hold 6"]),
+    (lambda m: m.update(channels=[*m["channels"], "acc_XX"]),
+     ["every shard (3): its columns are not those of manifest.json (channels acc_DE, acc_FE, "
+      "acc_BA; it lists acc_DE, acc_FE, acc_BA, acc_XX)"]),
+    (lambda m: m["shards"].append(dict(m["shards"][1])),
+     ["manifest.json: records/part-00001.parquet listed 2 times",
+      "manifest.json: counts.shards = 3, it lists 4"])])
+def test_info_says_each_disagreement_once_and_counts_each_shard_once(three_shards, tmp_path,
+                                                                    edit, expected):
+    """A manifest edited: each problem one note (not one per shard, not twice in two
+    wordings), and the counts those of the shards, a shard listed twice counted once."""
+    copy = tmp_path / "ds"
+    shutil.copytree(three_shards, copy)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    edit(manifest)
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    lines = describe(copy).splitlines()
+    assert [line for line in lines if line.startswith("note:")] == [
+        f"note: {problem}; run datagen verify" for problem in expected]
+    assert lines[1].startswith("3 runs, 6 records, 3 shards, ")
+
+
 @pytest.mark.slow
 def test_evaluate_refuses_a_shard_with_flipped_bytes(trained, quick, tmp_path, capsys):
     from diagnostics.cli import main

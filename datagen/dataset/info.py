@@ -40,8 +40,8 @@ def describe(root: str | Path) -> str:
     lines = [f"dataset {data.root} (schema {data.manifest['schema_version']}, "
              f"{data.manifest['source']}, rotorbench {data.manifest['package_version']}, "
              f"seed {data.manifest['seed']})",
-             f"{meta['run_id'].nunique()} runs, {len(meta)} records, {len(data.shard_paths)} "
-             "shards, "
+             f"{meta['run_id'].nunique()} runs, {len(meta)} records, "
+             f"{len(set(data.shard_paths))} shards, "
              f"{size / 1e6:.1f} MB on disk, layout {data.layout}"
              + (" (noisy records drawn when read)" if data.layout == NOISE_AT_READ else ""),
              "records per split:", *_value_counts(meta["split"]),

@@ -32,7 +32,8 @@ from .noise_at_read import NOISE_COLUMNS, CleanSignals, complete
 from .values import check_values
 from .schema import (CHANNEL_PREFIX, JOURNAL, LAYOUTS, MANIFEST, NOISE_AT_READ,
                      PARQUET_FORMAT, PER_SAMPLE_COLUMNS, RECORDS_DIR, REQUIRED_COLUMNS, RUNS,
-                     SCHEMA_VERSION, SPLITS, STORED_NOISE, record_schema)
+                     SCHEMA_VERSION, SPLITS, STORED_NOISE, record_schema,
+                     schema_difference)
 
 
 def _filter_expression(filters: Any, split: str | Sequence[str] | None) -> pc.Expression | None:
@@ -107,9 +108,10 @@ class DatasetInfo:
                 if not n.startswith(CHANNEL_PREFIX) and n not in PER_SAMPLE_COLUMNS]
 
     def arrow(self) -> ds.Dataset:
-        """The records as a pyarrow.dataset.Dataset (the manifest's shards only)."""
-        return ds.dataset([str(p) for p in self.shard_paths], schema=self.schema,
-                          format=PARQUET_FORMAT)
+        """The records as a pyarrow.dataset.Dataset (the manifest's shards only, a shard
+        it lists twice read once)."""
+        return ds.dataset([str(p) for p in dict.fromkeys(self.shard_paths)],
+                          schema=self.schema, format=PARQUET_FORMAT)
 
     def batches(self, columns: list[str] | None = None, filters: Any = None,
                 split: str | Sequence[str] | None = None,
@@ -204,12 +206,13 @@ class DatasetInfo:
         files' footers only (``datagen verify`` checks their bytes)."""
         if self.manifest is None:
             return []
-        from .verify import listed_twice
+        from .verify import listed_twice, records_problems
         problems = listed_twice(self.manifest)
         listed = {self.root / s["path"] for s in self.manifest["shards"]}
         problems += [f"{path.relative_to(self.root)}: not in {MANIFEST}"
                      for path in sorted((self.root / RECORDS_DIR).glob("*.parquet"))
                      if path not in listed]
+        differ: dict[str, list[Path]] = {}      # how their columns differ -> the shards
         for shard in self.manifest["shards"]:
             path = self.root / shard["path"]
             if not path.is_file():
@@ -223,14 +226,13 @@ class DatasetInfo:
             if rows != shard["rows"]:
                 problems.append(f"{path}: {rows} records, {MANIFEST} says {shard['rows']}")
             if not schema.equals(self.schema, check_metadata=True):
-                held = [n for n in schema.names if n.startswith(CHANNEL_PREFIX)]
-                problems.append(f"{path}: its columns are not those of {MANIFEST} (channels "
-                                f"{', '.join(held) or 'none'}; it lists "
-                                f"{', '.join(self.channels)})")
-        total = sum(s["rows"] for s in self.manifest["shards"])
-        if not problems and self.manifest["counts"]["records"] != total:
-            problems.append(f"{MANIFEST}: counts.records = {self.manifest['counts']['records']},"
-                            f" its shards hold {total}")
+                alike = differ.setdefault(schema_difference(schema, self.schema), [])
+                alike += [] if path in alike else [path]        # a shard listed twice: once
+        problems += [f"{_shards_named(paths, len(listed))}: its columns are not those of "
+                     f"{MANIFEST} ({difference})" for difference, paths in differ.items()]
+        if not problems:
+            problems = records_problems(self.manifest, sum(s["rows"]
+                                                           for s in self.manifest["shards"]))
         return problems
 
     def _list_units(self, names: tuple[str, ...] | None) -> list[RecordUnit]:
@@ -301,6 +303,14 @@ class DatasetInfo:
             if name not in self.schema.names:
                 raise DatasetError(f"{self.root}: no column {name!r}; the records have "
                                    + ", ".join(self.schema.names))
+
+
+def _shards_named(paths: list[Path], listed: int) -> str:
+    """The shards of one problem: each of the ``listed``, or the first and a count."""
+    if len(paths) == listed > 1:
+        return f"every shard ({listed})"
+    more = len(paths) - 1
+    return str(paths[0]) + (f" and {more} more shard" + "s" * (more > 1) if more else "")
 
 
 # Shards whose sha256 this process has checked: (path, size, mtime_ns) -> sha256.

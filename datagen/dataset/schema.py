@@ -138,6 +138,39 @@ def record_schema(channels: Iterable[str]) -> pa.Schema:
                      metadata={"schema_version": str(SCHEMA_VERSION)})
 
 
+def _shown(metadata: dict | None) -> str:
+    return str({k.decode(errors="replace"): v.decode(errors="replace")
+                for k, v in (metadata or {}).items()})[:80]
+
+
+def schema_difference(got: pa.Schema, expected: pa.Schema) -> str:
+    """How a shard's schema differs from the record schema it should have, in a few
+    words: its channels, else the first column missing, added, twice, of another type,
+    field metadata (the unit) or nullability, their order, or the schema's metadata."""
+    held = [n for n in got.names if n.startswith(CHANNEL_PREFIX)]
+    listed = [n for n in expected.names if n.startswith(CHANNEL_PREFIX)]
+    if held != listed:
+        return f"channels {', '.join(held) or 'none'}; it lists {', '.join(listed)}"
+    twice = [n for n in got.names if got.names.count(n) > 1]
+    missing = [n for n in expected.names if n not in got.names]
+    added = [n for n in got.names if n not in expected.names]
+    if twice or missing or added:
+        return (f"column {twice[0]} twice" if twice else f"no column {missing[0]}" if missing
+                else f"column {added[0]}, which it does not list")
+    for name in expected.names:
+        field, wanted = got.field(name), expected.field(name)
+        if field.type != wanted.type:
+            return f"column {name} of type {field.type}; it lists {wanted.type}"
+        if field.metadata != wanted.metadata:
+            return f"column {name} with metadata {_shown(field.metadata)}; it lists " \
+                   f"{_shown(wanted.metadata)}"
+        if field.nullable != wanted.nullable:
+            return f"column {name} {'nullable' if field.nullable else 'not nullable'}"
+    if got.names != expected.names:
+        return "the columns in another order"
+    return f"schema metadata {_shown(got.metadata)}; it lists {_shown(expected.metadata)}"
+
+
 def channels_of(record: dict) -> list[str]:
     """The channel names of a record dict, in its order."""
     return [k for k in record if k.startswith(CHANNEL_PREFIX)]

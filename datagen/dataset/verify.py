@@ -12,7 +12,8 @@ import pyarrow.parquet as pq
 
 from .files import sha256_file
 from .reader import open_dataset
-from .schema import LAYOUTS, MANIFEST, NOISE_AT_READ, RECORDS_DIR, STORED_NOISE
+from .schema import (LAYOUTS, MANIFEST, NOISE_AT_READ, RECORDS_DIR, STORED_NOISE,
+                     schema_difference)
 from .values import RANGES, VOCABULARY, value_problems
 
 VALUE_COLUMNS = ["record_id", *VOCABULARY, *RANGES, "snr_db"]
@@ -116,13 +117,17 @@ def listed_twice(manifest: dict) -> list[str]:
             for path in sorted(set(p for p in paths if paths.count(p) > 1))]
 
 
+def records_problems(manifest: dict, held: int) -> list[str]:
+    """The manifest's count of records, unless it is the ``held`` of its shards."""
+    listed = manifest["counts"]["records"]
+    return [] if listed == held else [f"{MANIFEST}: counts.records = {listed}, the shards "
+                                      f"hold {held}"]
+
+
 def count_problems(manifest: dict, meta) -> list[str]:
     """Where the manifest's counts disagree with the records of its shards (meta: their
     split and fault_type, one row a record)."""
-    counts, problems = manifest["counts"], []
-    if counts["records"] != len(meta):
-        problems.append(f"{MANIFEST}: counts.records = {counts['records']}, the shards hold "
-                        f"{len(meta)}")
+    counts, problems = manifest["counts"], records_problems(manifest, len(meta))
     if counts["shards"] != len(manifest["shards"]):
         problems.append(f"{MANIFEST}: counts.shards = {counts['shards']}, it lists "
                         f"{len(manifest['shards'])}")
@@ -152,5 +157,6 @@ def _check_file(root: Path, name: str, sha256: str, rows: int,
     if meta.num_rows != rows:
         return [f"{name}: {meta.num_rows} rows, the manifest says {rows}"]
     if schema is not None and not got.equals(schema, check_metadata=True):
-        return [f"{name}: schema differs from the record schema"]
+        return [f"{name}: schema differs from the record schema "
+                f"({schema_difference(got, schema)})"]
     return []
