@@ -103,10 +103,12 @@ def _run(folder: Path, table: Path) -> tuple[int, list[str]]:
 
 
 def _check(folder: Path, table: Path) -> None:
+    """Refused in one line, and nothing left in folder: no dataset, no lock file."""
+    before = sorted(folder.iterdir())
     code, err = _run(folder, table)
     assert code in (1, 2), (code, err, table.read_text(errors="replace"))
     assert len(err) == 1 and "Traceback" not in err[0], err
-    assert not (folder / "ds").exists()
+    assert sorted(folder.iterdir()) == before
 
 
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,   # the same examples in CI

@@ -80,9 +80,12 @@ def test_a_sweep_config_is_taken_or_refused_in_one_line(tree):
         assert single_line(str(err)), str(err)[:500]
 
 
-def _run(main, argv: list[str]) -> tuple[int, str]:
+def _run(main, argv: list[str], folder: Path) -> tuple[int, str]:
+    """Exit code and stderr of a command run in ``folder`` (a relative path it is
+    given lands there, and counts as written)."""
     err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()), \
+            contextlib.chdir(folder):
         try:
             code = main(argv)
         except SystemExit as exc:           # argparse's own refusals
@@ -91,9 +94,9 @@ def _run(main, argv: list[str]) -> tuple[int, str]:
 
 
 def _written(folder: Path) -> list[str]:
-    """What a command left in folder, its folder locks aside."""
-    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
-                  if not p.name.endswith((".lock", ".lock.json")))
+    """Everything in folder: files, folders and the lock files beside a folder being
+    written (.NAME.lock), which a refused command must not leave either."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
 
 
 JUNK = st.one_of(st.text(max_size=12), st.sampled_from(["-1", "0", "nan", "inf", "1e999",
@@ -102,7 +105,7 @@ JUNK = st.one_of(st.text(max_size=12), st.sampled_from(["-1", "0", "nan", "inf",
 DATAGEN_ARGS = st.lists(st.one_of(st.sampled_from([
     "--out", "--plot", "--set", "--config", "--channel", "--workers", "--scheduler",
     "--connect-timeout", "--resume", "--overwrite", "--seed", "--no-progress", "--max-samples",
-    "--nyquist", "--root"]), JUNK), max_size=6)
+    "--nyquist", "--root", "--max-runs", "--layout", "FULL"]), JUNK), max_size=6)
 DIAGNOSTICS_ARGS = st.lists(st.one_of(st.sampled_from([
     "--method", "envelope", "cnn", "features-rf", "--out", "--split", "--channels", "--length",
     "--overlap", "--normalization", "--target-fs", "--samples-per-rev", "--highpass-hz",
@@ -110,13 +113,40 @@ DIAGNOSTICS_ARGS = st.lists(st.one_of(st.sampled_from([
     max_size=7)
 
 
+# A sweep of one short run: generate reads it, takes the lock of its --out and refuses
+# there (FULL, a folder of someone else's file), before a run is planned.
+TINY_SWEEP = """
+seed = 1
+[base]
+simulation.duration_s = 0.05
+[[sweep.group]]
+name = "normal"
+grid = { "fault.type" = "normal" }
+"""
+
+
 def _fill(argv: list[str], folder: Path) -> list[str]:
     """Make the placeholders real paths: inside the example's folder, a missing file, a
-    file that is not TOML."""
+    file that is not TOML, a folder that is not empty and not a dataset."""
     (folder / "BAD_TOML").write_text("[[[ not toml")
+    (folder / "full").mkdir(exist_ok=True)
+    (folder / "full" / "theirs.txt").write_text("not a dataset")
     names = {"OUT": str(folder / "out"), "MISSING": str(folder / "missing.toml"),
-             "BAD_TOML": str(folder / "BAD_TOML")}
+             "BAD_TOML": str(folder / "BAD_TOML"), "FULL": str(folder / "full")}
     return [names.get(a, a.replace("OUT/", str(folder) + "/")) for a in argv]
+
+
+def _datagen_argv(command: str, args: list[str], folder: Path) -> list[str]:
+    """The command line of an example; never a long run: simulate reads a config that
+    is not TOML, generate a tiny sweep into FULL (last, so that it is the --out taken),
+    which it refuses with the folder's lock held."""
+    if command == "simulate":
+        return [command, *_fill(args, folder), "--config", str(folder / "BAD_TOML")]
+    if command == "generate":
+        (folder / "tiny.toml").write_text(TINY_SWEEP)
+        return [command, str(folder / "tiny.toml"), *_fill(args, folder),
+                "--out", str(folder / "full")]
+    return [command, *_fill(args, folder)]
 
 
 @SETTINGS
@@ -124,11 +154,9 @@ def _fill(argv: list[str], folder: Path) -> list[str]:
 def test_datagen_refuses_bad_arguments_in_one_line_and_writes_nothing(command, args):
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        argv = [command] + _fill(args, folder)
-        if command in ("generate", "simulate"):      # never the packaged defaults: no long runs
-            argv += ["--config", str(folder / "BAD_TOML")]
+        argv = _datagen_argv(command, args, folder)
         before = _written(folder)
-        code, err = _run(datagen_cli.main, argv)
+        code, err = _run(datagen_cli.main, argv, folder)
         assert code in (0, 1, 2), (argv, code)
         assert "Traceback" not in err, (argv, err)
         if code:
@@ -143,7 +171,7 @@ def test_diagnostics_refuses_bad_arguments_in_one_line_and_writes_nothing(comman
         folder = Path(tmp)
         argv = [command, str(folder / "nowhere")] + _fill(args, folder)
         before = _written(folder)
-        code, err = _run(diagnostics_cli.main, argv)
+        code, err = _run(diagnostics_cli.main, argv, folder)
         assert code in (1, 2), (argv, code)
         assert "Traceback" not in err, (argv, err)
         assert one_line(err), (argv, err)
