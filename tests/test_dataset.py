@@ -244,6 +244,46 @@ def test_describe_bins_many_speeds(tmp_path):
     assert "  [20, 30) Hz: 5\n  [30, 40) Hz: 5\n  [40, 50) Hz: 4" in text
 
 
+def test_info_summarizes_many_severities_lists_them_with_all_and_draws_them(tmp_path,
+                                                                           capsys):
+    """A population's sizes, each drawn per run: one line per class by default (its
+    records, sizes and ranges), every size with --all, their histograms with --figure."""
+    records = [measured_record("healthy", "train", fault="normal", n=64)]
+    for i in range(30):
+        record = measured_record(f"run{i}", "train", fault=("inner", "outer")[i % 2], n=64)
+        record.update(fault_width_mm=0.02 * 1.2 ** i, fault_depth_mm=0.1 + 0.01 * i)
+        records.append(record)
+    root = write_records(tmp_path / "many", records, {})
+    lines = describe(root).splitlines()
+    start = lines.index("faulted records per severity (width x depth): 30 values (datagen "
+                        "info --all lists each):")
+    assert lines[start + 1:start + 4] == [
+        "  inner: 15 records of 15 sizes, width 0.02-3.3 mm, depth 0.1-0.38 mm",
+        "  outer: 15 records of 15 sizes, width 0.024-3.96 mm, depth 0.11-0.39 mm",
+        "records per HP speed:"]
+    listed = describe(root, everything=True).splitlines()
+    start = listed.index("faulted records per severity (width x depth):")
+    assert len(listed) == len(lines) + 28 and listed[start + 1] == "  inner 0.02 x 0.1 mm: 1"
+    figure = tmp_path / "sizes.png"
+    assert cli.main(["info", str(root), "--all", "--figure", str(figure)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "  outer 3.95627 x 0.39 mm: 1" in out
+    assert "faulted runs per class, fault width; depth (mm, min / p10 / median / p90 / max):" \
+        in out and any(line.startswith("  inner (15 runs): 0.02 / ") for line in out)
+    assert figure.stat().st_size > 10_000
+
+
+def test_a_long_section_shows_its_first_values_and_a_count(tmp_path):
+    records = [measured_record(f"run{i}", "train", n=64) for i in range(14)]
+    for i, record in enumerate(records):
+        record["fault_location"] = f"position_{i:02d}"
+    root = write_records(tmp_path / "places", records, {})
+    lines = describe(root).splitlines()
+    start = lines.index("records per location: 14 values (datagen info --all lists each):")
+    assert lines[start + 1:start + 14] == [f"  position_{i:02d}: 1" for i in range(12)] + [
+        "  ... and 2 more"]
+
+
 def _edited(measured, tmp_path, edit) -> "Path":
     import shutil
     root = tmp_path / "edited"

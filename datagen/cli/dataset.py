@@ -15,6 +15,7 @@ from .runner import (PLOT_SUFFIXES, add_execution_arguments, add_progress_argume
 from ..config import ConfigError
 from ..dataset import (LAYOUTS, PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir,
                        redraw_lines, verify, write_atomic)
+from ..dataset.info import MAX_LISTED
 from ..generation.generator import generate
 from ..generation.sweep import MAX_RUNS
 
@@ -58,7 +59,7 @@ def _info(args: argparse.Namespace) -> None:
         if Path(args.figure).suffix.lower() not in PLOT_SUFFIXES:
             raise ConfigError(f"--figure {args.figure}: expected a file ending in "
                               + ", ".join(PLOT_SUFFIXES))
-    print(describe(args.dir))
+    print(describe(args.dir, everything=args.all))
     if args.coverage or args.figure:
         from ..dataset.coverage import coverage, describe_coverage, plot_coverage
         cov = coverage(args.dir, max_healthy=args.max_healthy)
@@ -107,13 +108,17 @@ def add_commands(subparsers) -> None:
 
     info = subparsers.add_parser("info", help="counts, size and schema of a dataset")
     info.add_argument("dir", metavar="DIR")
+    info.add_argument("--all", action="store_true",
+                      help="list every value of each section (by default a section of more "
+                           f"than {MAX_LISTED} values is summarized: the severities per class, "
+                           "with their ranges)")
     info.add_argument("--coverage", action="store_true",
                       help="also what the dataset covers: machines per split, the distribution "
                            "of every drawn parameter, healthy source and sensor, and the "
                            "healthy records' strongest shaft-order envelope line")
     info.add_argument("--figure", metavar="PNG", default=None,
-                      help="with the coverage, a histogram of each distribution (implies "
-                           "--coverage)")
+                      help="with the coverage, a histogram of each distribution, the faulted "
+                           "runs' widths and depths per class among them (implies --coverage)")
     info.add_argument("--max-healthy", type=positive_int, default=200, metavar="N",
                       help="healthy clean records read for the envelope line (default 200)")
     info.set_defaults(func=_info)

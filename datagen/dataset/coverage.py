@@ -30,12 +30,14 @@ ADDED_PREFIXES = ("fault_contribution_db", "interference_distractor_order")
 class Coverage:
     """numbers: column -> its values over the runs (numeric); choices: column -> counts
     of each value (text or few values); machines: count per split; envelope_db: the
-    strongest shaft-order line over the floor of each healthy record looked at (dB)."""
+    strongest shaft-order line over the floor of each healthy record looked at (dB);
+    sizes_mm: fault class -> (n, 2) width and depth of each of its faulted runs."""
 
     machines: dict[str, int]
     numbers: dict[str, np.ndarray] = field(default_factory=dict)
     choices: dict[str, dict] = field(default_factory=dict)
     envelope_db: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sizes_mm: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 _RANDOM_KINDS = ("uniform", "loguniform", "normal", "choice", "integer")
@@ -116,7 +118,17 @@ def coverage(root: str | Path, max_healthy: int = 200, seed: int = 0) -> Coverag
                                    values.astype(str).value_counts().sort_index().items()}
     out.numbers.update(_chain_columns(runs))
     out.envelope_db = _healthy_envelopes(data, max_healthy, seed)
+    out.sizes_mm = _fault_sizes(data)
     return out
+
+
+def _fault_sizes(data) -> dict[str, np.ndarray]:
+    """Fault class -> (n, 2) fault_width_mm and fault_depth_mm of its runs."""
+    runs = data.read(columns=["run_id", "fault_type", "fault_width_mm", "fault_depth_mm"]
+                     ).drop_duplicates("run_id")
+    faulted = runs[runs["fault_type"] != "normal"]
+    return {kind: group[["fault_width_mm", "fault_depth_mm"]].to_numpy(dtype=float)
+            for kind, group in faulted.groupby("fault_type")}
 
 
 def _healthy_envelopes(data, max_healthy: int, seed: int) -> np.ndarray:
@@ -160,7 +172,21 @@ def describe_coverage(cov: Coverage) -> str:
               for name, counts in cov.choices.items()]
     lines.append(f"healthy records, strongest shaft-order envelope line over the floor "
                  f"(dB, {cov.envelope_db.size} records): {_quantiles(cov.envelope_db)}")
+    if cov.sizes_mm:
+        lines.append("faulted runs per class, fault width; depth (mm, min / p10 / median / "
+                     "p90 / max):")
+        lines += [f"  {kind} ({len(sizes)} runs): {_quantiles(sizes[:, 0])}; "
+                  f"{_quantiles(sizes[:, 1])}" for kind, sizes in cov.sizes_mm.items()]
     return "\n".join(lines)
+
+
+def _size_bins(values: np.ndarray, bins: int = 30) -> np.ndarray | int:
+    """Histogram bins: even on a log axis where the finite positive values span more
+    than a decade, else ``bins`` even ones."""
+    finite = values[np.isfinite(values)]
+    if finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
+        return np.geomspace(finite.min(), finite.max(), bins + 1)
+    return bins
 
 
 def plot_coverage(cov: Coverage, out, format: str = "png") -> None:
@@ -173,11 +199,22 @@ def plot_coverage(cov: Coverage, out, format: str = "png") -> None:
     panels = [(name, values) for name, values in cov.numbers.items()]
     panels += [(name, counts) for name, counts in cov.choices.items()]
     panels.append(("healthy: shaft-order envelope line over floor (dB)", cov.envelope_db))
+    panels += [(f"faulted runs: fault {what} (mm), per class",
+                {kind: sizes[:, column] for kind, sizes in cov.sizes_mm.items()})
+               for column, what in enumerate(("width", "depth")) if cov.sizes_mm]
     cols = 4
     rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(16, 2.6 * rows), squeeze=False)
     for ax, (name, values) in zip(axes.flat, panels):
-        if isinstance(values, dict):
+        if name.startswith("faulted runs"):
+            every = np.concatenate(list(values.values()))
+            bins = _size_bins(every)
+            ax.hist([v[np.isfinite(v)] for v in values.values()], bins=bins, stacked=True,
+                    label=list(values))
+            if not isinstance(bins, int):
+                ax.set_xscale("log")
+            ax.legend(fontsize=6)
+        elif isinstance(values, dict):
             ax.bar(range(len(values)), list(values.values()))
             ax.set_xticks(range(len(values)), list(values), rotation=60, fontsize=6)
         else:

@@ -22,10 +22,44 @@ def _value_counts(values: pd.Series, bin_width: float | None = None, unit: str =
     return [f"  {k:g}{unit}: {v}" if unit else f"  {k}: {v}" for k, v in counts.items()]
 
 
-def describe(root: str | Path) -> str:
+# A section of more values than this is summarized, unless every value is asked for.
+MAX_LISTED = 12
+
+
+def _section(title: str, lines: list[str], everything: bool,
+             summary: list[str] | None = None) -> list[str]:
+    """A section's title and its ``value: count`` lines; past MAX_LISTED of them (and
+    unless ``everything``), its ``summary``, or its first MAX_LISTED lines and a count."""
+    if everything or len(lines) <= MAX_LISTED:
+        return [f"{title}:", *lines]
+    if summary is None:
+        summary = [*lines[:MAX_LISTED], f"  ... and {len(lines) - MAX_LISTED} more"]
+    return [f"{title}: {len(lines)} values (datagen info --all lists each):", *summary]
+
+
+def _span(values: pd.Series) -> str:
+    """``a`` where every value is a, else ``a-b``."""
+    low, high = values.min(), values.max()
+    return f"{low:.3g}" if low == high else f"{low:.3g}-{high:.3g}"
+
+
+def _severity_summary(faulted: pd.DataFrame) -> list[str]:
+    """Per fault class: its records, how many sizes and their ranges (mm)."""
+    lines = []
+    for kind, group in faulted.groupby("fault_type"):
+        sizes = len(group[["fault_width_mm", "fault_depth_mm"]].drop_duplicates())
+        lines.append(f"  {kind}: {len(group)} records of {sizes} sizes, width "
+                     f"{_span(group['fault_width_mm'])} mm, depth "
+                     f"{_span(group['fault_depth_mm'])} mm")
+    return lines
+
+
+def describe(root: str | Path, everything: bool = False) -> str:
     """A text summary: counts per class, location, severity, speed, SNR and split,
     size on disk and the schema, and a note wherever the manifest and its shards
-    disagree (shards listed twice or not at all, their rows or channels, the counts)."""
+    disagree (shards listed twice or not at all, their rows or channels, the counts).
+    A section of more than MAX_LISTED values is summarized (the severities: per class,
+    their count and ranges) unless ``everything``."""
     data = open_dataset(root)
     meta = data.read(columns=["run_id", "split", "fault_type", "fault_location", "fault_width_mm",
                               "fault_depth_mm", "hp_speed_hz", "snr_db", "noise_kind"])
@@ -44,13 +78,17 @@ def describe(root: str | Path) -> str:
              f"{len(set(data.shard_paths))} shards, "
              f"{size / 1e6:.1f} MB on disk, layout {data.layout}"
              + (" (noisy records drawn when read)" if data.layout == NOISE_AT_READ else ""),
-             "records per split:", *_value_counts(meta["split"]),
-             "records per class:", *_value_counts(meta["fault_type"]),
-             "records per location:", *_value_counts(meta["fault_location"]),
-             "faulted records per severity (width x depth):", *_value_counts(severity),
-             "records per HP speed:", *_value_counts(meta["hp_speed_hz"], 10.0, " Hz"),
-             "records per noise level:", *_value_counts(snr),
-             "runs per split:", *_value_counts(meta.drop_duplicates("run_id")["split"]),
+             *_section("records per split", _value_counts(meta["split"]), everything),
+             *_section("records per class", _value_counts(meta["fault_type"]), everything),
+             *_section("records per location", _value_counts(meta["fault_location"]),
+                       everything),
+             *_section("faulted records per severity (width x depth)",
+                       _value_counts(severity), everything, _severity_summary(faulted)),
+             *_section("records per HP speed", _value_counts(meta["hp_speed_hz"], 10.0, " Hz"),
+                       everything),
+             *_section("records per noise level", _value_counts(snr), everything),
+             *_section("runs per split", _value_counts(meta.drop_duplicates("run_id")["split"]),
+                       everything),
              "schema:", *(f"  {f.name}: {f.type}"
                           + (f" [{UNIT}]" if f.name in data.channels else "")
                           for f in data.schema)]
