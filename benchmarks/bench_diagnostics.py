@@ -65,7 +65,7 @@ from diagnostics.methods import METHOD_FILE, METHODS, load_method
 from diagnostics.findings import bpfi_found
 from diagnostics.limits import limits_table
 from diagnostics.metrics import aggregate_records
-from diagnostics.windows import load_windows
+from diagnostics.representations.windows import load_windows
 from figures import (accuracy_by_snr, accuracy_by_width, command_line, detection_limits,
                      figures_folder)
 from method_options import add_options_argument, method_flags

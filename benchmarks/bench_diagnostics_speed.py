@@ -120,7 +120,7 @@ def _split_windows(dataset: Path, rundir: Path, code: Code) -> int:
     from its own dataset: both datasets hold the same records)."""
     from datagen.dataset import open_dataset
     from diagnostics.methods import load_method
-    from diagnostics.windows import load_windows
+    from diagnostics.representations.windows import load_windows
     new = code.out / "dataset-new"
     method = load_method(code.out / "runs-new" / rundir.name)
     data = open_dataset(new)
@@ -131,7 +131,7 @@ def compute_rate(code: Code, method: str) -> float:
     """Windows per second of the new method's scoring alone, test windows in memory."""
     from datagen.dataset import open_dataset
     from diagnostics.methods import load_method
-    from diagnostics.windows import load_windows
+    from diagnostics.representations.windows import load_windows
     model = load_method(code.out / "runs-new" / method)
     data = open_dataset(code.out / "dataset-new")
     X, _, meta = load_windows(data, "test", model.window_for(data))

@@ -16,7 +16,7 @@ From Python (no torch is loaded until a CNN is built)::
 from .api import evaluate, predict, predictions, train
 from .errors import ArgumentError, DiagnosticsError, MethodError, WindowError
 from .methods import METHODS, Method, load_method, make_method
-from .windows import WindowSpec, load_windows
+from .representations.windows import WindowSpec, load_windows
 
 __all__ = ["ArgumentError", "DiagnosticsError", "METHODS", "Method", "MethodError",
            "WindowError", "WindowSpec", "evaluate", "load_method", "load_windows",

@@ -22,7 +22,7 @@ from .errors import ArgumentError, MethodError
 from .evaluation import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
                          record_predictions, write_evaluation)
 from .methods import METHOD_FILE, Method, load_method, make_method
-from .windows import WindowSpec, inputs_of, load_windows
+from .representations.windows import WindowSpec, inputs_of, load_windows
 
 
 def _dataset(dataset: str | Path | DatasetInfo) -> DatasetInfo:

@@ -38,7 +38,7 @@ from .evaluation import EVALUATION_FILE, record_predictions
 from .methods import METHODS, Method, load_method, method_class
 from .methods.base import check_seed
 from .report import write_report
-from .windows import WindowSpec
+from .representations.windows import WindowSpec
 
 
 def _read_params(path: str | None) -> dict:

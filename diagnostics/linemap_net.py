@@ -1,7 +1,8 @@
-"""A small network on line maps (:mod:`diagnostics.linemaps`): each row (a bearing seen
-on a channel) is an image of bands x (series x harmonics) x offsets; convolutions
-along the offsets (shared by every line and band: a line's shape around where it
-should be), the strongest response over the offsets, then a head over every line.
+"""A small network on line maps (:mod:`diagnostics.representations.linemaps`): each row
+(a bearing seen on a channel) is an image of bands x (series x harmonics) x offsets;
+convolutions along the offsets (shared by every line and band: a line's shape around
+where it should be), the strongest response over the offsets, then a head over every
+line.
 
 Training is early-stopped on the validation rows' loss; the checkpoint is a state dict
 (``linemap.pt``, loaded with ``weights_only=True``) and its JSON (``linemap.json``).
@@ -21,7 +22,7 @@ from datagen.dataset import CLASSES, first_line, write_atomic
 from datagen.progress import progress_bar
 from datagen.reading import read_json, regular_size
 
-from .linemaps import SHAPE
+from .representations.linemaps import SHAPE
 
 WEIGHTS_FILE = "linemap.pt"
 CONFIG_FILE = "linemap.json"

@@ -2,8 +2,8 @@
 
 Inputs are plain arrays: true labels (n,), predicted labels (n,) and class scores
 (n, n_classes) as indices into CLASSES, and a metadata DataFrame with one row per
-sample (the meta of :func:`diagnostics.windows.load_windows`). Outputs are dicts of
-floats, ints, strings and lists (NaN where a metric is undefined; :func:`jsonable`
+sample (the meta of :func:`diagnostics.representations.windows.load_windows`). Outputs
+are dicts of floats, ints, strings and lists (NaN where a metric is undefined; :func:`jsonable`
 turns non-finite floats into what JSON can hold) and DataFrames ready for CSV.
 """
 from __future__ import annotations

@@ -18,8 +18,8 @@ from datagen.dsp import demodulation_band, envelope_spectrum
 from .errors import MethodError
 from .evaluation import EVALUATION_FILE
 from .metrics import speed_group_hz
+from .representations.windows import CHANNEL_PREFERENCE
 from .runfolder import read_json_table
-from .windows import CHANNEL_PREFERENCE
 
 
 REPORT_KEYS = ("method", "dataset", "dataset_name", "split", "windows")

@@ -1,7 +1,8 @@
-"""Windows for torch: a streaming dataset over a :class:`~diagnostics.windows.WindowArray`
-and a loader of in-memory windows. Every item is (window (c, length) float32, its
-rate in Hz float64, label int64[, record index int64]): a batch carries the rate of
-its windows, as torchaudio's datasets carry their sample rate."""
+"""Windows for torch: a streaming dataset over a
+:class:`~diagnostics.representations.windows.WindowArray` and a loader of in-memory
+windows. Every item is (window (c, length) float32, its rate in Hz float64, label
+int64[, record index int64]): a batch carries the rate of its windows, as torchaudio's
+datasets carry their sample rate."""
 from __future__ import annotations
 
 import multiprocessing
@@ -14,7 +15,7 @@ from torch.utils.data import DataLoader, IterableDataset, TensorDataset, get_wor
 from datagen.dsp.measurement import ChainRanges
 
 from .errors import ArgumentError
-from .windows import RecordWindows, WindowArray, with_chains
+from .representations.windows import RecordWindows, WindowArray, with_chains
 
 
 def _shuffled(items: Iterator, buffer_size: int, rng: np.random.Generator) -> Iterator:
@@ -39,8 +40,8 @@ class WindowDataset(IterableDataset):
     shuffle: shards in a random order and windows through a buffer of
     ``buffer_size``, seeded by ``seed`` and the epoch (:meth:`set_epoch`); chains: a
     measurement chain drawn from these ranges for every record and channel, seeded by
-    ``seed``, the epoch and the record (:func:`diagnostics.windows.with_chains`; None:
-    the records as stored). Under a
+    ``seed``, the epoch and the record
+    (:func:`diagnostics.representations.windows.with_chains`; None: the records as stored). Under a
     DataLoader with num_workers > 0 each worker reads its own shards (or, with fewer
     shards than workers, its own records).
     """

@@ -13,7 +13,7 @@ from diagnostics.cnn import (Augment, CheckpointError, CNNConfig, TrainConfig, W
                              load_checkpoint, predict_iterable, predict_proba, save_checkpoint,
                              train_cnn)
 from diagnostics.torch_data import WindowDataset, array_loader
-from diagnostics.windows import WindowSpec, load_windows
+from diagnostics.representations.windows import WindowSpec, load_windows
 from tinydata import synthetic_row, write_shards
 
 FS = 25600.0

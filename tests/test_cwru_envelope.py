@@ -1,8 +1,9 @@
 """detect_bpfi on measured CWRU drive-end signals, imported through the built-in
 label table and read through the records layer, with its default threshold.
 
-The threshold was set on noise alone (see diagnostics.envelope.detect_bpfi), never
-on these files; they only check the method on real signals.
+The threshold was set on noise alone (see
+diagnostics.representations.envelope_lines.detect_bpfi), never on these files; they only
+check the method on real signals.
 """
 
 import numpy as np
@@ -12,7 +13,7 @@ from scipy import signal
 from datagen.importing import cwru
 from datagen.physics.bearings import machine_position
 from datagen.dataset import machine_of, open_dataset
-from diagnostics.envelope import detect_bpfi
+from diagnostics.representations.envelope_lines import detect_bpfi
 
 NUMBERS = (97, 105, 169, 209)
 

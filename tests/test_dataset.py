@@ -12,9 +12,9 @@ import pytest
 
 from datagen.cli import dataset as cli_dataset, main as cli
 from datagen.physics.bearings import MachineBearing
-from datagen.dataset import (METADATA_NAMES, PER_SAMPLE_COLUMNS, DatasetError, channel_names, check_output_dir,
-                             describe, open_dataset, read_records, read_runs, record_schema,
-                             records_table, verify, write_records)
+from datagen.dataset import (METADATA_NAMES, PER_SAMPLE_COLUMNS, DatasetError, channel_names,
+                             check_output_dir, describe, open_dataset, read_records, read_runs,
+                             record_schema, records_table, verify, write_records)
 
 
 def measured_record(run, split, fault="inner", fs=12000.0, n=600, snr=math.inf, kind="none",
@@ -167,7 +167,7 @@ def test_a_damaged_page_is_an_error_on_read_not_changed_samples(measured, tmp_pa
 
     import pyarrow.parquet as pq
 
-    from diagnostics.windows import WindowSpec, load_windows
+    from diagnostics.representations.windows import WindowSpec, load_windows
 
     root = tmp_path / "copy"
     shutil.copytree(measured[0], root)
@@ -265,7 +265,7 @@ def test_readers_refuse_and_verify_reports_a_manifest_that_disagrees_with_its_sh
     """A shard listed twice counted its records twice, a shard left out of the manifest
     gave fewer windows, edited counts passed verify: every reader of windows refuses
     such a dataset, verify names the problem and info notes it."""
-    from diagnostics.windows import WindowSpec, load_windows
+    from diagnostics.representations.windows import WindowSpec, load_windows
     root = _edited(measured, tmp_path, edit)
     assert any(needle in problem for problem in verify(root))
     with pytest.raises(DatasetError, match="its manifest and its shards disagree"):

@@ -1,10 +1,12 @@
-"""Envelope analysis on a synthetic inner-race fault signal (diagnostics.envelope)."""
+"""Envelope analysis on a synthetic inner-race fault signal
+(diagnostics.representations.envelope_lines)."""
 import numpy as np
 import pytest
 
 from datagen.dsp import SignalError, bandpass, demodulation_band, fast_kurtogram
-from diagnostics.envelope import (DEFAULT_THRESHOLD_DB, detect_bpfi, detect_line,
-                                  envelope_order_features, squared_envelope_spectrum)
+from diagnostics.representations.envelope_lines import (DEFAULT_THRESHOLD_DB, detect_bpfi,
+                                                        detect_line, envelope_order_features,
+                                                        squared_envelope_spectrum)
 
 FS = 25600.0
 FAULT_HZ = 147.46
@@ -181,7 +183,7 @@ def test_bad_input_raises_signal_error(call):
 
 
 def test_order_features_of_a_stack_are_those_of_each_signal():
-    from diagnostics.envelope import envelope_order_features_stack
+    from diagnostics.representations.envelope_lines import envelope_order_features_stack
     signals = np.stack([bearing_signal(seed) for seed in (1, 2, 3)])
     shafts, orders = [30.0, 31.0, 29.0], [[4.9154, 3.0846], [4.9154, 2.0705, 1.0], [1.0]]
     stacked = envelope_order_features_stack(signals, FS, shafts, orders)

@@ -8,10 +8,11 @@ import pandas as pd
 import pytest
 from scipy.special import gamma
 
-from diagnostics.envelope import envelope_order_features
-from diagnostics.features import (ABSOLUTE_TIME_FEATURES, TIME_FEATURES, EnvelopeOrderFeatures,
-                                  TimeFeatures,
-                                  make_pipeline, time_features, window_frame)
+from diagnostics.representations.envelope_lines import envelope_order_features
+from diagnostics.representations.window_features import (ABSOLUTE_TIME_FEATURES, TIME_FEATURES,
+                                                         EnvelopeOrderFeatures, TimeFeatures,
+                                                         make_pipeline, time_features,
+                                                         window_frame)
 from tinydata import one_bearing_machine, simulated_row, windows_of, write_shards
 
 FS = 25600.0

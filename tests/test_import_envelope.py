@@ -9,7 +9,7 @@ import pytest
 from datagen.physics.bearings import machine_position
 from datagen.dataset import machine_of, open_dataset
 from datagen.importing import import_table
-from diagnostics.envelope import detect_bpfi
+from diagnostics.representations.envelope_lines import detect_bpfi
 
 from importdata import BPFI_ORDER, GEOMETRY, inner_race_signal, write_channels, write_csv_table
 

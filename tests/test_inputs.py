@@ -7,7 +7,7 @@ import pytest
 import diagnostics
 from datagen.dataset import DatasetInfo
 from diagnostics.methods import METHODS
-from diagnostics.windows import INPUT_COLUMNS, WindowArray
+from diagnostics.representations.windows import INPUT_COLUMNS, WindowArray
 
 pytestmark = pytest.mark.slow
 # What the records hold that no method may read at decide time.

@@ -39,7 +39,7 @@ def test_a_broken_contract_is_reported(tmp_path):
     ("datagen.config", ("numba", "torch")),
     ("diagnostics", ("numba", "torch")),
     ("diagnostics.metrics", ("numba", "torch")),
-    ("diagnostics.windows", ("numba", "torch")),
+    ("diagnostics.representations.windows", ("numba", "torch")),
     ("diagnostics.cli", ("numba", "torch")),
 ])
 def test_importing_a_module_loads_only_what_it_uses(module, absent):

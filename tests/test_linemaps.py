@@ -1,15 +1,15 @@
-"""Line maps (diagnostics.linemaps): a bearing's lines read in the squared envelope
-spectrum over its own background, the same whatever the gain, the resonance or the
-speed; and decisions per bearing (diagnostics.bearingwise)."""
+"""Line maps (diagnostics.representations.linemaps): a bearing's lines read in the
+squared envelope spectrum over its own background, the same whatever the gain, the resonance or the
+speed; and decisions per bearing (diagnostics.representations.bearingwise)."""
 import math
 
 import numpy as np
 import pytest
 
 from datagen.dataset import CLASSES
-from diagnostics.bearingwise import Rows, row_labels, verdicts
-from diagnostics.linemaps import HARMONICS, OFFSETS, SERIES, SHAPE, window_maps
-from diagnostics.lines import BearingLines
+from diagnostics.representations.bearingwise import Rows, row_labels, verdicts
+from diagnostics.representations.linemaps import HARMONICS, OFFSETS, SERIES, SHAPE, window_maps
+from diagnostics.representations.lines import BearingLines
 
 FS = 25600.0
 CENTRE = len(OFFSETS) // 2
@@ -142,7 +142,7 @@ def test_rows_read_by_worker_processes_are_those_of_the_windows_read_here(quick)
     rows they give are those of the whole array read in this process."""
     from datagen.dataset import open_dataset
     from diagnostics.methods import make_method
-    from diagnostics.windows import load_windows
+    from diagnostics.representations.windows import load_windows
 
     method = make_method("features-rf", representation="linemap")
     X, _, meta = load_windows(quick, "test", method.choose_window(open_dataset(quick)))

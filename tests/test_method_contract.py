@@ -12,7 +12,7 @@ from sklearn.neighbors import KNeighborsClassifier
 import diagnostics
 from datagen.dataset import CLASSES, open_dataset
 from diagnostics.errors import ArgumentError
-from diagnostics.features import EnvelopeOrderFeatures, window_frame
+from diagnostics.representations.window_features import EnvelopeOrderFeatures, window_frame
 from diagnostics.methods import METHODS, load_method
 from diagnostics.methods.base import Method
 from datagen.validation import Field

@@ -9,14 +9,14 @@ import pytest
 from datagen import simulate
 from datagen.dataset import CLASSES
 from diagnostics.errors import ArgumentError, WindowError
-from diagnostics.features import EnvelopeOrderFeatures, window_frame
+from diagnostics.representations.window_features import EnvelopeOrderFeatures, window_frame
 from diagnostics.methods import make_method
 from diagnostics.methods.base import balanced_weights, shortest_record
 from diagnostics.findings import bpfi_found
 from diagnostics.methods.envelope import (channel_scores,
                                           classify_lines, fit_thresholds, macro_f1,
                                           window_scores)
-from diagnostics.windows import WindowSpec
+from diagnostics.representations.windows import WindowSpec
 from tinydata import machine_with_lines
 
 

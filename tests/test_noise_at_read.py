@@ -10,7 +10,7 @@ from datagen.config import ConfigError
 from datagen.dataset import DatasetError, describe, open_dataset, verify
 from datagen.generation.generator import GenerationError, generate
 from datagen.generation.sweep import load_sweep, sweep_size
-from diagnostics.windows import WindowArray, WindowSpec
+from diagnostics.representations.windows import WindowArray, WindowSpec
 
 pytestmark = pytest.mark.slow   # generates two small sweeps
 

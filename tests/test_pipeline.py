@@ -13,7 +13,7 @@ from datagen.generation.generator import generate
 from diagnostics.cli import main
 from diagnostics.methods import METHODS, Method, load_method
 from diagnostics.methods.base import METHOD_VERSION
-from diagnostics.windows import load_windows
+from diagnostics.representations.windows import load_windows
 from diagnostics.runfolder import relist
 
 

@@ -176,3 +176,30 @@ def test_trust_pickle_never_replaces_a_pipeline(trained, tmp_path, capsys):
     before = {p.name: p.read_bytes() for p in rundir.iterdir()}
     _refused(["trust-pickle", rundir], capsys, "pipeline.skops: exists already; not replaced")
     assert {p.name: p.read_bytes() for p in rundir.iterdir()} == before
+
+
+def test_a_pipeline_saved_before_the_transformers_moved_still_loads(trained, quick, tmp_path):
+    """A forest saved when its feature transformers were diagnostics.features (the
+    module its pipeline.skops names their types by) predicts as it did, and that name
+    is bound only while the pipeline is read."""
+    import sys
+
+    from diagnostics.methods.features import FEATURES_MODULE, FORMER_FEATURES_MODULE
+    from diagnostics.representations import window_features
+    assert FEATURES_MODULE == window_features.__name__
+    rundir = _copy(trained, tmp_path, "features-rf")
+    path = rundir / "pipeline.skops"
+    with zipfile.ZipFile(path) as archive:
+        members = {info.filename: archive.read(info) for info in archive.infolist()}
+    schema = members["schema.json"].decode()
+    assert f'"{FEATURES_MODULE}"' in schema
+    members["schema.json"] = schema.replace(f'"{FEATURES_MODULE}"',
+                                            f'"{FORMER_FEATURES_MODULE}"').encode()
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    relist(rundir, "pipeline.skops")
+    assert main([str(a) for a in _evaluate(rundir, quick, tmp_path)]) == 0
+    assert FORMER_FEATURES_MODULE not in sys.modules
+    now = (tmp_path / "out" / "predictions.csv").read_text()
+    assert now == (trained / "features-rf" / "eval" / "predictions.csv").read_text()

@@ -20,7 +20,7 @@ from datagen.cli import main as datagen_cli
 from datagen.dataset import (DatasetError, describe, encode_shard, open_dataset, read_records,
                              sha256_file, verify, write_records)
 from datagen.dataset.values import value_problems
-from diagnostics.windows import WindowSpec, load_windows
+from diagnostics.representations.windows import WindowSpec, load_windows
 
 from test_dataset import measured_record
 

@@ -12,7 +12,7 @@ import pyarrow.parquet as pq
 from datagen import simulate
 from datagen.physics.bearings import Bearing, MachineBearing
 from datagen.dataset import CLASSES, MACHINE_BEARINGS, METADATA_COLUMNS
-from diagnostics.windows import WindowSpec, load_windows
+from diagnostics.representations.windows import WindowSpec, load_windows
 
 SIM_CHANNELS = ("acc_bR1_x", "acc_bR1_y", "acc_bL1_x", "acc_bL1_y", "acc_c_x", "acc_c_y")
 JIS6306 = Bearing("JIS6306", 63.9e-3, 40.1e-3, 8, 13.34e9, 5e-6)

@@ -14,8 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ArgumentError, MethodError
+from ..representations.windows import WindowSpec, is_finite_number
 from ..runfolder import read_method_info, require_listed
-from ..windows import WindowSpec, is_finite_number
 from .base import METHOD_FILE, METHOD_VERSION, Method
 from .cnn import CNNMethod
 from .envelope import EnvelopeMethod

@@ -1,19 +1,20 @@
 """The estimator interface of the diagnostic methods, in the scikit-learn mould, and
 their run folders.
 
-A method is built from a :class:`~diagnostics.windows.WindowSpec` and its parameters
-(declared once, in ``PARAMS``, as :class:`datagen.validation.Field` objects; each is an
-attribute of the method, so that ``get_params``, ``set_params`` and
+A method is built from a :class:`~diagnostics.representations.windows.WindowSpec` and
+its parameters (declared once, in ``PARAMS``, as :class:`datagen.validation.Field`
+objects; each is an attribute of the method, so that ``get_params``, ``set_params`` and
 ``sklearn.base.clone`` work on it), is fitted on windows ``fit(X, y, meta,
-validation=(X_val, y_val, meta_val))`` and then scores windows:
-``decision_function(X, meta)`` (n, n_classes), higher is more of that class, and
-``predict(X, meta)`` its argmax. X is an array (n, c, length) or a lazy
-:class:`~diagnostics.windows.WindowArray`, which methods read block by block;
-meta holds one row per window, its inputs only (windows.INPUT_COLUMNS: its rate
+validation=(X_val, y_val, meta_val))`` and then scores windows: ``decision_function(X,
+meta)`` (n, n_classes), higher is more of that class, and ``predict(X, meta)`` its
+argmax. X is an array (n, c, length) or a lazy
+:class:`~diagnostics.representations.windows.WindowArray`, which methods read block by
+block; meta holds one row per window, its inputs only (windows.INPUT_COLUMNS: its rate
 ``window_fs``, its record's index and rate, its machine's speeds and bearings): the
 evaluation holds the truth, and ``fit`` is given the truth columns its class names in
-``FIT_LABELS`` besides the labels y, nothing more. What fit learns lives in attributes with a trailing underscore, saved with
-``save(rundir)`` and read back by :func:`load_method`.
+``FIT_LABELS`` besides the labels y, nothing more. What fit learns lives in attributes
+with a trailing underscore, saved with ``save(rundir)`` and read back by
+:func:`load_method`.
 
 A run folder holds ``method.json`` (the method, its window, parameters, fitted
 state, classes, what it was trained on, and the method's own files with their
@@ -37,8 +38,9 @@ from datagen.progress import progress_bar
 from datagen.validation import Field, check_value
 
 from ..errors import ArgumentError, MethodError
+from ..representations.windows import (BLOCK_SAMPLES, WindowArray, WindowSpec, is_finite_number,
+                                       iter_blocks)
 from ..runfolder import FILES, METHOD_FILE, file_digests
-from ..windows import BLOCK_SAMPLES, WindowArray, WindowSpec, is_finite_number, iter_blocks
 
 # 4: method.json lists the method's files with their sha256; 5: the calibrated alarm.
 METHOD_VERSION = 5

@@ -11,7 +11,7 @@ from datagen.dsp.measurement import ChainRanges
 from datagen.validation import Field
 
 from ..errors import ArgumentError, MethodError
-from ..windows import WindowArray, WindowSpec
+from ..representations.windows import WindowArray, WindowSpec
 from .base import Method, balanced_weights
 from .linemap import LINEMAP, LineMaps, linemap_params
 
@@ -65,19 +65,20 @@ class CNNMethod(LineMaps, Method):
     """Parameters: ``seed``, ``batch_size`` (training windows per batch),
     ``loader_workers`` (1: a process reads the windows while the network trains, 0:
     here, None: 1 for a split of more than LOADER_SAMPLES samples; the same windows in
-    the same order either way) and ``train``, a table of :class:`diagnostics.cnn.TrainConfig` keys. The network is
-    tied to its inputs: training fixes the channels and the rate it learns at (the
-    train split's own, unless the window resamples); with ``[train.model] front_end =
-    "envelope_spectrum"`` it reads the windows' squared envelope spectra on an order
-    axis (:class:`diagnostics.cnn.EnvelopeSpectrum`), the windows order-tracked at
+    the same order either way) and ``train``, a table of
+    :class:`diagnostics.cnn.TrainConfig` keys. The network is tied to its inputs:
+    training fixes the channels and the rate it learns at (the train split's own, unless
+    the window resamples); with ``[train.model] front_end = "envelope_spectrum"`` it
+    reads the windows' squared envelope spectra on an order axis
+    (:class:`diagnostics.cnn.EnvelopeSpectrum`), the windows order-tracked at
     ENVELOPE_SAMPLES_PER_REV samples per revolution unless they name another;
     ``augment_chains``: every training record goes through a measurement chain drawn
-    anew each epoch (:func:`diagnostics.windows.with_chains`). With ``representation =
-    "linemap"`` it reads each bearing's line map on every channel instead, judged
-    bearing by bearing (diagnostics.methods.linemap), a small network of its own
-    (diagnostics.linemap_net, ``linemap_net`` its table of LineMapNetConfig keys). Fitted:
-    ``model_`` (the WDCNN or the line-map network) and ``history_`` (per epoch: losses
-    and accuracies)."""
+    anew each epoch (:func:`diagnostics.representations.windows.with_chains`). With
+    ``representation = "linemap"`` it reads each bearing's line map on every channel
+    instead, judged bearing by bearing (diagnostics.methods.linemap), a small network of
+    its own (diagnostics.linemap_net, ``linemap_net`` its table of LineMapNetConfig
+    keys). Fitted: ``model_`` (the WDCNN or the line-map network) and ``history_`` (per
+    epoch: losses and accuracies)."""
 
     name = "cnn"
     PARAMS = {**Method.PARAMS,
@@ -197,7 +198,7 @@ class CNNMethod(LineMaps, Method):
 
     def _decide(self, X, meta):
         if self.linemap:
-            from ..bearingwise import block_rows
+            from ..representations.bearingwise import block_rows
             from ..linemap_net import predict_proba as rows_proba
             rows = block_rows(X, meta)
             return self.verdicts(rows, rows_proba(self.model_, rows.maps), len(X))

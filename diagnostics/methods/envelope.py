@@ -1,6 +1,6 @@
 """The envelope method: squared-envelope spectrum in the kurtogram's band; the
-prominence of the lines at BPFI (with its +-shaft sidebands), BPFO and 2 x BSF of
-every bearing of the machine at the record's speed (:mod:`diagnostics.lines`),
+prominence of the lines at BPFI (with its +-shaft sidebands), BPFO and 2 x BSF of every
+bearing of the machine at the record's speed (:mod:`diagnostics.representations.lines`),
 each line scored on the bearing where it stands highest, the fault located on the
 bearing whose BPFI does. It fits only its three thresholds and the half-width of its
 search window at BPFI, on the validation windows.
@@ -17,11 +17,11 @@ from datagen.dataset import CLASS_LINES, CLASSES, DatasetInfo
 from datagen.dsp import MIN_SIGNAL_SAMPLES, demodulation_band
 from datagen.validation import Field
 
-from ..envelope import (DEFAULT_THRESHOLD_DB, BpfiDetection, detect_bpfi, detect_line,
-                        squared_envelope_spectrum)
 from ..errors import ArgumentError, MethodError
-from ..lines import BearingLines, lines_of
-from ..windows import WindowSpec, is_finite_number
+from ..representations.envelope_lines import (DEFAULT_THRESHOLD_DB, BpfiDetection, detect_bpfi,
+                                              detect_line, squared_envelope_spectrum)
+from ..representations.lines import BearingLines, lines_of
+from ..representations.windows import WindowSpec, is_finite_number
 from .base import METHOD_FILE, SEATS, Method, check_positive_or_none, shortest_record
 
 # The envelope line that marks each fault class, as (BearingLines field, multiple),

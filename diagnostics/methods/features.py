@@ -1,9 +1,12 @@
 """The feature baselines: time-domain statistics and envelope amplitudes at the
-characteristic lines of every bearing of the machine (:mod:`diagnostics.features`),
-into a random forest (``features-rf``) or a logistic regression (``features-linear``)."""
+characteristic lines of every bearing of the machine
+(:mod:`diagnostics.representations.window_features`), into a random forest
+(``features-rf``) or a logistic regression (``features-linear``)."""
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
+import sys
 import zipfile
 import zlib
 
@@ -15,16 +18,22 @@ from datagen.reading import MAX_JSON_BYTES, parse_json
 from datagen.validation import Field
 
 from ..errors import ArgumentError, MethodError
+from ..representations.windows import BLOCK_SAMPLES, WindowSpec, iter_blocks
 from ..runfolder import relist
-from ..windows import BLOCK_SAMPLES, WindowSpec, iter_blocks
 from .base import FAULTY_SCORE, Method
 from .linemap import LINEMAP, LineMaps, linemap_params
 
 PIPELINE_FILE = "pipeline.skops"
 PICKLE_FILE = "pipeline.joblib"      # how runs were saved before: a pickle, never loaded
+FEATURES_MODULE = "diagnostics.representations.window_features"
+# Where the feature transformers were before the package was laid out by stage: a
+# pipeline saved then names its types there, and is read with that name bound to
+# FEATURES_MODULE (former_names).
+FORMER_FEATURES_MODULE = "diagnostics.features"
 # The types of a fitted pipeline that skops does not trust by itself: loading refuses
 # any other (a file holding anything else runs no code, it is an error).
-TRUSTED_TYPES = ["diagnostics.features.TimeFeatures", "diagnostics.features.EnvelopeOrderFeatures",
+TRUSTED_TYPES = [*(f"{module}.{name}" for module in (FEATURES_MODULE, FORMER_FEATURES_MODULE)
+                   for name in ("TimeFeatures", "EnvelopeOrderFeatures")),
                  "sklearn.tree._tree.Tree"]
 # What a pipeline file may decode to, and its schema.json (a forest's: a few MB).
 MAX_PIPELINE_BYTES = 2 << 30
@@ -32,7 +41,7 @@ SCHEMA_FILE = "schema.json"
 
 
 def _check_time_features(where: str, names):
-    from ..features import check_time_features
+    from ..representations.window_features import check_time_features
     try:
         check_time_features(names)
     except ValueError as err:
@@ -44,8 +53,9 @@ class FeatureMethod(LineMaps, Method):
     """Parameters: ``seed``; ``representation``: ``classic``, time-domain statistics
     (``time_features``: default all of features.TIME_FEATURES) and envelope amplitudes
     at every bearing's lines, one row a window, or ``linemap``, each bearing's line map
-    (diagnostics.linemaps) on every channel, one row a (window, channel, bearing),
-    judged bearing by bearing, the machine by its worst (diagnostics.bearingwise);
+    (diagnostics.representations.linemaps) on every channel, one row a (window, channel,
+    bearing), judged bearing by bearing, the machine by its worst
+    (diagnostics.representations.bearingwise);
     ``detectability`` and ``detectable_db``: what a line-map training does with faults
     that add less than detectable_db (dB, against the healthy record and its noise:
     runs.parquet's fault_contribution_db where the dataset has it) to their record.
@@ -68,7 +78,7 @@ class FeatureMethod(LineMaps, Method):
     def fit(self, X, y, meta, validation=None):
         if self.linemap:
             return self._fit_linemap(X, y, meta, validation)
-        from ..features import TIME_FEATURES, make_pipeline, window_frame
+        from ..representations.window_features import TIME_FEATURES, make_pipeline, window_frame
         self.pipeline_ = make_pipeline(self.KIND, seed=self.seed,
                                        time_features=self.time_features or TIME_FEATURES)
         block, rows = next(iter_blocks(X, meta, block_samples=1))    # one record: the layout
@@ -83,7 +93,7 @@ class FeatureMethod(LineMaps, Method):
 
     def _features(self, X: np.ndarray, meta) -> np.ndarray:
         """(k, n_features) of windows X (k, c, length): the fitted feature step."""
-        from ..features import window_frame
+        from ..representations.window_features import window_frame
         return self.pipeline_.named_steps["features"].transform(window_frame(X, meta))
 
     def _feature_matrix(self, X, meta) -> np.ndarray:
@@ -105,7 +115,7 @@ class FeatureMethod(LineMaps, Method):
 
     def _fit_linemap(self, X, y, meta, validation):
         from sklearn.pipeline import Pipeline
-        from ..features import classifier_steps
+        from ..representations.window_features import classifier_steps
         rows, labels, keep = self.training_rows(X, y, meta)
         self.pipeline_ = Pipeline([("features", "passthrough"),
                                    *classifier_steps(self.KIND, self.seed)])
@@ -128,6 +138,20 @@ class FeatureMethod(LineMaps, Method):
         self.pipeline_ = load_pipeline(Path(rundir))
 
 
+@contextmanager
+def former_names():
+    """FORMER_FEATURES_MODULE bound to FEATURES_MODULE while a saved pipeline is read."""
+    from ..representations import window_features
+    added = FORMER_FEATURES_MODULE not in sys.modules
+    if added:
+        sys.modules[FORMER_FEATURES_MODULE] = window_features
+    try:
+        yield
+    finally:
+        if added:
+            del sys.modules[FORMER_FEATURES_MODULE]
+
+
 def load_pipeline(rundir: Path):
     """The fitted Pipeline of a run folder, read with skops from the types it trusts:
     a file holding any other type, or not a Pipeline, is a MethodError, and so is a
@@ -148,7 +172,8 @@ def load_pipeline(rundir: Path):
         if untrusted:
             raise MethodError(f"{path}: holds {', '.join(untrusted[:3])}, which a fitted "
                               "feature pipeline does not; not loaded")
-        pipeline = skops.io.load(path, trusted=TRUSTED_TYPES)
+        with former_names():
+            pipeline = skops.io.load(path, trusted=TRUSTED_TYPES)
     except MethodError:
         raise
     except Exception as err:       # a damaged file fails in many ways: name it, once
@@ -208,7 +233,8 @@ def trust_pickle(rundir: Path) -> Path:
         raise MethodError(f"{target}: exists already; not replaced (remove it to convert "
                           f"{PICKLE_FILE} in its place)")
     try:
-        pipeline = joblib.load(source)
+        with former_names():
+            pipeline = joblib.load(source)
     except Exception as err:        # a damaged pickle fails in many ways: name it, once
         raise MethodError(f"{source}: not a readable pickle ({type(err).__name__}: "
                           f"{first_line(err)})") from None

@@ -1,7 +1,8 @@
 """What every method that reads line maps shares (``representation = "linemap"``): its
 parameters and window, the rows of its windows (each bearing of the machine on each
-channel, diagnostics.bearingwise), their training labels, and the verdict of each
-window from its rows' class probabilities. The feature baselines and the CNN mix it in."""
+channel, diagnostics.representations.bearingwise), their training labels, and the
+verdict of each window from its rows' class probabilities. The feature baselines and the
+CNN mix it in."""
 from __future__ import annotations
 
 from typing import Any
@@ -12,8 +13,9 @@ import pandas as pd
 from datagen.dataset import CLASSES, DatasetInfo
 from datagen.validation import Field
 
-from ..bearingwise import Rows, block_rows, concatenate, detectable, row_labels, verdicts
-from ..windows import BLOCK_SAMPLES, WindowSpec
+from ..representations.bearingwise import (Rows, block_rows, concatenate, detectable, row_labels,
+                                           verdicts)
+from ..representations.windows import BLOCK_SAMPLES, WindowSpec
 from .base import SEATS, shortest_record
 
 # What a training does with a fault that adds less than detectable_db to its record

@@ -31,7 +31,7 @@ from datagen.dsp.measurement import ChainRanges, apply_chain, draw_chain
 
 from datagen.validation import check_declared, declared
 
-from .errors import ArgumentError, WindowError
+from ..errors import ArgumentError, WindowError
 from .lines import COLUMN as MACHINE_COLUMN, SPEED_COLUMN
 
 # The most a record is upsampled (target_fs; CWRU's 12 kHz to 25.6 kHz is 2.1 times).

@@ -145,8 +145,9 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
     Input: a :func:`window_frame` DataFrame with the columns ``window``,
     ``window_fs`` (Hz), ``machine_bearings`` and ``hp_speed_hz``. Output: (n, c * n_lines), log10 of the amplitudes
     (floored at 1e-6) if ``log``. func: ``f(x (length,), fs, shaft_hz, orders) ->
-    (n_orders,)``; None uses :func:`diagnostics.envelope.envelope_order_features_stack` on
-    the windows of each rate at once (the same values).
+    (n_orders,)``; None uses
+    :func:`diagnostics.representations.envelope_lines.envelope_order_features_stack` on the
+    windows of each rate at once (the same values).
     Lines above the window's Nyquist rate are left out of the lookup and read 0 (the
     floor, under ``log``).
     """
@@ -232,7 +233,7 @@ class EnvelopeOrderFeatures(TransformerMixin, BaseEstimator):
         if self.func is not None:
             return [self.func(windows[i, c], fs, shaft, orders(row))
                     for row in rows for i, c, fs, shaft, _, _ in [row]]
-        from .envelope import envelope_order_features_stack
+        from .envelope_lines import envelope_order_features_stack
         found: list = [None] * len(rows)
         for rate in {row[2] for row in rows}:
             picks = [k for k, row in enumerate(rows) if row[2] == rate]

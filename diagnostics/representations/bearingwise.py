@@ -1,9 +1,9 @@
 """Decisions per bearing: a window is judged bearing by bearing of its machine, each on
-its own line map (:mod:`diagnostics.linemaps`), and the machine's verdict is its worst
-bearing, which the output names.
+its own line map (:mod:`.linemaps`), and the machine's verdict is its worst bearing,
+which the output names.
 
 A window of c channels on a machine of b distinct bearings (positions that share their
-lines count as one, diagnostics.lines) gives c x b rows, each one line map; a row's
+lines count as one, :mod:`.lines`) gives c x b rows, each one line map; a row's
 label, for training, is the window's fault class where the bearing is the faulted one
 and normal elsewhere. A row's fault score is 1 - its probability of normal; a bearing
 scores its channels' largest; the machine, its bearings' largest.

@@ -16,7 +16,7 @@ import math
 from datagen.physics.bearings import LINE_NAMES, MachineBearing
 from datagen.dataset import machine_of
 
-from .errors import WindowError
+from ..errors import WindowError
 
 COLUMN = "machine_bearings"
 SPEED_COLUMN = "hp_speed_hz"    # the reference shaft of every order
