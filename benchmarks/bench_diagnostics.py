@@ -62,9 +62,9 @@ from datagen.dataset import (CLASSES, JOURNAL, MANIFEST, DatasetError, open_data
 from datagen import simulate
 from datagen.generation.generator import generate
 from diagnostics.methods import METHOD_FILE, METHODS, load_method
-from diagnostics.findings import bpfi_found
-from diagnostics.limits import limits_table
-from diagnostics.metrics import aggregate_records
+from diagnostics.evaluation.findings import bpfi_found
+from diagnostics.evaluation.limits import limits_table
+from diagnostics.evaluation.metrics import aggregate_records
 from diagnostics.representations.windows import load_windows
 from figures import (accuracy_by_snr, accuracy_by_width, command_line, detection_limits,
                      figures_folder)

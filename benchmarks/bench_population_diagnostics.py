@@ -39,7 +39,7 @@ TARGETS = {">=0 dB": {"inner_recall": 0.95, "accuracy": 0.90},
            "-6 dB": {"inner_recall": 0.90, "accuracy": 0.85}}
 MAX_FALSE_ALARMS = 0.05
 MAX_TRAIN_MINUTES = 20.0
-LEARNED = ("features-rf", "features-linear", "cnn")
+LEARNED = ("features-rf", "features-linear", "cnn", "cnn-linemap")
 
 
 def parse_args(argv):

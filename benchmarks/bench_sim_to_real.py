@@ -81,7 +81,7 @@ def main() -> None:
     from datagen.dataset import DatasetError, open_dataset, verify
     from diagnostics.cli import main as diagnostics_main
     from diagnostics.methods import METHODS
-    from diagnostics.findings import bpfi_found
+    from diagnostics.evaluation.findings import bpfi_found
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--measured", metavar="DIR",

@@ -19,7 +19,7 @@ import pandas as pd
 from datagen.dataset import DatasetInfo, folder_lock, open_dataset
 
 from .errors import ArgumentError, MethodError
-from .evaluation import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
+from .evaluation.split_report import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
                          record_predictions, write_evaluation)
 from .methods import METHOD_FILE, Method, load_method, make_method
 from .representations.windows import WindowSpec, inputs_of, load_windows

@@ -34,7 +34,7 @@ from datagen.validation import declared_fields
 
 from . import api
 from .errors import ArgumentError, DiagnosticsError, MethodError
-from .evaluation import EVALUATION_FILE, record_predictions
+from .evaluation.split_report import EVALUATION_FILE, record_predictions
 from .methods import METHODS, Method, load_method, method_class
 from .methods.base import check_seed
 from .report import write_report
@@ -229,6 +229,9 @@ def cmd_report(args: argparse.Namespace) -> None:
 
 
 DEMO_CONFIG = "demo.toml"
+# The methods the demo trains: each registered one at its defaults but the line-map
+# network, whose 1 s windows the demo's records are too short for.
+DEMO_METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 
 
 def cmd_demo(args: argparse.Namespace) -> None:
@@ -249,7 +252,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
     reports = {}
     common = {"dataset": str(dataset), "workers": None, "scheduler": None,
               "no_progress": args.no_progress}
-    for name in METHODS:
+    for name in DEMO_METHODS:
         rundir = out / "runs" / name
         cmd_train(argparse.Namespace(**common, method=name, out=str(rundir), epochs=None,
                                      config=None, seed=args.seed, overwrite=True))
@@ -324,7 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "epochs of a method that has one: cnn, "
                                                   "default 8)")
     train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
-                                        "of diagnostics.cnn.TrainConfig)")
+                                        "of diagnostics.models.wdcnn.TrainConfig)")
     train.add_argument("--seed", type=int, help="seed of every random choice (default "
                        "the --config's seed, or 0)")
     train.add_argument("--overwrite", action="store_true",

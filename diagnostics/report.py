@@ -16,8 +16,8 @@ from datagen.dataset import CLASSES, machine_of, open_dataset, write_atomic
 from datagen.dsp import demodulation_band, envelope_spectrum
 
 from .errors import MethodError
-from .evaluation import EVALUATION_FILE
-from .metrics import speed_group_hz
+from .evaluation.split_report import EVALUATION_FILE
+from .evaluation.metrics import speed_group_hz
 from .representations.windows import CHANNEL_PREFERENCE
 from .runfolder import read_json_table
 

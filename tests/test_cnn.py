@@ -9,10 +9,10 @@ import pytest
 import torch
 from torch.utils.data import DataLoader
 
-from diagnostics.cnn import (Augment, CheckpointError, CNNConfig, TrainConfig, WDCNN,
+from diagnostics.models.wdcnn import (Augment, CheckpointError, CNNConfig, TrainConfig, WDCNN,
                              load_checkpoint, predict_iterable, predict_proba, save_checkpoint,
                              train_cnn)
-from diagnostics.torch_data import WindowDataset, array_loader
+from diagnostics.models.torch_data import WindowDataset, array_loader
 from diagnostics.representations.windows import WindowSpec, load_windows
 from tinydata import synthetic_row, write_shards
 
@@ -193,7 +193,7 @@ def test_training_from_streamed_shards(tmp_path):
 
 
 def test_the_envelope_front_end_puts_a_modulation_on_its_order_bin_in_one_band():
-    from diagnostics.cnn import ENVELOPE_BANDS, EnvelopeSpectrum
+    from diagnostics.models.wdcnn import ENVELOPE_BANDS, EnvelopeSpectrum
     spr, length, order = 256, 8192, 5.25          # 32 revolutions: bin 5.25 * 32 = 168
     t = np.arange(length) / spr                    # in revolutions
     carrier = np.sin(2 * np.pi * 0.3 * spr * t)   # 0.6 of Nyquist: the last band
@@ -218,7 +218,7 @@ def test_a_cnn_with_the_envelope_front_end_needs_its_order_tracking():
 
 
 def test_batch_norm_reestimation_takes_the_target_windows_statistics_and_keeps_the_weights():
-    from diagnostics.cnn import reestimate_batch_norm
+    from diagnostics.models.wdcnn import reestimate_batch_norm
     torch.manual_seed(0)
     model = WDCNN(CNNConfig())
     weights = {k: v.clone() for k, v in model.state_dict().items() if "running" not in k

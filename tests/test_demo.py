@@ -11,7 +11,7 @@ import datagen
 from datagen import config_dir
 from datagen.generation.sweep import load_sweep, plan
 from diagnostics.cli import main
-from diagnostics.methods import METHODS
+from diagnostics.cli import DEMO_METHODS
 
 pytestmark = pytest.mark.slow
 
@@ -20,7 +20,7 @@ def test_the_demo_shows_every_method_finding_the_inner_race_faults(tmp_path, cap
     out = tmp_path / "demo"
     assert main(["demo", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    for name in METHODS:
+    for name in DEMO_METHODS:
         report = json.loads((out / "runs" / name / "eval-test" / "metrics.json").read_text())
         alarms = report["alarms"]["windows"]
         assert (report["split"], report["dataset_name"]) == ("test", "demo")

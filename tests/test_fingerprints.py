@@ -1,6 +1,6 @@
 """Behaviour pinned across refactorings: every demo method, trained on the quick sweep as
 the test fixture trains it (the CNN for 4 epochs), and the line-map variants of the
-forest and the CNN (configs/bench/linemap.toml), predict for each test window what they
+forest (configs/bench/linemap.toml), predict for each test window what they
 predicted when tests/data/quick_predictions.json was recorded: at least AGREEMENT of
 the windows the same class, at least AGREEMENT of the faulty scores (what the
 calibrated alarm thresholds) within SCORE_RTOL and the run's SCORE_ATOL of the
@@ -35,7 +35,7 @@ SCORE_RTOL = 1e-3
 SCORE_ATOL = {"cnn": 1e-2, "cnn-linemap": 1e-2}     # the others: 1e-3
 # Variants beside the registered methods at their defaults: (method, train flags).
 LINEMAP = ["--config", str(Path(__file__).parent.parent / "configs" / "bench" / "linemap.toml")]
-VARIANTS = {"features-rf-linemap": ("features-rf", LINEMAP), "cnn-linemap": ("cnn", LINEMAP)}
+VARIANTS = {"features-rf-linemap": ("features-rf", LINEMAP)}
 RUNS = [*METHODS, *VARIANTS]
 
 

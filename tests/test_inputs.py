@@ -57,11 +57,11 @@ def _variants():
     """Every registered method at its defaults, and on line maps where it reads them."""
     for name, kind in METHODS.items():
         quick_params = {"train": {"epochs": 1}} if "train" in kind.PARAMS else {}
+        if "linemap_net" in kind.PARAMS:
+            quick_params = {"linemap_net": {"epochs": 2}}
         yield pytest.param(name, quick_params, id=name)
         if "linemap" in (getattr(kind.PARAMS.get("representation"), "choices", None) or ()):
-            extra = {"linemap_net": {"epochs": 2}} if "linemap_net" in kind.PARAMS else {}
-            yield pytest.param(name, {"representation": "linemap", **extra},
-                               id=f"{name}-linemap")
+            yield pytest.param(name, {"representation": "linemap"}, id=f"{name}-linemap")
 
 
 @pytest.mark.parametrize("name, params", list(_variants()))

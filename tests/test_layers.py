@@ -38,7 +38,7 @@ def test_a_broken_contract_is_reported(tmp_path):
     ("datagen.dsp", ("numba", "torch")),
     ("datagen.config", ("numba", "torch")),
     ("diagnostics", ("numba", "torch")),
-    ("diagnostics.metrics", ("numba", "torch")),
+    ("diagnostics.evaluation.metrics", ("numba", "torch")),
     ("diagnostics.representations.windows", ("numba", "torch")),
     ("diagnostics.cli", ("numba", "torch")),
 ])

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from diagnostics.limits import detection_limits, limit_width, limits_table
+from diagnostics.evaluation.limits import detection_limits, limit_width, limits_table
 
 NORMAL, INNER = 0, 1
 

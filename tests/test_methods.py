@@ -12,7 +12,7 @@ from diagnostics.errors import ArgumentError, WindowError
 from diagnostics.representations.window_features import EnvelopeOrderFeatures, window_frame
 from diagnostics.methods import make_method
 from diagnostics.methods.base import balanced_weights, shortest_record
-from diagnostics.findings import bpfi_found
+from diagnostics.evaluation.findings import bpfi_found
 from diagnostics.methods.envelope import (channel_scores,
                                           classify_lines, fit_thresholds, macro_f1,
                                           window_scores)
@@ -246,7 +246,7 @@ def test_balanced_weights_are_inverse_to_the_class_counts():
 
 
 def test_class_weights_are_checked():
-    from diagnostics.cnn import TrainConfig
+    from diagnostics.models.wdcnn import TrainConfig
     assert TrainConfig(class_weights=[1, 2, 3, 4]).class_weights == (1.0, 2.0, 3.0, 4.0)
     with pytest.raises(ValueError, match="class_weights"):
         TrainConfig(class_weights=[1.0, -1.0, 1.0, 1.0])
@@ -255,7 +255,7 @@ def test_class_weights_are_checked():
 @pytest.mark.parametrize("name, method", [("cnn.toml", "cnn"), ("ratios.toml", "features-rf"),
                                           ("ratios.toml", "features-linear"),
                                           *(("linemap.toml", m) for m in
-                                            ("features-rf", "features-linear", "cnn"))])
+                                            ("features-rf", "features-linear"))])
 def test_the_bench_parameter_files_are_valid_method_parameters(name, method):
     import tomllib
     from pathlib import Path

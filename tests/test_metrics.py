@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from diagnostics.metrics import (aggregate_records, breakdown, evaluate, evaluation_table,
+from diagnostics.evaluation.metrics import (aggregate_records, breakdown, evaluate, evaluation_table,
                                  inner_vs_rest_auc, jsonable, speed_bins, speed_group_hz,
                                  summary)
 

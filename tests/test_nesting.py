@@ -11,7 +11,7 @@ import pytest
 from datagen.cli import main as datagen_cli
 from datagen.reading import MAX_JSON_DEPTH, json_depth, read_json
 from diagnostics import cli as diagnostics_cli
-from diagnostics.cnn import CheckpointError, load_checkpoint
+from diagnostics.models.wdcnn import CheckpointError, load_checkpoint
 
 DEEP = "[" * 100_000 + "]" * 100_000
 JSON_VALUES = st.recursive(

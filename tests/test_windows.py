@@ -21,7 +21,7 @@ from torch.utils.data import DataLoader
 from datagen.dataset import CLASSES, DatasetError, open_dataset, write_records
 from datagen.dsp import SignalError, order_rate, resample, resampled_length
 from diagnostics.errors import ArgumentError, WindowError
-from diagnostics.torch_data import WindowDataset
+from diagnostics.models.torch_data import WindowDataset
 from diagnostics.representations.windows import (WindowArray, WindowSpec, encode_labels,
                                                  load_windows, record_windows)
 from tinydata import ramp_rows, simulated_row, synthetic_row, windows_of, write_shards

@@ -8,6 +8,8 @@ line in :data:`METHODS`.
   envelope amplitudes at the characteristic lines, into a random forest or a
   logistic regression.
 - ``cnn`` (:mod:`.cnn`): a WDCNN on raw windows, early-stopped on val.
+- ``cnn-linemap`` (:mod:`.linemap_cnn`): a small network on each bearing's line maps,
+  the machine judged by its worst bearing, early-stopped on val.
 """
 from __future__ import annotations
 
@@ -20,12 +22,14 @@ from .base import METHOD_FILE, METHOD_VERSION, Method
 from .cnn import CNNMethod
 from .envelope import EnvelopeMethod
 from .features import LinearMethod, RandomForestMethod
+from .linemap_cnn import LineMapNetMethod
 
 METHODS: dict[str, type[Method]] = {
     "envelope": EnvelopeMethod,
     "features-rf": RandomForestMethod,
     "features-linear": LinearMethod,
     "cnn": CNNMethod,
+    "cnn-linemap": LineMapNetMethod,
 }
 
 

@@ -1,4 +1,4 @@
-"""The CNN: a WDCNN on raw windows (:mod:`diagnostics.cnn`), early-stopped on the
+"""The CNN: a WDCNN on raw windows (:mod:`diagnostics.models.wdcnn`), early-stopped on the
 validation windows. Torch is imported when the method is built."""
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from datagen.validation import Field
 from ..errors import ArgumentError, MethodError
 from ..representations.windows import WindowArray, WindowSpec
 from .base import Method, balanced_weights
-from .linemap import LINEMAP, LineMaps, linemap_params
 
 
 def _check_batch_size(where: str, value) -> int:
@@ -44,7 +43,7 @@ def _check_flag(where: str, value) -> bool:
 
 
 def _check_train(where: str, value) -> dict:
-    from ..cnn import TrainConfig
+    from ..models.wdcnn import TrainConfig
     try:
         TrainConfig.from_dict(value)
     except ValueError as err:
@@ -52,33 +51,21 @@ def _check_train(where: str, value) -> dict:
     return value
 
 
-def _check_linemap_net(where: str, value) -> dict:
-    from ..linemap_net import LineMapError, LineMapNetConfig
-    try:
-        LineMapNetConfig.from_dict(value if isinstance(value, dict) else {"": value})
-    except (LineMapError, TypeError) as err:
-        raise ArgumentError(f"{where}: {err}") from None
-    return value
-
-
-class CNNMethod(LineMaps, Method):
+class CNNMethod(Method):
     """Parameters: ``seed``, ``batch_size`` (training windows per batch),
     ``loader_workers`` (1: a process reads the windows while the network trains, 0:
     here, None: 1 for a split of more than LOADER_SAMPLES samples; the same windows in
     the same order either way) and ``train``, a table of
-    :class:`diagnostics.cnn.TrainConfig` keys. The network is tied to its inputs:
+    :class:`diagnostics.models.wdcnn.TrainConfig` keys. The network is tied to its inputs:
     training fixes the channels and the rate it learns at (the train split's own, unless
     the window resamples); with ``[train.model] front_end = "envelope_spectrum"`` it
     reads the windows' squared envelope spectra on an order axis
-    (:class:`diagnostics.cnn.EnvelopeSpectrum`), the windows order-tracked at
+    (:class:`diagnostics.models.wdcnn.EnvelopeSpectrum`), the windows order-tracked at
     ENVELOPE_SAMPLES_PER_REV samples per revolution unless they name another;
     ``augment_chains``: every training record goes through a measurement chain drawn
-    anew each epoch (:func:`diagnostics.representations.windows.with_chains`). With
-    ``representation = "linemap"`` it reads each bearing's line map on every channel
-    instead, judged bearing by bearing (diagnostics.methods.linemap), a small network of
-    its own (diagnostics.linemap_net, ``linemap_net`` its table of LineMapNetConfig
-    keys). Fitted: ``model_`` (the WDCNN or the line-map network) and ``history_`` (per
-    epoch: losses and accuracies)."""
+    anew each epoch (:func:`diagnostics.representations.windows.with_chains`). The
+    line-map network is a method of its own (:mod:`.linemap_cnn`). Fitted: ``model_``
+    (the WDCNN) and ``history_`` (per epoch: losses and accuracies)."""
 
     name = "cnn"
     PARAMS = {**Method.PARAMS,
@@ -91,10 +78,7 @@ class CNNMethod(LineMaps, Method):
                                       doc="draw a measurement chain per training record and "
                                           "epoch (docs/model.md §10.4)"),
               "train": Field(check=_check_train, default={},
-                             doc="diagnostics.cnn.TrainConfig keys"),
-              **linemap_params(("raw", LINEMAP), "raw"),
-              "linemap_net": Field(check=_check_linemap_net, default={},
-                                   doc="diagnostics.linemap_net.LineMapNetConfig keys")}
+                             doc="diagnostics.models.wdcnn.TrainConfig keys")}
     # One channel (the base's), so that a trained network runs on a machine with a
     # single accelerometer.
     DEFAULT_WINDOW = Method.DEFAULT_WINDOW.replace(normalization="window")
@@ -103,8 +87,6 @@ class CNNMethod(LineMaps, Method):
         return self.train.get("model", {}).get("front_end", "raw")
 
     def choose_window(self, dataset: DatasetInfo) -> WindowSpec:
-        if self.linemap:
-            return self.linemap_window(dataset)
         window = super().choose_window(dataset)
         if self._front_end() == "envelope_spectrum":
             if window.target_fs is not None:
@@ -125,7 +107,7 @@ class CNNMethod(LineMaps, Method):
         return self.window
 
     def _batches(self, X, y, meta, shuffle: bool):
-        from ..torch_data import WindowDataset, array_loader
+        from ..models.torch_data import WindowDataset, array_loader
         size = self.batch_size
         if isinstance(X, WindowArray):
             from torch.utils.data import DataLoader
@@ -146,11 +128,9 @@ class CNNMethod(LineMaps, Method):
                             shuffle=shuffle)
 
     def fit(self, X, y, meta, validation=None):
-        from ..cnn import TrainConfig, train_cnn
+        from ..models.wdcnn import TrainConfig, train_cnn
         if validation is None:
             raise MethodError("cnn: early-stops on validation windows; none given")
-        if self.linemap:
-            return self._fit_linemap(X, y, meta, validation)
         train_cfg = dict(self.train)
         train_cfg.setdefault("seed", self.seed)
         train_cfg.setdefault("progress", self.progress)
@@ -167,73 +147,31 @@ class CNNMethod(LineMaps, Method):
                              "val_accuracy": self.history_["epochs"][best]["val_accuracy"]}
         return self
 
-    def _fit_linemap(self, X, y, meta, validation):
-        from .. import linemap_net
-        rows, labels, keep = self.training_rows(X, y, meta)
-        X_val, y_val, meta_val = validation
-        val_rows, val_labels, _ = self.training_rows(X_val, y_val, meta_val)
-        counts = np.bincount(labels[keep], minlength=len(CLASSES)).astype(float)
-        weights = [float(counts.sum() / (np.count_nonzero(counts) * c)) if c else 1.0
-                   for c in counts]
-        self.model_, self.history_ = linemap_net.train(
-            rows.maps[keep], labels[keep], val_rows.maps, val_labels,
-            linemap_net.LineMapNetConfig.from_dict(self.linemap_net), self.seed, weights,
-            self.progress)
-        best = self.history_["best_epoch"]
-        self.fit_summary_ = {**self.rows_summary(y, keep), "best_epoch": best,
-                             "epochs": len(self.history_["epochs"]),
-                             "val_row_accuracy": self.history_["epochs"][best]["val_accuracy"]}
-        return self
-
     def adapt(self, X, meta):
         """Batch-norm statistics re-estimated on the windows X (cnn.reestimate_batch_norm);
         their labels are not read."""
-        if self.linemap:
-            raise MethodError("cnn: a line-map network has no batch norm to adapt; its maps "
-                              "are each bearing's lines over their own background already")
-        from ..cnn import reestimate_batch_norm
+        from ..models.wdcnn import reestimate_batch_norm
         reestimate_batch_norm(self.model_, self._batches(X, np.zeros(len(X), np.int64), meta,
                                                          False))
         return self
 
     def _decide(self, X, meta):
-        if self.linemap:
-            from ..representations.bearingwise import block_rows
-            from ..linemap_net import predict_proba as rows_proba
-            rows = block_rows(X, meta)
-            return self.verdicts(rows, rows_proba(self.model_, rows.maps), len(X))
-        from ..cnn import predict_proba
+        from ..models.wdcnn import predict_proba
         return predict_proba(self.model_, X), None
 
     def fitted_state(self):
         return {"history": self.history_}
 
     def run_files(self):
-        if self.linemap:
-            from .. import linemap_net
-            return (linemap_net.CONFIG_FILE, linemap_net.WEIGHTS_FILE)
-        from ..cnn import CHECKPOINT_FILES
+        from ..models.wdcnn import CHECKPOINT_FILES
         return CHECKPOINT_FILES
 
     def save_files(self, rundir):
-        if self.linemap:
-            from .. import linemap_net
-            linemap_net.save(rundir, self.model_, linemap_net.LineMapNetConfig.from_dict(
-                self.linemap_net))
-            return
-        from ..cnn import save_checkpoint
+        from ..models.wdcnn import save_checkpoint
         save_checkpoint(rundir, self.model_, {"window": self.window.to_dict()})
 
     def load_state(self, state, rundir):
-        if self.linemap:
-            from .. import linemap_net
-            try:
-                self.model_, _ = linemap_net.load(Path(rundir))
-            except linemap_net.LineMapError as err:
-                raise MethodError(str(err)) from None
-            self.history_ = state.get("history")
-            return
-        from ..cnn import CheckpointError, load_checkpoint
+        from ..models.wdcnn import CheckpointError, load_checkpoint
         try:
             self.model_, info = load_checkpoint(rundir)
         except CheckpointError as err:

@@ -268,7 +268,7 @@ class EnvelopeMethod(Method):
 
     @property
     def finding_threshold_db(self) -> float:
-        """The inner-race threshold: BPFI counts as found above it (diagnostics.findings)."""
+        """The inner-race threshold: BPFI counts as found above it (diagnostics.evaluation.findings)."""
         return self.thresholds_db_["inner"]
 
     def fitted_state(self):

@@ -2,7 +2,7 @@
 parameters and window, the rows of its windows (each bearing of the machine on each
 channel, diagnostics.representations.bearingwise), their training labels, and the
 verdict of each window from its rows' class probabilities. The feature baselines and the
-CNN mix it in."""
+line-map network (:mod:`.linemap_cnn`) mix it in."""
 from __future__ import annotations
 
 from typing import Any
@@ -34,14 +34,19 @@ LINEMAP_LABELS = ("fault_location", "fault_contribution_db", "snr_db")
 def linemap_params(representations: tuple[str, ...], default: str) -> dict[str, Field]:
     """The parameters of a method that may read line maps: its representation (one of
     ``representations``, ``linemap`` among them), and the training's treatment of
-    faults below detection."""
+    faults below detection (DETECTABILITY_PARAMS)."""
     return {"representation": Field(str, choices=representations, default=default,
                                     doc="what the method reads of a window"),
-            "detectability": Field(str, choices=DETECTABILITY, default="keep",
-                                   doc="a line-map training's faults below detectable_db"),
-            "detectable_db": Field(float, -200.0, 200.0, default=-10.0,
-                                   doc="how much a fault adds to its noisy record (dB) to "
-                                       "count as detectable")}
+            **DETECTABILITY_PARAMS}
+
+
+# A line-map training's treatment of the faults it may not hear (every line-map method's).
+DETECTABILITY_PARAMS = {
+    "detectability": Field(str, choices=DETECTABILITY, default="keep",
+                           doc="a line-map training's faults below detectable_db"),
+    "detectable_db": Field(float, -200.0, 200.0, default=-10.0,
+                           doc="how much a fault adds to its noisy record (dB) to count as "
+                               "detectable")}
 
 
 class LineMaps:

@@ -9,7 +9,7 @@ memory can be scored or streamed), y the labels, meta one row per window (its
 record's columns, ``record_index``, ``window_start``, ``record_fs`` and
 ``window_fs``: the rate of the record and of the window, in Hz). For torch,
 :class:`WindowDataset` streams a WindowArray's windows, each with its rate, label
-and record index (:mod:`diagnostics.torch_data`). Every dataset is read through
+and record index (:mod:`diagnostics.models.torch_data`). Every dataset is read through
 :mod:`datagen.dataset`; nothing here imports torch.
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ CHANNEL_PREFERENCE = ("acc_bR1_y", "acc_bR1_x", "acc_bL1_y", "acc_bL1_x", "acc_c
 # What a method may read of a window besides its samples: which record it comes from
 # and where (to group windows by record), its rate and its record's, and the machine's
 # description (its shafts' speeds and every bearing with its lines). Never the fault
-# columns: the evaluation holds them (diagnostics.evaluation).
+# columns: the evaluation holds them (diagnostics.evaluation.split_report).
 INPUT_COLUMNS = ("record_index", "window_start", "record_fs", "window_fs", "n_samples",
                  SPEED_COLUMN, "lp_speed_hz", MACHINE_COLUMN)
 # WindowArray.blocks: about this many samples (16 MB) a block: small enough to stay in

@@ -14,8 +14,8 @@ from torch.utils.data import DataLoader, IterableDataset, TensorDataset, get_wor
 
 from datagen.dsp.measurement import ChainRanges
 
-from .errors import ArgumentError
-from .representations.windows import RecordWindows, WindowArray, with_chains
+from ..errors import ArgumentError
+from ..representations.windows import RecordWindows, WindowArray, with_chains
 
 
 def _shuffled(items: Iterator, buffer_size: int, rng: np.random.Generator) -> Iterator:

@@ -12,10 +12,10 @@ import pandas as pd
 from datagen.dataset import CLASSES, DatasetInfo, open_dataset, write_atomic
 
 from .findings import COLUMNS as FINDING_COLUMNS, bpfi_findings
-from .methods import Method
+from ..methods import Method
 from .limits import COLUMNS as LIMIT_COLUMNS, detection_limits
 from .metrics import aggregate_records, evaluate, evaluation_table, jsonable
-from .representations.windows import NOT_DIAGNOSED, inputs_of, load_windows
+from ..representations.windows import NOT_DIAGNOSED, inputs_of, load_windows
 
 EVALUATION_FILE = "metrics.json"
 

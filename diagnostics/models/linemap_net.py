@@ -22,7 +22,7 @@ from datagen.dataset import CLASSES, first_line, write_atomic
 from datagen.progress import progress_bar
 from datagen.reading import read_json, regular_size
 
-from .representations.linemaps import SHAPE
+from ..representations.linemaps import SHAPE
 
 WEIGHTS_FILE = "linemap.pt"
 CONFIG_FILE = "linemap.json"

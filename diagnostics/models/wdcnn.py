@@ -4,8 +4,8 @@ WDCNN (wide first-layer kernel deep CNN): a wide, strided first convolution that
 acts as a learned filter bank and down-sampler, then small-kernel blocks, global
 average pooling (so any window length >= 16 works) and a small classifier head.
 Batches are (x (B, c, length) float32, window rates (B,) Hz, y (B,) int64[, record
-indices (B,)]): what a DataLoader over :class:`diagnostics.torch_data.WindowDataset`
-or :func:`diagnostics.torch_data.array_loader` yields.
+indices (B,)]): what a DataLoader over :class:`diagnostics.models.torch_data.WindowDataset`
+or :func:`diagnostics.models.torch_data.array_loader` yields.
 Checkpoints are a state dict (model.pt) plus JSON (model.json).
 """
 from __future__ import annotations
