@@ -166,10 +166,7 @@ def _fit(data: DatasetInfo, method: Method) -> Method:
         X, y, meta = load_windows(data, split, spec)
         return X.restricted(labels), y, inputs_of(with_run_columns(data, meta, labels), labels)
 
-    validation = windows("val")
-    method.fit(*windows("train"), validation=validation)
-    method.calibrate(validation[0].restricted(), validation[1],
-                     inputs_of(validation[2]))
+    method.fit(*windows("train"), validation=windows("val"))
     seconds = time.perf_counter() - start
     method.trained_on_ = {"dataset": str(data.root.resolve()),
                           "dataset_name": (data.manifest or {}).get("config", {}).get("name"),

@@ -22,18 +22,19 @@ from pathlib import Path
 import sys
 import time
 import tomllib
+import warnings
 
 import datagen
 from datagen import ConfigError, run_command
 from datagen.cli.runner import (Parser, add_execution_arguments, add_progress_argument,
                                 wants_progress)
-from datagen.dataset import SPLITS, DatasetError, open_dataset, write_atomic
+from datagen.dataset import SPLITS, DatasetError, first_line, open_dataset, write_atomic
 from datagen.generation.executors import connect_scheduler
 from datagen.reading import read_json
 from datagen.validation import declared_fields
 
 from . import api
-from .errors import ArgumentError, DiagnosticsError, MethodError
+from .errors import ArgumentError, DiagnosticsError, DiagnosticsWarning, MethodError
 from .evaluation.split_report import EVALUATION_FILE, record_predictions
 from .methods import METHODS, Method, load_method, method_class
 from .methods.base import check_seed
@@ -229,8 +230,8 @@ def cmd_report(args: argparse.Namespace) -> None:
 
 
 DEMO_CONFIG = "demo.toml"
-# The methods the demo trains: each registered one at its defaults but the line-map
-# network, whose 1 s windows the demo's records are too short for.
+# The methods the demo trains, each at its defaults: the registered ones but the
+# line-map network, measured on the population instead (docs/benchmarks.md).
 DEMO_METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 
 
@@ -387,10 +388,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning of the diagnostics as one line on stderr; any other as Python shows it."""
+    if issubclass(category, DiagnosticsWarning):
+        print(f"diagnostics: warning: {first_line(message)}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
+_python_show_warning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     # ValueError: what a method raises of its own (a training that diverged, ...).
-    return run_command("diagnostics", build_parser(), argv, (ArgumentError, ConfigError),
-                       (DiagnosticsError, DatasetError, ValueError))
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return run_command("diagnostics", build_parser(), argv, (ArgumentError, ConfigError),
+                           (DiagnosticsError, DatasetError, ValueError))
 
 
 if __name__ == "__main__":

@@ -18,3 +18,12 @@ class MethodError(DiagnosticsError):
 class WindowError(DiagnosticsError):
     """Records that cannot be cut into the windows asked for (too short, a rate they
     cannot be resampled to, a channel they lack)."""
+
+
+class DiagnosticsWarning(UserWarning):
+    """Legal but probably not meant (the CLI prints it as one line on stderr)."""
+
+
+class AlarmWarning(DiagnosticsWarning):
+    """Too few healthy validation windows for the false-alarm rate and confidence
+    asked (diagnostics.methods.alarm)."""

@@ -4,7 +4,7 @@ forest (configs/bench/linemap.toml), predict for each test window what they
 predicted when tests/data/quick_predictions.json was recorded: at least AGREEMENT of
 the windows the same class, at least AGREEMENT of the faulty scores (what the
 calibrated alarm thresholds) within SCORE_RTOL and the run's SCORE_ATOL of the
-recorded one, and the alarm's threshold within the same tolerance.
+recorded one, and the alarm's thresholds (one per fault class) within the same tolerance.
 On the platform they were recorded on (``recorded_on``) every prediction and faulty
 score (as recorded, to 6 significant digits) must be the same. The samples themselves
 are pinned by tests/test_steady_samples.py; how to record both again:
@@ -56,11 +56,11 @@ def variants(quick, tmp_path_factory):
 
 
 def fingerprint(rundir: Path) -> dict:
-    """A run's alarm threshold and, per test window (record_id:window_start), its
+    """A run's alarm thresholds and, per test window (record_id:window_start), its
     predicted class and faulty score; the numbers to 6 significant digits."""
     frame = pd.read_csv(rundir / "eval" / "predictions.csv")
-    threshold = json.loads((rundir / "method.json").read_text())["alarm_threshold"]
-    return {"alarm_threshold": float(f"{threshold:.6g}"),
+    alarm = json.loads((rundir / "method.json").read_text())["alarm"]
+    return {"alarm_thresholds": {c: float(f"{t:.6g}") for c, t in alarm["thresholds"].items()},
             "windows": [f"{r}:{s}" for r, s in zip(frame["record_id"], frame["window_start"])],
             "predicted": frame["predicted"].tolist(),
             "faulty_score": [float(f"{v:.6g}") for v in frame["faulty_score"]]}
@@ -83,8 +83,10 @@ def test_the_quick_methods_predict_what_they_predicted(name, request):
     then = recorded()["runs"][name]
     assert now["windows"] == then["windows"]
     atol = SCORE_ATOL.get(name, 1e-3)
-    assert np.isclose(now["alarm_threshold"], then["alarm_threshold"], rtol=SCORE_RTOL,
-                      atol=atol), f"{name}: alarm threshold {now['alarm_threshold']}"
+    assert now["alarm_thresholds"].keys() == then["alarm_thresholds"].keys()
+    assert np.allclose(list(now["alarm_thresholds"].values()),
+                       list(then["alarm_thresholds"].values()), rtol=SCORE_RTOL,
+                       atol=atol), f"{name}: alarm thresholds {now['alarm_thresholds']}"
     same = np.mean(np.array(now["predicted"]) == np.array(then["predicted"]))
     assert same >= AGREEMENT, f"{name}: {same:.1%} of the windows predicted as recorded"
     close = np.mean(np.isclose(now["faulty_score"], then["faulty_score"], rtol=SCORE_RTOL,

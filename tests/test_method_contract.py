@@ -33,13 +33,12 @@ class KNNMethod(Method):
     name = "envelope-knn"
     PARAMS = {**Method.PARAMS, "k": Field(check=check_k, default=5, doc="neighbours that vote")}
 
-    def fit(self, X, y, meta, validation=None):
+    def _fit(self, X, y, meta, validation=None):
         frame = window_frame(np.asarray(X), meta)
         self.features_ = EnvelopeOrderFeatures().fit(frame)
         self.knn_ = KNeighborsClassifier(self.k).fit(
             self.features_.transform(frame), y)
         self.fit_summary_ = {"train_windows": len(y)}
-        return self
 
     def _decide(self, X, meta):
         scores = np.zeros((len(X), len(CLASSES)))
@@ -75,10 +74,10 @@ def test_every_registered_method_keeps_the_estimator_contract(name, trained, qui
     assert scores.shape == (len(y), len(CLASSES)) and np.isfinite(scores).all()
     scores_again, extra = method.decide(X, meta)
     np.testing.assert_array_equal(method.predict(X, meta), method.labels_of(scores, extra))
-    # Healthy or not is the calibrated alarm's: normal at or below its faulty score.
-    assert method.alarm_threshold_ is not None
+    # Healthy or not is the calibrated alarm's: faulty where a class exceeds its threshold.
+    assert method.alarm_ is not None
     called = method.predict(X, meta) != CLASSES.index("normal")
-    np.testing.assert_array_equal(called, extra["faulty_score"] > method.alarm_threshold_)
+    np.testing.assert_array_equal(called, extra["faulty_score"] > 0)
     # Without the alarm ("none", as a TOML writes it) the largest class score decides.
     assert clone(method).set_params(false_alarm_rate="none").false_alarm_rate is None
     with pytest.raises(ArgumentError, match="false_alarm_rate = 1"):
@@ -92,7 +91,8 @@ def test_every_registered_method_keeps_the_estimator_contract(name, trained, qui
 def test_a_new_method_is_one_class_and_one_registry_line(quick, monkeypatch):
     monkeypatch.setitem(METHODS, KNNMethod.name, KNNMethod)
     method = diagnostics.train(quick, "envelope-knn", k=3)
-    assert method.params == {"seed": 0, "false_alarm_rate": 0.05, "k": 3}
+    assert method.params == {"seed": 0, "false_alarm_rate": 0.05, "false_alarm_delta": 0.1,
+                             "k": 3}
     assert method.fit_summary_["train_windows"] > 0
     report = diagnostics.evaluate(method, quick, split="test")
     assert report["method"] == "envelope-knn" and report["windows"]["overall"]["n"] > 0

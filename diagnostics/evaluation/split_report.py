@@ -103,6 +103,26 @@ def alarm_rates(y_true: np.ndarray, y_pred: np.ndarray) -> dict:
             "normal_as_inner_rate": share(is_normal, y_pred == inner)}
 
 
+def alarm_figures(alarm, split: str, y_true: np.ndarray, y_pred: np.ndarray) -> dict | None:
+    """The alarm's false-alarm figures per split (metrics.json's ``alarm``): its rule,
+    the rate and confidence asked, its thresholds, and on the validation split (where
+    it was set) and on this one the healthy windows and the share called faulty; None
+    without an alarm."""
+    if alarm is None:
+        return None
+    healthy = np.asarray(y_true) == CLASSES.index("normal")
+    return {"rule": alarm.rule, "false_alarm_rate_asked": alarm.false_alarm_rate,
+            "delta": alarm.delta, "confidence": 1 - alarm.delta,
+            "thresholds": alarm.thresholds, "rank": alarm.rank,
+            "windows_needed": alarm.windows_needed, "enough_windows": alarm.enough_windows,
+            "splits": {"val": {"n_healthy": alarm.n_healthy,
+                               "false_alarm_rate": alarm.val_false_alarm_rate},
+                       split: {"n_healthy": int(healthy.sum()),
+                               "false_alarm_rate": float(np.mean(
+                                   y_pred[healthy] != CLASSES.index("normal")))
+                               if healthy.any() else None}}}
+
+
 SIMULATED_SOURCE = "datagen generate"
 
 
@@ -167,9 +187,11 @@ def evaluation_report(method: Method, pred: Predictions, dataset: DatasetInfo, s
     records = aggregate_records(pred.y_true, pred.y_pred, pred.scores, pred.meta)
     report["alarms"] = {"windows": alarm_rates(pred.y_true, pred.y_pred),
                         "records": alarm_rates(records[0], records[1])}
+    alarm = getattr(method, "alarm_", None)
     report["detection"] = {"false_alarm_rate_asked": getattr(method, "false_alarm_rate", None),
                            **detection(pred.y_true, pred.extra["faulty_score"],
-                                       method.alarm_threshold_, pred.meta)}
+                                       None if alarm is None else 0.0, pred.meta)}
+    report["alarm"] = alarm_figures(alarm, split, pred.y_true, pred.y_pred)
     if (dataset.manifest or {}).get("source") != SIMULATED_SOURCE:    # measured recordings
         report["recordings"] = recording_votes(pred, records)
     if all(column in pred.meta for column in LIMIT_COLUMNS):

@@ -15,9 +15,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from datagen.dataset import CLASSES
+
 from ..errors import ArgumentError, MethodError
 from ..representations.windows import WindowSpec, is_finite_number
 from ..runfolder import read_method_info, require_listed
+from .alarm import Alarm
 from .base import METHOD_FILE, METHOD_VERSION, Method
 from .cnn import CNNMethod
 from .envelope import EnvelopeMethod
@@ -75,6 +78,23 @@ def make_method(name: str, window: WindowSpec | None = None, **params) -> Method
     return method_class(name)(window, **params)
 
 
+def read_alarm(data, path: Path) -> Alarm | None:
+    """method.json's ``alarm``: None, or an Alarm whose thresholds are numbers for
+    the fault classes; MethodError naming the file otherwise."""
+    if data is None:
+        return None
+    faults = [c for c in CLASSES if c != "normal"]
+    try:
+        alarm = Alarm.from_dict(data)
+    except TypeError:
+        raise MethodError(f"{path}: alarm = {str(data)[:60]}: not an alarm's table") from None
+    if list(getattr(alarm.thresholds, "keys", lambda: [])()) != faults or not all(
+            is_finite_number(t) for t in alarm.thresholds.values()):
+        raise MethodError(f"{path}: alarm thresholds = {str(alarm.thresholds)[:60]}: expected "
+                          "a number for each of " + ", ".join(faults))
+    return alarm
+
+
 def load_method(rundir: str | Path) -> Method:
     """The trained method of a run folder (``diagnostics train``, :meth:`Method.save`).
 
@@ -109,11 +129,7 @@ def load_method(rundir: str | Path) -> Method:
         raise MethodError(f"{path}: window without a length or channels (not a trained run)")
     require_listed(rundir, info, method.run_files())
     method.load_state(info["fitted"], rundir)
-    threshold = info.get("alarm_threshold")
-    if threshold is not None and not is_finite_number(threshold):
-        raise MethodError(f"{path}: alarm_threshold = {str(threshold)[:40]}: expected a number "
-                          "or null")
-    method.alarm_threshold_ = threshold
+    method.alarm_ = read_alarm(info.get("alarm"), path)
     method.trained_on_ = info.get("trained_on") or {}
     return method
 

@@ -5,9 +5,11 @@ A method is built from a :class:`~diagnostics.representations.windows.WindowSpec
 its parameters (declared once, in ``PARAMS``, as :class:`datagen.validation.Field`
 objects; each is an attribute of the method, so that ``get_params``, ``set_params`` and
 ``sklearn.base.clone`` work on it), is fitted on windows ``fit(X, y, meta,
-validation=(X_val, y_val, meta_val))`` and then scores windows: ``decision_function(X,
-meta)`` (n, n_classes), higher is more of that class, and ``predict(X, meta)`` its
-argmax. X is an array (n, c, length) or a lazy
+validation=(X_val, y_val, meta_val))``, which also sets its alarm on the healthy
+validation windows (:mod:`.alarm`), and then scores windows: ``decision_function(X,
+meta)`` (n, n_classes), higher is more of that class, and ``predict(X, meta)``: normal
+unless a fault class's evidence exceeds its alarm threshold, else the class that
+exceeds its own most (without an alarm: the argmax). X is an array (n, c, length) or a lazy
 :class:`~diagnostics.representations.windows.WindowArray`, which methods read block by
 block; meta holds one row per window, its inputs only (windows.INPUT_COLUMNS: its rate
 ``window_fs``, its record's index and rate, its machine's speeds and bearings): the
@@ -23,6 +25,7 @@ sha256, checked when it is loaded: :mod:`diagnostics.runfolder`) and those files
 from __future__ import annotations
 
 import collections
+import inspect
 import itertools
 import json
 from pathlib import Path
@@ -30,6 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
+from sklearn.base import BaseEstimator
 
 from datagen.dataset import CLASSES, DatasetInfo, write_atomic
 from datagen.dsp import resampled_length
@@ -38,13 +42,17 @@ from datagen.progress import progress_bar
 from datagen.validation import Field, check_value
 
 from ..errors import ArgumentError, MethodError
-from ..representations.windows import (BLOCK_SAMPLES, WindowArray, WindowSpec, is_finite_number,
-                                       iter_blocks)
+from ..representations.windows import (BLOCK_SAMPLES, WindowArray, WindowSpec, inputs_of,
+                                       is_finite_number, iter_blocks)
 from ..runfolder import FILES, METHOD_FILE, file_digests
+from .alarm import calibrate as calibrate_alarm
 
-# 4: method.json lists the method's files with their sha256; 5: the calibrated alarm.
-METHOD_VERSION = 5
+# 4: method.json lists the method's files with their sha256; 5: the calibrated alarm;
+# 6: the alarm per fault class, set for a confidence (method.json's "alarm").
+METHOD_VERSION = 6
 FAULTY_SCORE = "faulty_score"
+NORMAL = CLASSES.index("normal")
+FAULTS = [i for i in range(len(CLASSES)) if i != NORMAL]     # the evidence's columns
 
 
 def check_seed(where: str, value: Any) -> int:
@@ -65,11 +73,24 @@ def check_alarm_rate(where: str, value: Any) -> float | None:
     return value
 
 
-# Healthy or not is decided by a threshold on the faulty score, set on the validation
-# windows of healthy machines for this rate of false alarms (then the fault is named).
+# Healthy or not is decided by a threshold per fault class on its evidence, set on the
+# validation windows of healthy machines for this rate of false alarms (diagnostics.
+# methods.alarm), with confidence 1 - false_alarm_delta.
 ALARM = Field(check=check_alarm_rate, default=0.05,
-              doc="false-alarm rate the healthy-or-not threshold is set for on the "
-                  "validation split's healthy windows (none: the largest class score)")
+              doc="false-alarm rate the alarm's thresholds are set for on the validation "
+                  "split's healthy windows (none: the largest class score decides)")
+
+
+def check_delta(where: str, value: Any) -> float:
+    if not (is_finite_number(value) and 0 < value < 1):
+        raise ArgumentError(f"{where} = {value!r}: expected a probability in (0, 1)")
+    return float(value)
+
+
+ALARM_DELTA = Field(check=check_delta, default=0.1,
+                    doc="chance that the false-alarm rate on healthy windows to come "
+                        "exceeds false_alarm_rate (the alarm holds with confidence "
+                        "1 - false_alarm_delta)")
 
 
 def check_positive_or_none(where: str, value: Any) -> float | None:
@@ -93,12 +114,15 @@ def shortest_record(dataset: DatasetInfo, window: WindowSpec) -> int:
                for n, fs, speed in zip(kinds["n_samples"], kinds["fs"], kinds["hp_speed_hz"]))
 
 
-class Method:
+class Method(BaseEstimator):
     """Common interface; see the module's docstring. Subclasses set ``name``,
-    ``PARAMS``, ``DEFAULT_WINDOW`` and implement :meth:`fit` and :meth:`_decide`."""
+    ``PARAMS``, ``DEFAULT_WINDOW`` and implement :meth:`_fit` and :meth:`_decide`.
+    Each class's signature (``inspect.signature``, ``help``) lists ``window`` and its
+    PARAMS as keyword parameters with their defaults."""
 
     name: ClassVar[str] = ""
-    PARAMS: ClassVar[dict[str, Field]] = {"seed": SEED, "false_alarm_rate": ALARM}
+    PARAMS: ClassVar[dict[str, Field]] = {"seed": SEED, "false_alarm_rate": ALARM,
+                                          "false_alarm_delta": ALARM_DELTA}
     DEFAULT_WINDOW: ClassVar[WindowSpec] = WindowSpec()
     # Whether the method takes any number of channels (on a dataset lacking some of
     # those it was trained on, it keeps the ones there are).
@@ -111,9 +135,6 @@ class Method:
     # The inner-race score threshold (dB) above which the evaluation counts BPFI as
     # found, for a method whose extra columns locate it (the envelope); else None.
     finding_threshold_db: float | None = None
-    # The calibrated alarm: the faulty score above which a window is called faulty
-    # (set by calibrate on the validation windows; None: the largest class score).
-    alarm_threshold_: float | None = None
 
     def fit_labels(self) -> tuple[str, ...]:
         """The truth columns fit reads besides the labels (FIT_LABELS, or what the
@@ -121,6 +142,15 @@ class Method:
         return self.FIT_LABELS
     # Whether its blocks of windows (and a CNN's epochs) show a progress bar.
     progress: bool = False
+
+    def __init_subclass__(cls, **kwargs: Any):
+        super().__init_subclass__(**kwargs)
+        keyword = inspect.Parameter.KEYWORD_ONLY
+        cls.__signature__ = inspect.Signature(
+            [inspect.Parameter("window", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None,
+                               annotation="WindowSpec | None")]
+            + [inspect.Parameter(name, keyword, default=spec.default)
+               for name, spec in cls.PARAMS.items()])
 
     def __init__(self, window: WindowSpec | None = None, **params: Any):
         self.workers, self.client = None, None
@@ -228,7 +258,8 @@ class Method:
 
     def fit(self, X, y: np.ndarray, meta: pd.DataFrame,
             validation: tuple | None = None) -> "Method":
-        """Fit on windows with their labels.
+        """Fit on windows with their labels, then set the alarm on the healthy
+        validation windows (:meth:`calibrate`).
 
         Parameters
         ----------
@@ -241,14 +272,27 @@ class Method:
             record index, speeds, the machine's bearings) and the truth columns the
             class names in ``FIT_LABELS``.
         validation : tuple (X_val, y_val, meta_val), optional
-            The windows choices are made on (thresholds, epochs); some methods need it.
+            The windows choices are made on (thresholds, epochs; some methods need
+            it) and the alarm is set on (its healthy ones; without: no alarm).
 
         Returns
         -------
         Method
-            self, with the fitted attributes (ending in ``_``) and ``fit_summary_`` (a
-            JSON-ready dict of what it chose) set.
+            self, with the fitted attributes (ending in ``_``; ``alarm_`` the
+            :class:`~.alarm.Alarm` or None) and ``fit_summary_`` (a JSON-ready dict of
+            what it chose) set.
         """
+        self.alarm_ = None
+        self._fit(X, y, meta, validation)
+        if validation is not None:
+            X_val, y_val, meta_val = validation
+            if isinstance(X_val, WindowArray):
+                X_val = X_val.restricted()
+            self.calibrate(X_val, y_val, inputs_of(meta_val))
+        return self
+
+    def _fit(self, X, y: np.ndarray, meta: pd.DataFrame, validation: tuple | None) -> None:
+        """What :meth:`fit` learns besides the alarm (its parameters: fit's)."""
         raise NotImplementedError
 
     def _decide(self, X: np.ndarray, meta: pd.DataFrame
@@ -286,46 +330,53 @@ class Method:
             extras.append(extra if extra is not None else pd.DataFrame(index=range(len(got))))
         scores = np.concatenate(scores) if scores else np.zeros((0, len(CLASSES)))
         extra = pd.concat(extras, ignore_index=True) if extras else pd.DataFrame()
-        if FAULTY_SCORE not in extra:
-            extra[FAULTY_SCORE] = self.faulty_score(scores)
-        return scores, extra
+        return scores, self.with_faulty_score(scores, extra)
+
+    def with_faulty_score(self, scores: np.ndarray, extra: pd.DataFrame) -> pd.DataFrame:
+        """extra (n rows) with its ``faulty_score`` column (:meth:`faulty_score`) set."""
+        extra[FAULTY_SCORE] = self.faulty_score(scores)
+        return extra
 
     @staticmethod
-    def faulty_score(scores: np.ndarray) -> np.ndarray:
-        """(n,) how faulty windows look from their class scores: the largest fault
-        class's score over the normal one's (a method whose extra columns hold
-        ``faulty_score`` gives its own)."""
-        normal = CLASSES.index("normal")
-        faults = [i for i in range(len(CLASSES)) if i != normal]
-        return scores[:, faults].max(axis=1) - scores[:, normal]
+    def evidence(scores: np.ndarray) -> np.ndarray:
+        """(n, K) each fault class's evidence (FAULTS order) from class scores (n,
+        len(CLASSES)): its score over the normal one's. A method whose scores hold
+        each class's evidence otherwise says so by overriding this."""
+        return scores[:, FAULTS] - scores[:, [NORMAL]]
 
-    def labels_of(self, scores: np.ndarray, extra: pd.DataFrame) -> np.ndarray:
-        """(n,) labels (indices into CLASSES) of decided windows: the largest score, or
-        with a calibrated alarm, normal up to its threshold of the faulty score and the
-        largest fault class above it."""
-        if self.alarm_threshold_ is None:
+    def faulty_score(self, scores: np.ndarray) -> np.ndarray:
+        """(n,) how faulty windows look from their class scores: with an alarm, the
+        largest exceedance of a fault class's evidence over its threshold (> 0: an
+        alarm), else the largest evidence."""
+        evidence = self.evidence(scores)
+        alarm = getattr(self, "alarm_", None)
+        return (alarm.exceedance(evidence) if alarm is not None else evidence).max(axis=1)
+
+    def labels_of(self, scores: np.ndarray, extra: pd.DataFrame | None = None) -> np.ndarray:
+        """(n,) labels (indices into CLASSES) of decided windows: without an alarm the
+        largest score; with one, normal unless a fault class's evidence exceeds its
+        threshold, else the class that exceeds its own most."""
+        alarm = getattr(self, "alarm_", None)
+        if alarm is None:
             return scores.argmax(axis=1).astype(np.int64)
-        normal = CLASSES.index("normal")
-        faults = np.array([i for i in range(len(CLASSES)) if i != normal])
-        named = faults[scores[:, faults].argmax(axis=1)]
-        faulty = extra[FAULTY_SCORE].to_numpy() > self.alarm_threshold_
-        return np.where(faulty, named, normal).astype(np.int64)
+        exceedance = alarm.exceedance(self.evidence(scores))
+        named = np.asarray(FAULTS)[exceedance.argmax(axis=1)]
+        return np.where(exceedance.max(axis=1) > 0, named, NORMAL).astype(np.int64)
 
     def calibrate(self, X, y: np.ndarray, meta: pd.DataFrame) -> "Method":
-        """Set the alarm's threshold: the faulty score that false_alarm_rate of the
-        healthy windows X (with labels y) lie above (no threshold without a rate or
-        without healthy windows). Returns self."""
-        self.alarm_threshold_ = None
-        healthy = np.asarray(y) == CLASSES.index("normal")
+        """Set the alarm (``alarm_``, :func:`.alarm.calibrate`) on the healthy windows
+        among X (labels y, meta their input columns): None without a rate or without
+        healthy windows. Returns self."""
+        self.alarm_ = None
+        healthy = np.asarray(y) == NORMAL
         if self.false_alarm_rate is None or not healthy.any():
             return self
-        _, extra = self.decide(X, meta)
-        score = extra[FAULTY_SCORE].to_numpy()[healthy]
-        self.alarm_threshold_ = float(np.quantile(score, 1.0 - self.false_alarm_rate,
-                                                  method="higher"))
+        scores, _ = self.decide(X, meta)
+        evidence = np.nan_to_num(self.evidence(scores[healthy]), nan=-np.inf)
+        self.alarm_ = calibrate_alarm(evidence, [CLASSES[i] for i in FAULTS],
+                                      self.false_alarm_rate, self.false_alarm_delta)
         self.fit_summary_ = {**getattr(self, "fit_summary_", {}),
-                             "alarm_threshold": self.alarm_threshold_,
-                             "alarm_from_val_healthy_windows": int(healthy.sum())}
+                             "alarm": self.alarm_.to_dict()}
         return self
 
     def decision_function(self, X, meta: pd.DataFrame) -> np.ndarray:
@@ -410,7 +461,8 @@ class Method:
         self.save_files(rundir)
         info = {"method": self.name, "version": METHOD_VERSION, "window": self.window.to_dict(),
                 "params": self.params, "fitted": self.fitted_state(), "classes": list(CLASSES),
-                "alarm_threshold": self.alarm_threshold_, "trained_on": trained_on,
+                "alarm": None if self.alarm_ is None else self.alarm_.to_dict(),
+                "trained_on": trained_on,
                 FILES: file_digests(rundir)}
         write_atomic(rundir / METHOD_FILE,
                      (json.dumps(info, indent=2, default=_json_default) + "\n").encode())

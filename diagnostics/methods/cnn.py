@@ -127,7 +127,7 @@ class CNNMethod(Method):
         return array_loader(X, meta["window_fs"].to_numpy(), y, batch_size=size,
                             shuffle=shuffle)
 
-    def fit(self, X, y, meta, validation=None):
+    def _fit(self, X, y, meta, validation=None):
         from ..models.wdcnn import TrainConfig, train_cnn
         if validation is None:
             raise MethodError("cnn: early-stops on validation windows; none given")

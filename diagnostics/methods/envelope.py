@@ -22,7 +22,7 @@ from ..representations.envelope_lines import (DEFAULT_THRESHOLD_DB, BpfiDetectio
                                               detect_line, squared_envelope_spectrum)
 from ..representations.lines import BearingLines, lines_of
 from ..representations.windows import WindowSpec, is_finite_number
-from .base import METHOD_FILE, SEATS, Method, check_positive_or_none, shortest_record
+from .base import FAULTS, METHOD_FILE, SEATS, Method, check_positive_or_none, shortest_record
 
 # The envelope line that marks each fault class, as (BearingLines field, multiple),
 # from the fault kinds of the records layer.
@@ -233,7 +233,7 @@ class EnvelopeMethod(Method):
             self.window = window.replace(length=min(ENVELOPE_MAX_SAMPLES, shortest))
         return self.window
 
-    def fit(self, X, y, meta, validation=None):
+    def _fit(self, X, y, meta, validation=None):
         if validation is None:
             raise MethodError("envelope: fits its thresholds on validation windows; none given")
         X_val, y_val, meta_val = validation
@@ -265,6 +265,12 @@ class EnvelopeMethod(Method):
     def _decide(self, X, meta):
         scores = self.scores(X, meta)
         return classify_lines(scores, self.thresholds_db_)[1], scores
+
+    @staticmethod
+    def evidence(scores: np.ndarray) -> np.ndarray:
+        """(n, K) each fault class's own line over its fitted threshold (dB): the class
+        scores of classify_lines, whose normal score is minus the largest of them."""
+        return scores[:, FAULTS]
 
     @property
     def finding_threshold_db(self) -> float:

@@ -20,7 +20,7 @@ from datagen.validation import Field
 from ..errors import ArgumentError, MethodError
 from ..representations.windows import BLOCK_SAMPLES, WindowSpec, iter_blocks
 from ..runfolder import relist
-from .base import FAULTY_SCORE, Method
+from .base import Method
 from .linemap import LINEMAP, LineMaps, linemap_params
 
 PIPELINE_FILE = "pipeline.skops"
@@ -75,7 +75,7 @@ class FeatureMethod(LineMaps, Method):
     def choose_window(self, dataset: DatasetInfo) -> WindowSpec:
         return self.linemap_window(dataset) if self.linemap else super().choose_window(dataset)
 
-    def fit(self, X, y, meta, validation=None):
+    def _fit(self, X, y, meta, validation=None):
         if self.linemap:
             return self._fit_linemap(X, y, meta, validation)
         from ..representations.window_features import TIME_FEATURES, make_pipeline, window_frame
@@ -107,11 +107,12 @@ class FeatureMethod(LineMaps, Method):
             if len(rows.window):
                 probabilities[:, self.pipeline_.classes_] = \
                     self.pipeline_[1:].predict_proba(rows.features)
-            return self.verdicts(rows, probabilities, len(meta))
+            scores, extra = self.verdicts(rows, probabilities, len(meta))
+            return scores, self.with_faulty_score(scores, extra)
         scores = np.zeros((len(meta), len(CLASSES)))
         scores[:, self.pipeline_.classes_] = self.pipeline_[1:].predict_proba(
             np.concatenate(self.map_blocks("_features", X, meta, block_samples)))
-        return scores, pd.DataFrame({FAULTY_SCORE: self.faulty_score(scores)})
+        return scores, self.with_faulty_score(scores, pd.DataFrame(index=range(len(scores))))
 
     def _fit_linemap(self, X, y, meta, validation):
         from sklearn.pipeline import Pipeline

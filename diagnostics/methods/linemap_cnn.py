@@ -50,7 +50,7 @@ class LineMapNetMethod(LineMaps, Method):
     def choose_window(self, dataset: DatasetInfo) -> WindowSpec:
         return self.linemap_window(dataset)
 
-    def fit(self, X, y, meta, validation=None):
+    def _fit(self, X, y, meta, validation=None):
         from ..models import linemap_net
         if validation is None:
             raise MethodError(f"{self.name}: early-stops on validation windows; none given")
