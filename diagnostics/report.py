@@ -32,6 +32,9 @@ def find_evaluations(paths: list[str | Path]) -> list[dict]:
     for path in map(Path, paths):
         if not path.exists():
             raise MethodError(f"{path}: no such folder")
+        if not (path.is_file() or path.is_dir()):
+            raise MethodError(f"{path}: neither a folder nor a file (a pipe, a socket or a "
+                              f"device); expected an evaluation folder or its {EVALUATION_FILE}")
         if path.is_file():
             files = [path] if path.name == EVALUATION_FILE else []
         elif (path / EVALUATION_FILE).is_file():

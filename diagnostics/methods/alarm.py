@@ -2,10 +2,10 @@
 evidence against its own threshold, set on healthy validation windows so that the
 false-alarm rate holds with a stated confidence.
 
-A window is faulty when any fault class's evidence exceeds that class's threshold, and
-then of the class whose evidence exceeds its threshold most. One class's healthy lines
-(a strong BPFO line on healthy windows) raise that class's threshold only, never
-another's.
+A window is faulty when any fault class's evidence exceeds that class's threshold (the
+method then names the likeliest of those classes, Method.labels_of). One class's
+healthy lines (a strong BPFO line on healthy windows) raise that class's threshold
+only, never another's.
 
 Each of the K fault classes gets a share of the false-alarm budget (Bonferroni):
 rate alpha / K with confidence 1 - delta / K, so that the union, a window called

@@ -8,8 +8,8 @@ objects; each is an attribute of the method, so that ``get_params``, ``set_param
 validation=(X_val, y_val, meta_val))``, which also sets its alarm on the healthy
 validation windows (:mod:`.alarm`), and then scores windows: ``decision_function(X,
 meta)`` (n, n_classes), higher is more of that class, and ``predict(X, meta)``: normal
-unless a fault class's evidence exceeds its alarm threshold, else the class that
-exceeds its own most (without an alarm: the argmax). X is an array (n, c, length) or a lazy
+unless a fault class's evidence exceeds its alarm threshold, else the likeliest of the
+classes that do (without an alarm: the argmax). X is an array (n, c, length) or a lazy
 :class:`~diagnostics.representations.windows.WindowArray`, which methods read block by
 block; meta holds one row per window, its inputs only (windows.INPUT_COLUMNS: its rate
 ``window_fs``, its record's index and rate, its machine's speeds and bearings): the
@@ -27,6 +27,7 @@ from __future__ import annotations
 import collections
 import inspect
 import itertools
+import warnings
 import json
 from pathlib import Path
 from typing import Any, ClassVar
@@ -41,7 +42,7 @@ from datagen.generation.executors import run_jobs
 from datagen.progress import progress_bar
 from datagen.validation import Field, check_value
 
-from ..errors import ArgumentError, MethodError
+from ..errors import ArgumentError, DiagnosticsWarning, MethodError
 from ..representations.windows import (BLOCK_SAMPLES, WindowArray, WindowSpec, inputs_of,
                                        is_finite_number, iter_blocks)
 from ..runfolder import FILES, METHOD_FILE, file_digests
@@ -283,6 +284,11 @@ class Method(BaseEstimator):
             what it chose) set.
         """
         self.alarm_ = None
+        present = np.unique(np.asarray(y))
+        if len(present) == 1:
+            warnings.warn(f"{self.name}: the training windows hold one class only "
+                          f"({CLASSES[int(present[0])]}); the method learns nothing of the "
+                          "others", DiagnosticsWarning, stacklevel=2)
         self._fit(X, y, meta, validation)
         if validation is not None:
             X_val, y_val, meta_val = validation
@@ -355,13 +361,15 @@ class Method(BaseEstimator):
     def labels_of(self, scores: np.ndarray, extra: pd.DataFrame | None = None) -> np.ndarray:
         """(n,) labels (indices into CLASSES) of decided windows: without an alarm the
         largest score; with one, normal unless a fault class's evidence exceeds its
-        threshold, else the class that exceeds its own most."""
+        threshold, else the likeliest (largest score) of the classes that do: the
+        alarm, set on healthy windows, says whether; the classifier, fitted on labelled
+        faults, says which."""
         alarm = getattr(self, "alarm_", None)
         if alarm is None:
             return scores.argmax(axis=1).astype(np.int64)
-        exceedance = alarm.exceedance(self.evidence(scores))
-        named = np.asarray(FAULTS)[exceedance.argmax(axis=1)]
-        return np.where(exceedance.max(axis=1) > 0, named, NORMAL).astype(np.int64)
+        over = alarm.exceedance(self.evidence(scores)) > 0
+        named = np.asarray(FAULTS)[np.where(over, scores[:, FAULTS], -np.inf).argmax(axis=1)]
+        return np.where(over.any(axis=1), named, NORMAL).astype(np.int64)
 
     def calibrate(self, X, y: np.ndarray, meta: pd.DataFrame) -> "Method":
         """Set the alarm (``alarm_``, :func:`.alarm.calibrate`) on the healthy windows

@@ -210,14 +210,16 @@ def _check_archive(path: Path) -> None:
 
 
 def _check_classes(path: Path, classes) -> None:
-    """The classifier's classes_: distinct labels, indices into CLASSES."""
+    """The classifier's classes_: labels 0 to len(CLASSES) - 1, ascending, as
+    scikit-learn fits them (np.unique): permuted, each score would be read as another
+    class's."""
     labels = np.asarray(classes) if classes is not None else np.zeros(0)
     if not (labels.ndim == 1 and labels.size and labels.dtype.kind in "iu"
-            and len(set(labels.tolist())) == labels.size
+            and bool(np.all(np.diff(labels) > 0))
             and 0 <= labels.min() and labels.max() < len(CLASSES)):
         raise MethodError(f"{path}: the classifier's classes_ = {str(classes)[:60]}: expected "
-                          f"distinct labels 0 to {len(CLASSES) - 1} "
-                          f"({', '.join(CLASSES)})")
+                          f"ascending distinct labels 0 to {len(CLASSES) - 1} "
+                          f"({', '.join(CLASSES)}), as scikit-learn fits them")
 
 
 def trust_pickle(rundir: Path) -> Path:

@@ -5,5 +5,6 @@ network is built):
   checkpoints and batch-norm re-estimation;
 - :mod:`.linemap_net`: the small network on line maps, one row a (window, channel,
   bearing);
-- :mod:`.torch_data`: windows as torch datasets and loaders.
+- :mod:`.torch_data`: windows as torch datasets and loaders;
+- :mod:`.weights`: saved weights read back, a failure said in one line.
 """

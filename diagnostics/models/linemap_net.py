@@ -23,6 +23,7 @@ from datagen.progress import progress_bar
 from datagen.reading import read_json, regular_size
 
 from ..representations.linemaps import SHAPE
+from .weights import load_weights, state_dict_problem
 
 WEIGHTS_FILE = "linemap.pt"
 CONFIG_FILE = "linemap.json"
@@ -207,9 +208,13 @@ def load(rundir: Path) -> tuple[LineMapNet, LineMapNetConfig]:
         raise LineMapError(f"{weights}: {first_line(err)}") from None
     model = LineMapNet(config)
     try:
-        state = torch.load(rundir / WEIGHTS_FILE, weights_only=True, map_location="cpu")
-        model.load_state_dict(state)
+        state = load_weights(rundir / WEIGHTS_FILE)
     except Exception as err:      # a damaged or foreign file fails in many ways
-        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not this network's weights "
+        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not a readable weights file "
                            f"({type(err).__name__})") from None
+    try:
+        model.load_state_dict(state)
+    except Exception as err:      # a state dict of another shape or kind
+        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not this network's weights "
+                           f"({state_dict_problem(err)})") from None
     return model.eval(), config
