@@ -19,10 +19,10 @@ import pandas as pd
 from datagen.dataset import DatasetInfo, folder_lock, open_dataset
 
 from .errors import ArgumentError, MethodError
-from .evaluation import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
+from .evaluation.split_report import (EVALUATION_FILE, Predictions, evaluation_report, predict_split,
                          record_predictions, write_evaluation)
 from .methods import METHOD_FILE, Method, load_method, make_method
-from .windows import WindowSpec, inputs_of, load_windows
+from .representations.windows import WindowSpec, inputs_of, load_windows
 
 
 def _dataset(dataset: str | Path | DatasetInfo) -> DatasetInfo:
@@ -166,10 +166,7 @@ def _fit(data: DatasetInfo, method: Method) -> Method:
         X, y, meta = load_windows(data, split, spec)
         return X.restricted(labels), y, inputs_of(with_run_columns(data, meta, labels), labels)
 
-    validation = windows("val")
-    method.fit(*windows("train"), validation=validation)
-    method.calibrate(validation[0].restricted(), validation[1],
-                     inputs_of(validation[2]))
+    method.fit(*windows("train"), validation=windows("val"))
     seconds = time.perf_counter() - start
     method.trained_on_ = {"dataset": str(data.root.resolve()),
                           "dataset_name": (data.manifest or {}).get("config", {}).get("name"),

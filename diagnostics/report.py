@@ -18,10 +18,10 @@ from datagen.dsp import demodulation_band, envelope_spectrum
 from datagen.realism.output import LOW_COVERAGE, REALISM_FILE, read_realism
 
 from .errors import MethodError
-from .evaluation import EVALUATION_FILE
-from .metrics import speed_group_hz
+from .evaluation.split_report import EVALUATION_FILE
+from .evaluation.metrics import speed_group_hz
+from .representations.windows import CHANNEL_PREFERENCE
 from .runfolder import read_json_table
-from .windows import CHANNEL_PREFERENCE
 
 
 REPORT_KEYS = ("method", "dataset", "dataset_name", "split", "windows")
@@ -35,6 +35,9 @@ def find_evaluations(paths: list[str | Path]) -> list[dict]:
     for path in map(Path, paths):
         if not path.exists():
             raise MethodError(f"{path}: no such folder")
+        if not (path.is_file() or path.is_dir()):
+            raise MethodError(f"{path}: neither a folder nor a file (a pipe, a socket or a "
+                              f"device); expected an evaluation folder or its {EVALUATION_FILE}")
         if path.is_file():
             files = [path] if path.name == EVALUATION_FILE else []
         elif (path / EVALUATION_FILE).is_file():

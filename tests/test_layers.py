@@ -38,8 +38,8 @@ def test_a_broken_contract_is_reported(tmp_path):
     ("datagen.dsp", ("numba", "torch")),
     ("datagen.config", ("numba", "torch")),
     ("diagnostics", ("numba", "torch")),
-    ("diagnostics.metrics", ("numba", "torch")),
-    ("diagnostics.windows", ("numba", "torch")),
+    ("diagnostics.evaluation.metrics", ("numba", "torch")),
+    ("diagnostics.representations.windows", ("numba", "torch")),
     ("diagnostics.cli", ("numba", "torch")),
 ])
 def test_importing_a_module_loads_only_what_it_uses(module, absent):

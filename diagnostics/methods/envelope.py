@@ -1,6 +1,6 @@
 """The envelope method: squared-envelope spectrum in the kurtogram's band; the
-prominence of the lines at BPFI (with its +-shaft sidebands), BPFO and 2 x BSF of
-every bearing of the machine at the record's speed (:mod:`diagnostics.lines`),
+prominence of the lines at BPFI (with its +-shaft sidebands), BPFO and 2 x BSF of every
+bearing of the machine at the record's speed (:mod:`diagnostics.representations.lines`),
 each line scored on the bearing where it stands highest, the fault located on the
 bearing whose BPFI does. It fits only its three thresholds and the half-width of its
 search window at BPFI, on the validation windows.
@@ -17,12 +17,12 @@ from datagen.dataset import CLASS_LINES, CLASSES, DatasetInfo
 from datagen.dsp import MIN_SIGNAL_SAMPLES, demodulation_band
 from datagen.validation import Field
 
-from ..envelope import (DEFAULT_THRESHOLD_DB, BpfiDetection, detect_bpfi, detect_line,
-                        squared_envelope_spectrum)
 from ..errors import ArgumentError, MethodError
-from ..lines import BearingLines, lines_of
-from ..windows import WindowSpec, is_finite_number
-from .base import METHOD_FILE, SEATS, Method, check_positive_or_none, shortest_record
+from ..representations.envelope_lines import (DEFAULT_THRESHOLD_DB, BpfiDetection, detect_bpfi,
+                                              detect_line, squared_envelope_spectrum)
+from ..representations.lines import BearingLines, lines_of
+from ..representations.windows import WindowSpec, is_finite_number
+from .base import FAULTS, METHOD_FILE, SEATS, Method, check_positive_or_none, shortest_record
 
 # The envelope line that marks each fault class, as (BearingLines field, multiple),
 # from the fault kinds of the records layer.
@@ -233,7 +233,7 @@ class EnvelopeMethod(Method):
             self.window = window.replace(length=min(ENVELOPE_MAX_SAMPLES, shortest))
         return self.window
 
-    def fit(self, X, y, meta, validation=None):
+    def _fit(self, X, y, meta, validation=None):
         if validation is None:
             raise MethodError("envelope: fits its thresholds on validation windows; none given")
         X_val, y_val, meta_val = validation
@@ -266,9 +266,15 @@ class EnvelopeMethod(Method):
         scores = self.scores(X, meta)
         return classify_lines(scores, self.thresholds_db_)[1], scores
 
+    @staticmethod
+    def evidence(scores: np.ndarray) -> np.ndarray:
+        """(n, K) each fault class's own line over its fitted threshold (dB): the class
+        scores of classify_lines, whose normal score is minus the largest of them."""
+        return scores[:, FAULTS]
+
     @property
     def finding_threshold_db(self) -> float:
-        """The inner-race threshold: BPFI counts as found above it (diagnostics.findings)."""
+        """The inner-race threshold: BPFI counts as found above it (diagnostics.evaluation.findings)."""
         return self.thresholds_db_["inner"]
 
     def fitted_state(self):

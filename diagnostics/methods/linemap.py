@@ -1,7 +1,8 @@
 """What every method that reads line maps shares (``representation = "linemap"``): its
 parameters and window, the rows of its windows (each bearing of the machine on each
-channel, diagnostics.bearingwise), their training labels, and the verdict of each
-window from its rows' class probabilities. The feature baselines and the CNN mix it in."""
+channel, diagnostics.representations.bearingwise), their training labels, and the
+verdict of each window from its rows' class probabilities. The feature baselines and the
+line-map network (:mod:`.linemap_cnn`) mix it in."""
 from __future__ import annotations
 
 from typing import Any
@@ -12,8 +13,9 @@ import pandas as pd
 from datagen.dataset import CLASSES, DatasetInfo
 from datagen.validation import Field
 
-from ..bearingwise import Rows, block_rows, concatenate, detectable, row_labels, verdicts
-from ..windows import BLOCK_SAMPLES, WindowSpec
+from ..representations.bearingwise import (Rows, block_rows, concatenate, detectable, row_labels,
+                                           verdicts)
+from ..representations.windows import BLOCK_SAMPLES, WindowSpec
 from .base import SEATS, shortest_record
 
 # What a training does with a fault that adds less than detectable_db to its record
@@ -32,14 +34,19 @@ LINEMAP_LABELS = ("fault_location", "fault_contribution_db", "snr_db")
 def linemap_params(representations: tuple[str, ...], default: str) -> dict[str, Field]:
     """The parameters of a method that may read line maps: its representation (one of
     ``representations``, ``linemap`` among them), and the training's treatment of
-    faults below detection."""
+    faults below detection (DETECTABILITY_PARAMS)."""
     return {"representation": Field(str, choices=representations, default=default,
                                     doc="what the method reads of a window"),
-            "detectability": Field(str, choices=DETECTABILITY, default="keep",
-                                   doc="a line-map training's faults below detectable_db"),
-            "detectable_db": Field(float, -200.0, 200.0, default=-10.0,
-                                   doc="how much a fault adds to its noisy record (dB) to "
-                                       "count as detectable")}
+            **DETECTABILITY_PARAMS}
+
+
+# A line-map training's treatment of the faults it may not hear (every line-map method's).
+DETECTABILITY_PARAMS = {
+    "detectability": Field(str, choices=DETECTABILITY, default="keep",
+                           doc="a line-map training's faults below detectable_db"),
+    "detectable_db": Field(float, -200.0, 200.0, default=-10.0,
+                           doc="how much a fault adds to its noisy record (dB) to count as "
+                               "detectable")}
 
 
 class LineMaps:

@@ -1,7 +1,8 @@
-"""A small network on line maps (:mod:`diagnostics.linemaps`): each row (a bearing seen
-on a channel) is an image of bands x (series x harmonics) x offsets; convolutions
-along the offsets (shared by every line and band: a line's shape around where it
-should be), the strongest response over the offsets, then a head over every line.
+"""A small network on line maps (:mod:`diagnostics.representations.linemaps`): each row
+(a bearing seen on a channel) is an image of bands x (series x harmonics) x offsets;
+convolutions along the offsets (shared by every line and band: a line's shape around
+where it should be), the strongest response over the offsets, then a head over every
+line.
 
 Training is early-stopped on the validation rows' loss; the checkpoint is a state dict
 (``linemap.pt``, loaded with ``weights_only=True``) and its JSON (``linemap.json``).
@@ -21,7 +22,8 @@ from datagen.dataset import CLASSES, first_line, write_atomic
 from datagen.progress import progress_bar
 from datagen.reading import read_json, regular_size
 
-from .linemaps import SHAPE
+from ..representations.linemaps import SHAPE
+from .weights import load_weights, state_dict_problem
 
 WEIGHTS_FILE = "linemap.pt"
 CONFIG_FILE = "linemap.json"
@@ -206,9 +208,13 @@ def load(rundir: Path) -> tuple[LineMapNet, LineMapNetConfig]:
         raise LineMapError(f"{weights}: {first_line(err)}") from None
     model = LineMapNet(config)
     try:
-        state = torch.load(rundir / WEIGHTS_FILE, weights_only=True, map_location="cpu")
-        model.load_state_dict(state)
+        state = load_weights(rundir / WEIGHTS_FILE)
     except Exception as err:      # a damaged or foreign file fails in many ways
-        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not this network's weights "
+        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not a readable weights file "
                            f"({type(err).__name__})") from None
+    try:
+        model.load_state_dict(state)
+    except Exception as err:      # a state dict of another shape or kind
+        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not this network's weights "
+                           f"({state_dict_problem(err)})") from None
     return model.eval(), config

@@ -4,8 +4,8 @@ WDCNN (wide first-layer kernel deep CNN): a wide, strided first convolution that
 acts as a learned filter bank and down-sampler, then small-kernel blocks, global
 average pooling (so any window length >= 16 works) and a small classifier head.
 Batches are (x (B, c, length) float32, window rates (B,) Hz, y (B,) int64[, record
-indices (B,)]): what a DataLoader over :class:`diagnostics.torch_data.WindowDataset`
-or :func:`diagnostics.torch_data.array_loader` yields.
+indices (B,)]): what a DataLoader over :class:`diagnostics.models.torch_data.WindowDataset`
+or :func:`diagnostics.models.torch_data.array_loader` yields.
 Checkpoints are a state dict (model.pt) plus JSON (model.json).
 """
 from __future__ import annotations
@@ -26,6 +26,8 @@ from torch import nn
 from datagen.dataset import CLASSES, first_line
 from datagen.reading import read_json, regular_size
 from datagen.progress import progress_bar
+
+from .weights import load_weights, state_dict_problem
 
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
 CHECKPOINT_CONFIG, CHECKPOINT_WEIGHTS = "model.json", "model.pt"
@@ -534,13 +536,13 @@ def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[WDCNN, 
                               f"{paths[0].name}'s architecture") from None
     model = WDCNN(config)
     try:
-        state = torch.load(paths[1], map_location="cpu", weights_only=True)
+        state = load_weights(paths[1])
     except Exception as exc:  # torch raises many kinds for a corrupt file
         raise CheckpointError(f"{paths[1]}: not a readable weights file "
                               f"({type(exc).__name__})") from None
     try:
         model.load_state_dict(state)
     except Exception as exc:  # a state dict of another shape or kind
-        raise CheckpointError(f"{paths[1]}: cannot load the weights ({first_line(exc)})") \
-            from None
+        raise CheckpointError(f"{paths[1]}: cannot load the weights "
+                              f"({state_dict_problem(exc)})") from None
     return model.to(select_device(device)).eval(), info
