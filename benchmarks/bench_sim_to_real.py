@@ -12,8 +12,8 @@ CWRU .mat files of --cwru (default $CWRU_DIR or ../shared/realdata/cwru) into
 data/cwru; trains each method on the simulated train split resampled to the lowest
 rate of the measured records (thresholds and early stopping on the simulated val
 split only), evaluates it on every measured record, and prints per method:
-inner-race recall (windows, and records by majority vote), the false alarms on the
-normal recordings, the 4-class record accuracy, each method's vote and share of
+inner-race recall (windows, and recordings by their windows' majority vote), the
+false alarms on the normal recordings' windows, the 4-class recording accuracy, each method's vote and share of
 windows called inner race (and faulty) per measured recording, and for the envelope
 method whether BPFI was found in each inner-race recording and its frequency error.
 ``--options METHOD=FLAGS`` adds ``diagnostics train`` flags for a method (printed
@@ -176,7 +176,8 @@ def main() -> None:
                          diagnostics_main)
                     report = json.loads((evaluation / "metrics.json").read_text())
                     rows.append({"measured": real.name, "seed": seed,
-                                 **_summary(label, " ".join(flags.get(name, [])), report)})
+                                 **_summary(label, " ".join(flags.get(name, [])), report,
+                                            evaluation)})
                     recordings += [{"measured": real.name, "seed": seed, "method": label, **r}
                                    for r in report.get("recordings", [])]
                 if name == "envelope":
@@ -268,15 +269,23 @@ def _goals(table: pd.DataFrame, measured: str) -> None:
               + (f"; missed by {', '.join(missed)}" if missed else ""))
 
 
-def _summary(label: str, options: str, report: dict) -> dict:
-    """One method's row of the printed table, from its metrics.json."""
+def _summary(label: str, options: str, report: dict, evaluation: Path) -> dict:
+    """One method's row of the printed table, from its metrics.json and, per measured
+    recording (the records cut from one recording share its run_id), the majority
+    vote of its windows in predictions.csv."""
     alarms = report["alarms"]
+    windows = pd.read_csv(evaluation / "predictions.csv", usecols=["run_id", "true", "predicted"])
+    votes = windows.groupby("run_id").agg(true=("true", lambda t: t.mode()[0]),
+                                          vote=("predicted", lambda p: p.mode()[0]))
+    inner = votes[votes["true"] == "inner"]
     return {"method": label, "options": options or "defaults",
             "inner recall (windows)": alarms["windows"]["inner_recall"],
-            "inner recall (records)": alarms["records"]["inner_recall"],
+            "inner recordings flagged": f"{int((inner['vote'] == 'inner').sum())}/{len(inner)}",
+            "inner recall (records)": float((inner["vote"] == "inner").mean())
+            if len(inner) else float("nan"),
             "normal false alarms (windows)": alarms["windows"]["normal_false_alarm_rate"],
             "normal as inner (windows)": alarms["windows"]["normal_as_inner_rate"],
-            "record accuracy, 4 classes": report["records"]["overall"]["accuracy"]}
+            "record accuracy, 4 classes": float((votes["vote"] == votes["true"]).mean())}
 
 
 if __name__ == "__main__":
