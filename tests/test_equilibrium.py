@@ -26,8 +26,8 @@ def test_a_deep_defect_in_the_load_zone_has_an_equilibrium():
     # zone of support_left, on a drawn machine; Newton's method from the guess, halving
     # its step until the residual fell, lost it.
     run = plan(load_sweep(config_dir() / "randomized.toml")).runs[1631]
-    assert (run.group, run.overrides["fault.width_mm"]) == ("outer", 1.6)
-    assert residual(prepare(load_config(None, run.overrides))) < 1e-8
+    assert (run.group, run.scenario.fault.width_mm) == ("outer", 1.6)
+    assert residual(prepare(run.scenario)) < 1e-8
 
 
 # A run of the population (configs/population.toml, run 2357: a rolling-element

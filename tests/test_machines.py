@@ -58,7 +58,7 @@ def test_each_machine_is_one_draw_shared_by_its_runs():
         assert collections.Counter(r.group for r in members) == {"normal": 3, "inner": 3}
     assert len(drawn) == 4
     # The draws live in the run's scenario, so the simulation uses them.
-    cfg = load_config(None, runs[0].overrides)
+    cfg = runs[0].scenario
     assert cfg.masses.hp_disc_kg == runs[0].params["masses.hp_disc_kg"]
 
 
@@ -113,7 +113,7 @@ def test_a_draw_with_an_unstable_step_is_redrawn_and_counted():
     reasons = [why for whys in summary["rejected"].values() for why in whys]
     assert reasons and all("unstable under RK4" in why for why in reasons)
     for r in result.runs:
-        assert rejection(load_config(None, r.overrides), 1 / 12800) is None
+        assert rejection(r.scenario, 1 / 12800) is None
     assert plan(load_sweep(_unstable_tree())).machines == summary       # seeded
 
 
@@ -194,11 +194,12 @@ def test_runs_that_use_a_random_table_get_their_own_seed_for_it():
     runs = plan_runs(load_sweep(tree))
     inner = [r for r in runs if r.group == "inner"]
     normal = [r for r in runs if r.group == "normal"]
-    assert all("slip.seed" not in r.overrides for r in normal)
-    seeds = [r.overrides["slip.seed"] for r in inner]
+    paper = load_config(None)
+    assert all(r.scenario.slip.seed == paper.slip.seed for r in normal)
+    seeds = [r.scenario.slip.seed for r in inner]
     assert len(set(seeds)) == len(inner)
-    assert len({r.overrides["measurement.seed"] for r in inner}) == len(inner)
-    assert all("interference.seed" not in r.overrides for r in runs)
+    assert len({r.scenario.measurement.seed for r in inner}) == len(inner)
+    assert all(r.scenario.interference.seed == paper.interference.seed for r in runs)
     assert [r.params["slip.seed"] for r in normal] == [0] * len(normal)
     # runs.parquet records what each channel's chain drew (NaN where there is none).
     q = [r.params["chain_acc_bR1_y_q1"] for r in runs]
@@ -206,6 +207,6 @@ def test_runs_that_use_a_random_table_get_their_own_seed_for_it():
     assert all(5.0 <= v <= 40.0 for v, r in zip(q, runs) if r.group == "inner")
     # A seed the sweep sets is kept.
     tree["base"]["slip"] = {"seed": 77}
-    assert {r.overrides["slip.seed"] for r in plan_runs(load_sweep(tree))
+    assert {r.scenario.slip.seed for r in plan_runs(load_sweep(tree))
             if r.group == "inner"} == {77}
     assert set(RUN_SEEDS) == {"slip.seed", "measurement.seed", "interference.seed"}

@@ -4,6 +4,7 @@ equilibrium, or that diverges, is drawn again from a derived seed (sweep.on_fail
 with "fail", every run is checked at planning and the first without an equilibrium is
 refused before anything is written."""
 import copy
+import dataclasses
 
 import pandas as pd
 import pytest
@@ -36,13 +37,15 @@ def without_equilibrium(monkeypatch, module, run_ids: set[str], failures: list,
     twin_only, for their healthy twins only)."""
     name = "simulate" if hasattr(module, "simulate") else "prepare"
     real = getattr(module, name)
-    planned = {r.run_id: r.overrides for r in plan(load_sweep(SWEEP)).runs if r.run_id in run_ids}
+    planned = [r.scenario for r in plan(load_sweep(SWEEP)).runs if r.run_id in run_ids]
 
     def patched(scenario, *args, **kwargs):
-        for overrides in planned.values():
+        for run in planned:
             if twin_only and scenario.fault.type != "normal":
                 continue
-            if all(scenario.get(k) == v for k, v in overrides.items() if k != "fault.type"):
+            # the run, or its healthy twin
+            as_run = dataclasses.replace(scenario.fault, type=run.fault.type)
+            if {**scenario.sections(), "fault": as_run} == run.sections():
                 failures.append(scenario)
                 raise EquilibriumError("no static equilibrium: (this run)")
         return real(scenario, *args, **kwargs)
@@ -54,10 +57,10 @@ def test_a_redraw_changes_what_the_run_draws_and_nothing_else():
     sweep = load_sweep(SWEEP)
     run = plan(sweep).runs[4]
     again = redrawn(sweep, run, 1)
-    changed = {k for k in run.overrides if run.overrides[k] != again.overrides[k]}
+    changed = {k for k in run.params if "." in k and run.params[k] != again.params[k]}
     assert changed == {"fault.phase_deg", "slip.pocket_clearance_mm", "slip.seed"}
     assert again.run_id != run.run_id and (again.index, again.split) == (run.index, run.split)
-    assert again.params["fault.phase_deg"] == again.overrides["fault.phase_deg"]
+    assert again.params["fault.phase_deg"] == again.scenario.fault.phase_deg
     assert redrawn(sweep, run, 1) == again and redrawn(sweep, run, 2) != again
 
 
@@ -73,7 +76,7 @@ def test_a_run_without_equilibrium_is_drawn_again_and_recorded(tmp_path, monkeyp
     assert table.loc[4, "run_id"] == again.run_id and table.loc[4, "run_redraws"] == 1
     assert "no static equilibrium" in table.loc[4, "run_rejected"]
     assert (table.drop(index=4)["run_redraws"] == 0).all()
-    assert table.loc[4, "fault.phase_deg"] == again.overrides["fault.phase_deg"]
+    assert table.loc[4, "fault.phase_deg"] == again.scenario.fault.phase_deg
     records = open_dataset(tmp_path / "d").read(columns=["run_id", "fault_phase_deg"])
     assert set(records["run_id"]) == set(table["run_id"])
     assert manifest["runs_redrawn"] == {"count": 1, "runs": {"4": [

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from datagen.config import ConfigError, config_dir, load_config
+from datagen.config import ConfigError, config_dir
 from datagen.generation.sweep import NoiseLevel, load_sweep, plan, plan_runs, runs_per_shard
 from sweeptrees import changed
 
@@ -62,7 +62,7 @@ def test_the_randomized_configs_vary_everything_and_test_on_unseen_machines(name
     assert test == set(result.machines["held_out"]) and len(test) == n_held
     assert test.isdisjoint(r.machine_id for r in runs if r.split != "test")
     assert {r.params["fault.type"] for r in runs} == {"normal", "inner", "outer", "rolling_element"}
-    cfgs = [load_config(None, r.overrides) for r in runs[::37]]
+    cfgs = [r.scenario for r in runs[::37]]
     assert all(c.slip.std > 0 and c.measurement.resonances >= 1 for c in cfgs)
     assert all(c.interference.shaft_rel >= 0 and c.interference.line_hz > 0
                for c in cfgs)
@@ -106,7 +106,7 @@ def test_planning_is_deterministic_and_seeded():
 def test_a_run_does_not_depend_on_the_runs_after_it():
     full = plan_runs(load_sweep(tiny()))
     fewer = plan_runs(load_sweep(tiny(**{"sweep/grid": {"operating.hp_speed_hz": [30.0]}})))
-    assert fewer[0].overrides == full[0].overrides
+    assert fewer[0].scenario == full[0].scenario and fewer[0].run_id == full[0].run_id
     assert fewer[0].noise_seeds == full[0].noise_seeds
 
 

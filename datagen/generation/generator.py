@@ -102,8 +102,7 @@ def _simulated(run: Run, channels: tuple[str, ...], contribution: bool):
     first: a run whose interference is relative to the healthy machine
     (interference.reference) takes its RMS from the twin."""
     try:
-        scenario = load_config(None, run.overrides)
-        twin = None
+        scenario, twin = run.scenario, None
         if contribution and not scenario.fault.healthy:
             twin = simulate(scenario.replace(fault=replace(scenario.fault, type=HEALTHY)),
                             channels=channels)
@@ -403,7 +402,7 @@ def _generate_into(root: Path, sweep: Sweep | None, config: Any, seed: int | Non
         check_output_dir(root, overwrite, hint="--resume to complete a generation or "
                                                "--overwrite to replace the dataset")
         _check_disk(root, size)
-    planned = plan(sweep)
+    planned = plan(sweep, progress=progress)
     runs = planned.runs
     # Local workers write their shards themselves; Dask workers may run elsewhere.
     jobs = shard_jobs(sweep, runs, None if scheduler else root)

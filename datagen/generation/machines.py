@@ -32,7 +32,7 @@ from ..physics.scenario import Scenario
 from ..physics.simulation import prepare
 
 if TYPE_CHECKING:
-    from .sweep import RandomFactor
+    from .sweep_config import RandomFactor
 
 FAILURE_POLICIES = ("redraw", "fail")
 STABILITY_MARGIN = 1.5

@@ -9,48 +9,40 @@ Units are in the key names; the model converts them to SI (:mod:`.model`).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass
 import math
 from typing import Any
 
-from ..validation import ConfigError, Field, check_table
+from ..validation import ConfigError, Field, check_table, check_value, declared, declared_fields
 from .bearings import Bearing
 from .faults import FAULT_TYPES, HEALTHY, canonical_fault_type, check_lines, fault_kind
 from .model import BEARING_LOCATIONS, ring_orders
 from .speed import PROFILES, profile_of
 
-FIELD = "field"        # the dataclass field metadata key that holds a key's Field
-
-
-def key(kind: type, low: float | None = None, high: float | None = None, **options) -> Any:
-    """A dataclass field declaring a config key (a :class:`~datagen.validation.Field`)."""
-    return field(metadata={FIELD: Field(kind, low, high, **options)})
-
-
 def _positive(high: float) -> Any:
-    return key(float, 1e-12, high)
+    return declared(float, 1e-12, high)
 
 
 def _nonneg(high: float) -> Any:
-    return key(float, 0.0, high)
+    return declared(float, 0.0, high)
 
 
 def _phase() -> Any:
-    return key(float, -360.0, 360.0)
+    return declared(float, -360.0, 360.0)
 
 
 def _seed() -> Any:
-    return key(int, 0, 2 ** 63 - 1, run_seed=True)
+    return declared(int, 0, 2 ** 63 - 1, run_seed=True)
 
 
 def _hz() -> Any:
-    return key(float, 1.0, 1e6)
+    return declared(float, 1.0, 1e6)
 
 
 @dataclass(frozen=True)
 class Operating:
-    hp_speed_hz: float = key(float, 1.0, 500.0)
-    speed_ratio: float = key(float, 1.01, 10.0)
+    hp_speed_hz: float = declared(float, 1.0, 500.0)
+    speed_ratio: float = declared(float, 1.01, 10.0)
     cage_phase_deg: float = _phase()
 
 
@@ -120,19 +112,19 @@ class Bearings:
     (clearance_scale x it + clearance_shift_um: a negative result is a preload) and
     contact stiffness (stiffness_scale x it)."""
 
-    support: str = key(str)
-    intermediate: str = key(str)
-    support_size_scale: float = key(float, 0.2, 5.0)
-    intermediate_size_scale: float = key(float, 0.2, 5.0)
+    support: str = declared(str)
+    intermediate: str = declared(str)
+    support_size_scale: float = declared(float, 0.2, 5.0)
+    intermediate_size_scale: float = declared(float, 0.2, 5.0)
     clearance_scale: float = _nonneg(100.0)
-    clearance_shift_um: float = key(float, -200.0, 500.0)
-    stiffness_scale: float = key(float, 0.1, 10.0)
+    clearance_shift_um: float = declared(float, -200.0, 500.0)
+    stiffness_scale: float = declared(float, 0.1, 10.0)
 
 
 @dataclass(frozen=True)
 class Fault:
-    type: str = key(str, choices=FAULT_TYPES, canonical=canonical_fault_type)
-    location: str = key(str, choices=BEARING_LOCATIONS)
+    type: str = declared(str, choices=FAULT_TYPES, canonical=canonical_fault_type)
+    location: str = declared(str, choices=BEARING_LOCATIONS)
     width_mm: float = _nonneg(20.0)
     depth_mm: float = _nonneg(20.0)
     phase_deg: float = _phase()
@@ -150,13 +142,13 @@ class Simulation:
     measured channels pass an anti-alias filter before they are sampled at fs_hz, as a
     converter does."""
 
-    duration_s: float = key(float, 1e-3, 600.0)
+    duration_s: float = declared(float, 1e-3, 600.0)
     settle_s: float = _nonneg(60.0)
-    fs_hz: float = key(float, 1000.0, 1e6)
-    steps_per_sample: int = key(int, 1, 64)
-    split_at_defect_edges: bool = key(bool)
-    max_displacement_m: float = key(float, 1e-6, 1.0)
-    oversample: int = key(int, 1, 16)
+    fs_hz: float = declared(float, 1000.0, 1e6)
+    steps_per_sample: int = declared(int, 1, 64)
+    split_at_defect_edges: bool = declared(bool)
+    max_displacement_m: float = declared(float, 1e-6, 1.0)
+    oversample: int = declared(int, 1, 16)
     min_internal_fs_hz: float = _nonneg(1e6)
 
     @property
@@ -185,21 +177,21 @@ class Simulation:
 class Speed:
     """The HP shaft's speed profile (docs/model.md §10.2, :mod:`.speed`)."""
 
-    profile: str = key(str, choices=tuple(PROFILES))
+    profile: str = declared(str, choices=tuple(PROFILES))
     ramp_end_factor: float = _nonneg(10.0)
-    sine_depth: float = key(float, 0.0, 0.99)
+    sine_depth: float = declared(float, 0.0, 0.99)
     sine_hz: float = _nonneg(1000.0)
     sine_phase_deg: float = _phase()
-    table_file: str = key(str)
+    table_file: str = declared(str)
 
 
 @dataclass(frozen=True)
 class Slip:
     """The rolling elements' slip (docs/model.md §10.1, :mod:`.slip`)."""
 
-    mean: float = key(float, 0.0, 0.5)
-    std: float = key(float, 0.0, 0.1)
-    correlation_revs: float = key(float, 0.01, 1000.0)
+    mean: float = declared(float, 0.0, 0.5)
+    std: float = declared(float, 0.0, 0.1)
+    correlation_revs: float = declared(float, 0.01, 1000.0)
     pocket_clearance_mm: float = _nonneg(5.0)
     seed: int = _seed()
 
@@ -208,19 +200,19 @@ class Slip:
 class Measurement:
     """Each channel's sensor and mount (docs/model.md §10.4, :mod:`.measurement`)."""
 
-    resonances: int = key(int, 0, 3)
+    resonances: int = declared(int, 0, 3)
     resonance_low_hz: float = _hz()
     resonance_high_hz: float = _hz()
-    q_low: float = key(float, 0.5, 1000.0)
-    q_high: float = key(float, 0.5, 1000.0)
+    q_low: float = declared(float, 0.5, 1000.0)
+    q_high: float = declared(float, 0.5, 1000.0)
     amplification_low: float = _nonneg(1000.0)
     amplification_high: float = _nonneg(1000.0)
     highpass_low_hz: float = _nonneg(1000.0)
     highpass_high_hz: float = _nonneg(1000.0)
-    gain_low_db: float = key(float, -60.0, 60.0)
-    gain_high_db: float = key(float, -60.0, 60.0)
-    bits_low: int = key(int, 0, 32)
-    bits_high: int = key(int, 0, 32)
+    gain_low_db: float = declared(float, -60.0, 60.0)
+    gain_high_db: float = declared(float, -60.0, 60.0)
+    bits_low: int = declared(int, 0, 32)
+    bits_high: int = declared(int, 0, 32)
     clip_level_low: float = _nonneg(1000.0)
     clip_level_high: float = _nonneg(1000.0)
     seed: int = _seed()
@@ -239,33 +231,33 @@ INTERFERENCE_REFERENCES = ("record", "healthy")
 class Interference:
     """Non-fault sources added to each channel (docs/model.md §10.4, :mod:`.measurement`)."""
 
-    shaft_harmonics: int = key(int, 0, 50)
+    shaft_harmonics: int = declared(int, 0, 50)
     shaft_rel: float = _nonneg(100.0)
-    mesh_teeth: int = key(int, 0, 1000)
+    mesh_teeth: int = declared(int, 0, 1000)
     mesh_rel: float = _nonneg(100.0)
     mesh_sideband_rel: float = _nonneg(10.0)
     line_hz: float = _nonneg(1000.0)
-    line_harmonics: int = key(int, 1, 50)
+    line_harmonics: int = declared(int, 1, 50)
     line_rel: float = _nonneg(100.0)
     impulse_rate_hz: float = _nonneg(1000.0)
     impulse_rel: float = _nonneg(1000.0)
     impulse_low_hz: float = _hz()
     impulse_high_hz: float = _hz()
-    impulse_decay_low_ms: float = key(float, 0.01, 1000.0)
-    impulse_decay_high_ms: float = key(float, 0.01, 1000.0)
+    impulse_decay_low_ms: float = declared(float, 0.01, 1000.0)
+    impulse_decay_high_ms: float = declared(float, 0.01, 1000.0)
     # What a healthy machine adds besides (datagen.dsp.interference.HealthySpec).
-    modulation_depth: float = key(float, 0.0, 1.0)
-    modulation_harmonics: int = key(int, 0, 20)
+    modulation_depth: float = declared(float, 0.0, 1.0)
+    modulation_harmonics: int = declared(int, 0, 20)
     looseness_rel: float = _nonneg(1000.0)
-    looseness_jitter: float = key(float, 0.0, 0.5)
+    looseness_jitter: float = declared(float, 0.0, 0.5)
     process_noise_rel: float = _nonneg(100.0)
     process_noise_low_hz: float = _hz()
     process_noise_high_hz: float = _hz()
     distractor_rel: float = _nonneg(1000.0)
-    distractor_modulation: float = key(float, 0.0, 1.0)
+    distractor_modulation: float = declared(float, 0.0, 1.0)
     # What the amplitudes are relative to: each channel's RMS as sensed, of the record
     # itself, or of the same run without its defect (docs/model.md §10.4).
-    reference: str = key(str, choices=INTERFERENCE_REFERENCES)
+    reference: str = declared(str, choices=INTERFERENCE_REFERENCES)
     seed: int = _seed()
 
     @property
@@ -294,11 +286,11 @@ class CatalogEntry:
     contact's stiffness and the radial clearance (negative: a preload, every ball
     loaded at rest)."""
 
-    outer_race_diameter_mm: float = key(float, 1.0, 2000.0)
-    inner_race_diameter_mm: float = key(float, 0.5, 2000.0)
-    n_balls: int = key(int, 3, 100)
-    contact_stiffness_n_per_m1p5: float = key(float, 1e6, 1e13)
-    clearance_um: float = key(float, -100.0, 500.0)     # below 0: a preload
+    outer_race_diameter_mm: float = declared(float, 1.0, 2000.0)
+    inner_race_diameter_mm: float = declared(float, 0.5, 2000.0)
+    n_balls: int = declared(int, 3, 100)
+    contact_stiffness_n_per_m1p5: float = declared(float, 1e6, 1e13)
+    clearance_um: float = declared(float, -100.0, 500.0)     # below 0: a preload
 
     def bearing(self, name: str) -> Bearing:
         """The bearing in SI units (:class:`~.bearings.Bearing`)."""
@@ -309,10 +301,6 @@ class CatalogEntry:
                        clearance_m=self.clearance_um * 1e-6)
 
 
-def _fields_of(cls: type) -> dict[str, Field]:
-    return {f.name: f.metadata[FIELD] for f in fields(cls)}
-
-
 # The sections of a scenario, in the order of configs/paper.toml.
 SECTIONS: dict[str, type] = {
     "operating": Operating, "masses": Masses, "stiffness": Stiffness, "damping": Damping,
@@ -320,8 +308,9 @@ SECTIONS: dict[str, type] = {
     "speed": Speed, "slip": Slip, "measurement": Measurement, "interference": Interference,
 }
 # Every key of every section, and of a catalog entry: section -> key -> Field.
-SCHEMA: dict[str, dict[str, Field]] = {name: _fields_of(cls) for name, cls in SECTIONS.items()}
-CATALOG_FIELDS: dict[str, Field] = _fields_of(CatalogEntry)
+SCHEMA: dict[str, dict[str, Field]] = {name: declared_fields(cls)
+                                       for name, cls in SECTIONS.items()}
+CATALOG_FIELDS: dict[str, Field] = declared_fields(CatalogEntry)
 # Keys that bound a range drawn from: low must not exceed high.
 RANGE_PAIRS = tuple((section, f"{name}_low{unit}", f"{name}_high{unit}") for section, name, unit in (
     ("measurement", "resonance", "_hz"), ("measurement", "q", ""),
@@ -386,6 +375,16 @@ class Scenario:
         if parts[0] == "catalog":
             return getattr(self.catalog[parts[1]], parts[2])
         return getattr(getattr(self, parts[0]), parts[1])
+
+    def sections(self) -> dict[str, Any]:
+        """Its sections by name, ``catalog`` included (what :func:`with_values` takes)."""
+        return {name: getattr(self, name) for name in (*SECTIONS, "catalog")}
+
+    def with_values(self, values: dict[str, Any]) -> "Scenario":
+        """This scenario with dotted keys set (``{"fault.width_mm": 0.5}``), each value
+        checked against its key and every rule across keys checked again; the same
+        scenario as :func:`datagen.config.load_config` of these overrides on this one."""
+        return Scenario(**with_values(self.sections(), checked_values(values)))
 
     def replace(self, **sections) -> "Scenario":
         """This scenario with some sections replaced, every key checked again."""
@@ -511,6 +510,45 @@ def _catalog(catalog: Any) -> dict[str, CatalogEntry]:
     return out
 
 
+def field_at(dotted: str, where: str = "") -> Field:
+    """The Field of a scenario key; ConfigError naming it (after ``where``) when the
+    key is none."""
+    field = field_of(dotted)
+    if field is not None:
+        return field
+    raise ConfigError(f"{where + ': ' if where else ''}unknown scenario key {dotted!r}: "
+                      "expected section.key of " + ", ".join(SCHEMA)
+                      + " (or catalog.NAME.field)")
+
+
+def checked_values(values: dict[str, Any]) -> dict[str, Any]:
+    """Dotted keys to values, each value checked against its key and coerced to its
+    type; ConfigError naming the first bad key or value."""
+    return {key: check_value(key, value, field_at(key)) for key, value in values.items()}
+
+
+def with_values(sections: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
+    """Scenario sections (:meth:`Scenario.sections`) with dotted values set, values as
+    :func:`checked_values` gives them; a catalog entry changed is checked again. The
+    rules across keys are not: ``Scenario(**sections)`` checks them."""
+    changes: dict[str, dict] = {}
+    for dotted, value in values.items():
+        section, _, name = dotted.partition(".")
+        changes.setdefault(section, {})[name] = value
+    out = dict(sections)
+    for section, change in changes.items():
+        if section != "catalog":
+            out[section] = dataclasses.replace(out[section], **change)
+            continue
+        catalog, entries = dict(out["catalog"]), {}
+        for dotted, value in change.items():
+            name, _, key = dotted.partition(".")
+            entries.setdefault(name, asdict(catalog[name]) if name in catalog else {})[key] = value
+        catalog.update(_catalog(entries))
+        out["catalog"] = catalog
+    return out
+
+
 def field_of(dotted: str) -> Field | None:
     """The Field of a scenario key (section.key or catalog.NAME.key), else None."""
     parts = dotted.split(".")
@@ -522,4 +560,4 @@ def field_of(dotted: str) -> Field | None:
 
 
 __all__ = ["CATALOG_FIELDS", "RANGE_PAIRS", "SCHEMA", "SECTIONS", "CatalogEntry", "Scenario",
-           "field_of"]
+           "checked_values", "field_at", "field_of", "with_values"]
