@@ -5,7 +5,9 @@ twin per faulty run) with its groups' realizations scaled to N runs in all and a
 few machines (their draws and equilibria are the machines' cost, not the runs').
 The baseline, measured in the same process, is one call of
 :func:`datagen.config.load_config` with the overrides of a population run: the cost
-of checking one scenario. The ratio says how many such checks planning spends a run.
+of checking one scenario. The ratio says how many such checks planning spends a run;
+on a machine shared with other work it moves less than the seconds do, and the CPU
+seconds (``plan_cpu_s``) less than the wall-clock ones.
 
     NUMBA_CACHE_DIR=.numba_cache .venv/bin/python benchmarks/bench_plan.py \
         [--runs 100000] [--repeat 3] [--machines 8]
@@ -56,11 +58,12 @@ def main() -> None:
     parser.add_argument("--baseline-calls", type=int, default=500)
     args = parser.parse_args()
     sweep = load_sweep(population_tree(args.runs, args.machines))
-    totals, runs = [], None
+    totals, cpu, runs = [], [], None
     for _ in range(args.repeat):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         runs = plan(sweep).runs
         totals.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
     faulty = next(r for r in runs if r.group != "normal")
     overrides = {k: v for k, v in faulty.params.items() if field_of(k) is not None}
     per_check = baseline_s(overrides, args.baseline_calls)
@@ -70,6 +73,7 @@ def main() -> None:
         "plan_s": [round(t, 3) for t in totals],
         "plan_s_median": round(statistics.median(totals), 3),
         "plan_s_spread": round(max(totals) - min(totals), 3),
+        "plan_cpu_s": [round(t, 3) for t in cpu],
         "per_run_us": round(statistics.median(per_run) * 1e6, 2),
         "baseline_load_config_us": round(per_check * 1e6, 2),
         "ratio_per_run_to_baseline": round(statistics.median(per_run) / per_check, 3)}))

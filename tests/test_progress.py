@@ -92,3 +92,21 @@ def test_every_long_command_takes_no_progress():
                          (datagen_parser(), ["import", "cwru", "F", "--out", "D"])):
         assert parser.parse_args(argv + ["--no-progress"]).no_progress
         assert not parser.parse_args(argv).no_progress
+
+
+def test_planning_a_long_sweep_shows_its_runs(monkeypatch):
+    from datagen.config import config_dir
+    from datagen.generation import planning
+    from datagen.generation.sweep import load_sweep
+
+    sweep = load_sweep(config_dir() / "quick.toml")
+
+    def shown(show: bool, delay_s: float) -> set[int]:
+        with monkeypatch.context() as patch:
+            patch.setattr(planning, "PROGRESS_DELAY_S", delay_s)
+            patch.setattr(sys, "stderr", Terminal())
+            planning.plan(sweep, progress=show)
+            return bars(sys.stderr.getvalue(), "run")
+    assert shown(True, 0.0) == {32}             # as if it took long
+    assert shown(False, 0.0) == set()
+    assert shown(True, 60.0) == set()           # shorter than the delay: nothing

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+import gc
 import hashlib
 import itertools
 import json
+from json.encoder import encode_basestring_ascii
 import math
-from operator import attrgetter
 from typing import Any, Callable
 
 import numpy as np
@@ -94,9 +95,28 @@ def _start(sweep: Sweep) -> tuple[dict[str, Any], dict[str, Any], Scenario]:
     return base, with_values(defaults.sections(), base), defaults
 
 
-def _run_id(overrides: dict) -> str:
-    """16 hex digits of the SHA-256 of the scenario (its overrides, canonical JSON)."""
-    return hashlib.sha256(json.dumps(overrides, sort_keys=True).encode()).hexdigest()[:16]
+_JSON = {float: float.__repr__, int: int.__repr__, str: encode_basestring_ascii,
+         bool: lambda value: "true" if value else "false"}
+
+
+def _json_items(values: dict[str, Any]) -> dict[str, str]:
+    """Each item of ``values`` as ``json.dumps(values, sort_keys=True)`` writes it
+    (``"key": value``), so that the items a machine or the base share between runs
+    are written once."""
+    out = {}
+    for key, value in values.items():
+        write = _JSON.get(type(value))
+        text = (json.dumps(value) if write is None
+                or (type(value) is float and not math.isfinite(value)) else write(value))
+        out[key] = f"{encode_basestring_ascii(key)}: {text}"
+    return out
+
+
+def _run_id(items: dict[str, str]) -> str:
+    """16 hex digits of the SHA-256 of the scenario: its overrides as canonical JSON
+    (``json.dumps(overrides, sort_keys=True)``, from their :func:`_json_items`)."""
+    text = "{" + ", ".join(items[key] for key in sorted(items)) + "}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _drawn(sweep: Sweep, group: Group, point: dict, index: int, attempt: int) -> dict:
@@ -107,35 +127,42 @@ def _drawn(sweep: Sweep, group: Group, point: dict, index: int, attempt: int) ->
     return checked_values({**point, **{k: f.draw(rng) for k, f in group.random.items()}})
 
 
-def _unseeded(sweep: Sweep, drafts: list[_Draft], defaults: Scenario) -> list[tuple[int, int]]:
+def _unseeded(sweep: Sweep, drafts: list[_Draft], defaults: Scenario,
+              start: dict[str, Any]) -> list[tuple[int, int]]:
     """(draft, j) for each random table j of RUN_SEEDS that a draft uses (it differs
     from the paper's, seed aside) and neither the base nor its values seed."""
     out = []
     for j, key in enumerate(RUN_SEEDS):
-        section = key.split(".")[0]
-        default = getattr(defaults, section)
         if key in sweep.base:
             continue
+        section, name = key.split(".")
+        default = vars(getattr(defaults, section))
+
+        def in_use(table: Any) -> bool:
+            return {**vars(table), name: default[name]} != default
+        base_uses = in_use(start[section])
         for d, draft in enumerate(drafts):
             table = draft.sections[section]
-            if key not in draft.values and dataclasses.replace(table, seed=default.seed) \
-                    != default:
+            if key not in draft.values and (base_uses if table is start[section]
+                                            else in_use(table)):
                 out.append((d, j))
     return out
 
 
 def _seed(sweep: Sweep, drafts: list[_Draft], spawn: Callable[[int, int], tuple],
-          defaults: Scenario) -> None:
+          defaults: Scenario, start: dict[str, Any]) -> None:
     """Give each draft a derived seed for every random table it uses unseeded, from
     ``spawn(draft, j)`` (its values and sections updated)."""
-    wanted = _unseeded(sweep, drafts, defaults)
+    wanted = _unseeded(sweep, drafts, defaults, start)
     if not wanted:
         return
     seeds = derived_seeds(sweep.seed, np.array([spawn(d, j) for d, j in wanted]))
-    for (d, j), seed in zip(wanted, seeds):
-        key = RUN_SEEDS[j]
-        drafts[d].values[key] = int(seed)
-        drafts[d].sections = with_values(drafts[d].sections, {key: int(seed)})
+    given: dict[int, dict[str, int]] = {}
+    for (d, j), seed in zip(wanted, seeds.tolist()):
+        given.setdefault(d, {})[RUN_SEEDS[j]] = seed
+    for d, values in given.items():
+        drafts[d].values.update(values)
+        drafts[d].sections = with_values(drafts[d].sections, values)
 
 
 def _checked(where: str, sections: dict[str, Any]) -> Scenario:
@@ -185,37 +212,35 @@ class _Derived:
 
     def __init__(self) -> None:
         self._chains: dict = {}
-        self._distractors: dict = {}
+        self._columns: dict = {}
 
     def __call__(self, scenario: Scenario) -> dict[str, float]:
+        """The columns (the same dict for runs that draw the same)."""
         rate = scenario.simulation.internal_fs_hz
-        key = (scenario.measurement, rate)
-        if key not in self._chains:
+        chain_key = (scenario.measurement, rate)
+        if chain_key not in self._chains:
             drawn = chains(scenario.measurement, rate) or {}
-            self._chains[key] = {f"{CHAIN_PREFIX}{name}_{k}": value
-                                 for name, chain in drawn.items()
-                                 for k, value in chain.as_dict().items()}
-        i = scenario.interference
+            self._chains[chain_key] = {f"{CHAIN_PREFIX}{name}_{k}": value
+                                       for name, chain in drawn.items()
+                                       for k, value in chain.as_dict().items()}
+        i, fit = scenario.interference, scenario.bearings
         if not (i.distractor_rel > 0 or i.distractor_modulation > 0):
-            return self._chains[key]
-        machine = (i, scenario.operating.speed_ratio, scenario.bearing("support"),
-                   scenario.bearing("intermediate"))
-        if machine not in self._distractors:
-            self._distractors[machine] = run_distractor_order(scenario, build_model(scenario))
-        return {**self._chains[key], DISTRACTOR_COLUMN: self._distractors[machine]}
+            return self._chains[chain_key]
+        key = (chain_key, i, scenario.operating.speed_ratio, fit,
+               scenario.catalog[fit.support], scenario.catalog[fit.intermediate])
+        if key not in self._columns:
+            order = run_distractor_order(scenario, build_model(scenario))
+            self._columns[key] = {**self._chains[chain_key], DISTRACTOR_COLUMN: order}
+        return self._columns[key]
 
 
-def _getter(keys: list[str]) -> Callable[[Scenario], dict[str, Any]]:
-    """The values of scenario keys, read at once: a dict of key -> value."""
-    plain = [k for k in keys if not k.startswith("catalog.")]
-    read = attrgetter(*plain) if plain else (lambda s: ())
-    many = len(plain) > 1
-
-    def get(scenario: Scenario) -> dict[str, Any]:
-        values = read(scenario)
-        out = dict(zip(plain, values if many else (values,))) if plain else {}
-        return {k: out[k] if k in out else scenario.get(k) for k in keys}
-    return get
+def _value_in(sections: dict[str, Any], key: str) -> Any:
+    """The value of a scenario key in scenario sections (:meth:`Scenario.sections`)."""
+    section, _, name = key.partition(".")
+    if section == "catalog":
+        entry, _, name = name.partition(".")
+        return getattr(sections["catalog"][entry], name)
+    return getattr(sections[section], name)
 
 
 def plan_runs(sweep: Sweep) -> list[Run]:
@@ -238,6 +263,18 @@ def plan(sweep: Sweep, progress: bool = False) -> Plan:
     -------
     Plan
     """
+    # Planning builds a few objects a run and no cycles: the cyclic collector would
+    # only walk them again and again as they grow (a third of the time, unchecked).
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _plan(sweep, progress)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _plan(sweep: Sweep, progress: bool) -> Plan:
     base, start, defaults = _start(sweep)
     n = sum(g.realizations * math.prod(len(v) for v in g.grid.values()) for g in sweep.groups)
     with progress_bar(total=n, desc="plan", unit="run", show=progress,
@@ -254,7 +291,7 @@ def plan(sweep: Sweep, progress: bool = False) -> Plan:
                         raise ConfigError(f"{where}: {err}") from None
                     drafts.append(_Draft(group, realization, drawn, with_values(start, drawn)))
                     bar.update()
-        _seed(sweep, drafts, lambda d, j: (3, d, j), defaults)
+        _seed(sweep, drafts, lambda d, j: (3, d, j), defaults, start)
         machines, machine_of, held, validating = [], [None] * n, set(), set()
         if sweep.machines is not None:
             bar.set_description_str("plan: machines")
@@ -273,13 +310,15 @@ def plan(sweep: Sweep, progress: bool = False) -> Plan:
                             for m in machine_of])
     if held or validating:
         _check_classes(splits, [s.fault.type for s in scenarios])
-    derived, params_of = _Derived(), _getter(swept)
+    derived = _Derived()
     chain_values = [derived(s) for s in scenarios]
     chain_keys = list(dict.fromkeys(itertools.chain(*chain_values)))
     noise = [k for k, level in enumerate(sweep.noise) if level.kind != "none"]
     noise_seeds = derived_seeds(sweep.seed, [(1, i, k) for i in range(n) for k in noise]
                                 ).reshape(n, len(noise)) if noise and n else None
-    runs, seen = [], {}
+    start_values = {key: _value_in(start, key) for key in swept}
+    machine_values = [checked_values(m.values) for m in machines]
+    runs, seen, padded = [], {}, {}
     for index, (draft, scenario, split) in enumerate(zip(drafts, scenarios, splits)):
         run_id = _run_id(overrides[index])
         if run_id in seen:
@@ -287,12 +326,17 @@ def plan(sweep: Sweep, progress: bool = False) -> Plan:
                               f"{index} are the same scenario; add a random factor or set "
                               "realizations = 1")
         seen[run_id] = index
-        params = params_of(scenario)
         machine = machines[machine_of[index]] if machines else None
+        values = {**start_values, **draft.values, **(machine_values[machine.index] if machine
+                                                       else {})}
+        params = {key: values[key] for key in swept}
         if machine is not None:
             params.update(dict(zip(MACHINE_COLUMNS, (machine.index, machine.machine_id,
                                                      machine.redraws))))
-        params.update({k: chain_values[index].get(k, math.nan) for k in chain_keys})
+        columns = chain_values[index]
+        if id(columns) not in padded:
+            padded[id(columns)] = {k: columns.get(k, math.nan) for k in chain_keys}
+        params.update(padded[id(columns)])
         seeds = iter(() if noise_seeds is None else noise_seeds[index].tolist())
         runs.append(Run(
             index=index, run_id=run_id, group=draft.group.name, realization=draft.realization,
@@ -307,21 +351,24 @@ def plan(sweep: Sweep, progress: bool = False) -> Plan:
 
 def _placed(sweep: Sweep, drafts: list[_Draft], base: dict, start: dict,
             machines: list[Machine], machine_of: list, bar) -> tuple[list[Scenario], list[dict]]:
-    """Each draft's scenario on its machine (checked) and its run_id's overrides: the
-    base's values, the draft's and the machine's, in that order of precedence."""
-    on_machine = [with_values(start, checked_values(m.values)) for m in machines]
+    """Each draft's scenario on its machine (checked) and its run_id's overrides (as
+    :func:`_json_items`): the base's values, the draft's and the machine's, in that
+    order of precedence."""
     checked = [checked_values(m.values) for m in machines]
+    on_machine = [with_values(start, values) for values in checked]
+    base_items, machine_items = _json_items(base), [_json_items(m.values) for m in machines]
     scenarios, overrides = [], []
     for index, (draft, m) in enumerate(zip(drafts, machine_of)):
         where = f"sweep.group[{draft.group.name}], run {index}"
+        items = _json_items(draft.values)
         if m is None:
             sections = draft.sections
-            overrides.append({**base, **draft.values})
+            overrides.append({**base_items, **items})
         else:
             own = {k: v for k, v in draft.values.items() if k not in checked[m]}
             sections = with_values(on_machine[m], own)
             where += f", machine {m}"
-            overrides.append({**base, **draft.values, **machines[m].values})
+            overrides.append({**base_items, **items, **machine_items[m]})
         scenarios.append(_checked(where, sections))
         bar.update()
     return scenarios, overrides
@@ -353,7 +400,7 @@ def redrawn(sweep: Sweep, run: Run, attempt: int) -> Run:
     except ConfigError as err:
         raise ConfigError(f"{where}: {err}") from None
     draft = _Draft(group, run.realization, drawn, with_values(start, drawn))
-    _seed(sweep, [draft], lambda d, j: (8, run.index, attempt, j), defaults)
+    _seed(sweep, [draft], lambda d, j: (8, run.index, attempt, j), defaults, start)
     machine = ({} if sweep.machines is None
                else {key: run.scenario.get(key) for key in sweep.machines.random})
     overrides = {**base, **draft.values, **machine}
@@ -363,7 +410,7 @@ def redrawn(sweep: Sweep, run: Run, attempt: int) -> Run:
               else derived.get(key, math.nan) if key.startswith(CHAIN_PREFIX)
               or key == DISTRACTOR_COLUMN else scenario.get(key)
               for key, value in run.params.items()}
-    return dataclasses.replace(run, run_id=_run_id(overrides), scenario=scenario,
+    return dataclasses.replace(run, run_id=_run_id(_json_items(overrides)), scenario=scenario,
                                params=params)
 
 

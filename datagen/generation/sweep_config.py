@@ -6,6 +6,7 @@ and rules (the format: :mod:`datagen.generation.sweep`). What the sweep's runs a
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -61,14 +62,19 @@ class RandomFactor:
             value = int(rng.integers(self.values[0], self.values[1] + 1))
         elif self.kind == "normal":
             mean, sd, low, high = self.values
-            u = rng.uniform(ndtr((low - mean) / sd), ndtr((high - mean) / sd))
-            value = float(min(max(mean + sd * ndtri(u), low), high))
+            value = float(min(max(mean + sd * ndtri(rng.uniform(*self._quantiles)), low), high))
         elif self.kind == "loguniform":
             low, high = self.values
             value = float(math.exp(rng.uniform(math.log(low), math.log(high))))
         else:
             value = float(rng.uniform(*self.values))
         return value if self.nominal is None else value * self.nominal
+
+    @functools.cached_property
+    def _quantiles(self) -> tuple[float, float]:
+        """A normal's bounds as quantiles of its untruncated law."""
+        mean, sd, low, high = self.values
+        return ndtr((low - mean) / sd), ndtr((high - mean) / sd)
 
     def extremes(self) -> list:
         """The values a draw can reach at its ends (every one, for a choice)."""

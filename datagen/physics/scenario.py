@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import asdict, dataclass
+import functools
 import math
 from typing import Any
 
@@ -538,7 +539,7 @@ def with_values(sections: dict[str, Any], values: dict[str, Any]) -> dict[str, A
     out = dict(sections)
     for section, change in changes.items():
         if section != "catalog":
-            out[section] = dataclasses.replace(out[section], **change)
+            out[section] = _replaced(out[section], change)
             continue
         catalog, entries = dict(out["catalog"]), {}
         for dotted, value in change.items():
@@ -549,6 +550,17 @@ def with_values(sections: dict[str, Any], values: dict[str, Any]) -> dict[str, A
     return out
 
 
+def _replaced(table: Any, change: dict[str, Any]) -> Any:
+    """A section (a frozen dataclass of declared keys, no __post_init__) with some of
+    its keys given checked values: dataclasses.replace without the call of __init__,
+    which planning a sweep does thousands of times a second."""
+    new = object.__new__(type(table))
+    new.__dict__.update(table.__dict__)
+    new.__dict__.update(change)
+    return new
+
+
+@functools.lru_cache(maxsize=4096)
 def field_of(dotted: str) -> Field | None:
     """The Field of a scenario key (section.key or catalog.NAME.key), else None."""
     parts = dotted.split(".")
