@@ -103,6 +103,44 @@ machine_id = "rig-b"
         == [("rig-a", "2 kN", FS, "de"), ("rig-a", "4 kN", FS, "de"), ("rig-b", "", 24000.0, "fe")]
 
 
+MACHINES = '''
+[defaults]
+fault_type = "normal"
+speed_hz = 30.0
+[machine.rig-a]
+bearings = { de = "6205-2RS" }
+channels = { acc_x = "" }
+fs_hz = 12000.0
+[machine.rig-b]
+bearings = { fe = "6203-2RS" }
+channels = { acc_x = "" }
+fs_hz = 24000.0
+[[recording]]
+file = "a.npy"
+machine_id = "MACHINE"
+'''
+
+
+def test_a_machine_id_that_names_no_machine_table_names_those_there_are(tmp_path):
+    (tmp_path / "t.toml").write_text(MACHINES.replace("MACHINE", "rig_a"))
+    with pytest.raises(TableError) as err:
+        read_table(tmp_path / "t.toml")
+    assert str(err.value) == ("t.toml row 1: machine_id 'rig_a' names no [machine.NAME] table: "
+                              "expected one of rig-a, rig-b (or bearings in the row)")
+
+
+def test_a_machine_table_no_recording_names_is_a_warning(tmp_path, capsys):
+    np.save(tmp_path / "a.npy", X)
+    (tmp_path / "t.toml").write_text(MACHINES.replace("MACHINE", "rig-a"))
+    out = import_table(tmp_path / "t.toml", tmp_path / "d", progress=False)
+    assert open_dataset(out).manifest["config"]["warnings"] == [
+        "[machine.rig-b]: no recording has machine_id 'rig-b', so its keys are not used"]
+    code, out, err = run_cli(["import", "table", tmp_path / "t.toml", "--out", tmp_path / "e"],
+                             capsys)
+    assert code == 0 and ("warning: [machine.rig-b]: no recording has machine_id 'rig-b', so "
+                          "its keys are not used") in out
+
+
 @pytest.mark.parametrize("body, needle", [
     ('[machine.rig-a]\nfile = "x.npy"', "[machine.rig-a]: file belongs to a recording"),
     ('[machine.rig-a]\nspeed = 3', "[machine.rig-a]: unknown key 'speed'"),

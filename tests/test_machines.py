@@ -159,6 +159,11 @@ def test_on_failure_fail_names_the_machine_and_its_draw():
     ({"split/holdout_machines": 2, "split/val_machines": 2},
      "split.holdout_machines \\+ split.val_machines = 4: expected fewer than machines.count"),
     ({"machines/colour": 1}, "unknown key machines.colour"),
+    # a mean far outside its bounds: every draw would land on 1.5
+    ({"machines/random": {"masses.hp_disc_kg": {"normal": [100, 0.1, 0.5, 1.5],
+                                                "factor": True}}},
+     r"masses.hp_disc_kg.normal = \[100, 0.1, 0.5, 1.5\]: the mean lies 985 sd above high, "
+     "so the draws pile up at 1.5; expected low <= mean <= high"),
 ])
 def test_bad_machine_tables_are_one_line(change, match):
     with pytest.raises(ConfigError, match=match) as err:

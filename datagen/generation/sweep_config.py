@@ -277,6 +277,12 @@ def _bounds(here: str, kind: str, values: list) -> list[float]:
         if not (numeric and len(values) == 4 and values[1] > 0 and values[2] < values[3]):
             raise ConfigError(f"{here} = {values!r}: expected [mean, sd, low, high] of finite "
                               "numbers with sd > 0 and low < high")
+        mean, sd, low, high = values
+        if not low <= mean <= high:
+            side, bound = ("above high", high) if mean > high else ("below low", low)
+            raise ConfigError(f"{here} = {values!r}: the mean lies {abs(mean - bound) / sd:.3g} "
+                              f"sd {side}, so the draws pile up at {bound:g}; expected "
+                              "low <= mean <= high")
     elif not (numeric and len(values) == 2 and values[0] <= values[1]) or (
             kind == "loguniform" and values[0] <= 0):
         raise ConfigError(f"{here} = {values!r}: expected [low, high] of finite numbers with "

@@ -18,7 +18,7 @@ from ..progress import progress_bar
 from .errors import RecordingError
 from .recording import MAX_SAMPLES, Recording, read_recording
 from .records import nyquist_problem, record_samples, records_of
-from .table import Row, raw_rows, check_rows
+from .table import Row, check_rows, raw_rows, unused_machines
 
 NYQUIST_POLICIES = ("refuse", "warn")
 
@@ -76,20 +76,21 @@ def _entry(recording: Recording, records: list[dict], extra: dict) -> dict:
 def import_rows(rows: Sequence[Row], out: str | Path, *, config: dict | None = None,
                 source: str = "label-table", overwrite: bool = False,
                 max_samples: int = MAX_SAMPLES, nyquist: str = "refuse",
-                extras: dict[str, dict] | None = None, progress: bool = True) -> Path:
+                extras: dict[str, dict] | None = None, progress: bool = True,
+                warnings: Sequence[str] = ()) -> Path:
     """Write the recordings of ``rows`` as a dataset at ``out``: the channels every
     recording has, records cut as each row says. config: what the manifest's config
     holds besides the recordings; extras: {recording_id: more of its manifest entry}.
     nyquist: "refuse" a recording whose lines up to 3 x BPFI of the faulted bearing
     do not lie below fs/2, or "warn" (the manifest lists the warnings). progress: a
-    bar over the recordings as they are read."""
+    bar over the recordings as they are read. warnings: the table's own, listed first."""
     out = Path(out)
     check_output_dir(out, overwrite)
     recordings = [read_recording(row, max_samples) for row in
                   progress_bar(rows, show=progress, desc="import", unit="recording")]
     if not recordings:
         raise RecordingError("no recordings to import")
-    warnings = []
+    warnings = list(warnings)
     for recording in recordings:
         problem = nyquist_problem(recording)
         if problem and nyquist == "refuse":
@@ -152,4 +153,4 @@ def import_table(path: str | Path, out: str | Path, *, root: str | Path | None =
     rows = check_rows(raws, path.name, Path(root) if root is not None else path.parent)
     config = {"table": path.name, "table_sha256": sha256_file(path),
               **{k: top[k] for k in ("description", "version") if k in top}}
-    return import_rows(rows, out, config=config, **options)
+    return import_rows(rows, out, config=config, warnings=unused_machines(top), **options)

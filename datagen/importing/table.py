@@ -455,11 +455,28 @@ def _toml_rows(path: Path, tree: dict) -> list[dict]:
     if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
         raise TableError(f"{path.name}: expected one or more [[recording]] tables")
     machines = _machines(path, tree.get("machine", {}))
+    given = sorted({key for table in machines.values() for key in table})
     out = []
-    for row in rows:
-        machine = machines.get(row.get("machine_id", defaults.get("machine_id")), {})
-        out.append(merge_defaults(merge_defaults(defaults, machine), row))
+    for number, row in enumerate(rows, start=1):
+        name = row.get("machine_id", defaults.get("machine_id"))
+        lacking = [key for key in given if key not in row and key not in defaults]
+        if machines and name not in machines and lacking:
+            named = "no machine_id" if name is None else f"machine_id {name!r}"
+            raise TableError(f"{path.name} row {number}: {named} names no [machine.NAME] "
+                             "table: expected one of " + ", ".join(machines)
+                             + f" (or {lacking[0]} in the row)")
+        out.append(merge_defaults(merge_defaults(defaults, machines.get(name, {})), row))
     return out
+
+
+def unused_machines(tree: dict) -> list[str]:
+    """A warning for each [machine.NAME] table of a TOML label table (its top level)
+    that no row's machine_id (or the defaults') names: legal, but its keys reach no
+    recording."""
+    defaults, rows = tree.get("defaults", {}), tree.get("recording", [])
+    named = {row.get("machine_id", defaults.get("machine_id")) for row in rows}
+    return [f"[machine.{name}]: no recording has machine_id {name!r}, so its keys are "
+            "not used" for name in tree.get("machine", {}) if name not in named]
 
 
 def _machines(path: Path, tables: Any) -> dict[str, dict]:
@@ -542,4 +559,5 @@ def read_table(path: str | Path, root: str | Path | None = None) -> list[Row]:
 
 
 __all__ = ["BEARING", "BearingSpec", "Column", "MAX_SPEED_HZ", "MIN_SPEED_HZ", "ONE_OF", "ROW",
-           "Row", "TableError", "check_row", "check_rows", "raw_rows", "read_table"]
+           "Row", "TableError", "check_row", "check_rows", "raw_rows", "read_table",
+           "unused_machines"]
