@@ -12,11 +12,19 @@ import copy
 import dataclasses
 from dataclasses import dataclass
 import math
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
 MISSING = object()      # a Field without a default: the key must be given
+
+# The range of each quantity that keys of both packages take (inclusive), declared
+# once: a config's, a sweep's, a label table's and a dataset's column read them here.
+RATE_HZ = (1.0, 1e8)                # a record's sampling rate, measured or simulated
+SIMULATED_RATE_HZ = (1e3, 1e6)      # the rates the simulator records at (within RATE_HZ)
+SNR_DB = (-60.0, 120.0)             # a noisy record's signal-to-noise ratio
+PHASE_DEG = (-360.0, 360.0)         # an angle: a fault's, a cage's, an unbalance's
+SEED = (0, 2 ** 63 - 1)             # a seed of random draws
 
 
 class ConfigError(ValueError):
@@ -101,18 +109,38 @@ def check_value(key: str, value: Any, field: Field, error: type[Exception] = Con
     return value
 
 
+def as_table(where: str, value: Any, error: type[Exception] = ConfigError) -> dict:
+    """``value`` if it is a table (a dict), else ``error`` naming ``where``."""
+    if not isinstance(value, dict):
+        raise error(f"{where} = {str(value)[:60]}: expected a table")
+    return value
+
+
+def unknown_key(name: str, allowed: Iterable[str]) -> str:
+    """The one line that says a key (``name``: its dotted path, or its quoted name
+    after a place) is unknown, and what the keys are."""
+    return f"unknown key {name}: expected one of " + ", ".join(allowed)
+
+
+def check_keys(where: str, table: dict, allowed: Iterable[str],
+               error: type[Exception] = ConfigError) -> None:
+    """``error`` (:func:`unknown_key`) for the first key of ``table`` not allowed."""
+    allowed = tuple(allowed)
+    for key in table:
+        if key not in allowed:
+            raise error(unknown_key(f"{where}.{key}" if where else key, allowed))
+
+
 def check_table(where: str, table: Any, fields: dict[str, Field],
                 error: type[Exception] = ConfigError) -> dict[str, Any]:
     """Every key of ``table`` checked against ``fields``; a key it leaves out takes its
     field's default. ``error`` in one line for a table that is not one, an unknown key
     (naming the allowed ones) or a missing one."""
-    if not isinstance(table, dict):
-        raise error(f"{where} = {str(table)[:60]}: expected a table")
+    as_table(where, table, error)
+    check_keys(where, table, fields, error)
     prefix = f"{where}." if where else ""
     out = {}
     for key, value in table.items():
-        if key not in fields:
-            raise error(f"unknown key {prefix}{key}: expected one of " + ", ".join(fields))
         out[key] = check_value(f"{prefix}{key}", value, fields[key], error)
     for key, field in fields.items():
         if key not in out:

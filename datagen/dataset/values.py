@@ -16,6 +16,7 @@ import pyarrow as pa
 
 from ..physics.faults import FAULT_TYPES
 from ..physics.noise import NOISE_KINDS
+from ..validation import PHASE_DEG, RATE_HZ, SEED, SNR_DB
 from .errors import DatasetError
 from .schema import SPLITS
 
@@ -23,16 +24,16 @@ CLEAN = "none"
 VOCABULARY: dict[str, tuple[str, ...]] = {
     "split": SPLITS, "fault_type": FAULT_TYPES,
     "noise_kind": (CLEAN, *NOISE_KINDS)}
-SNR_RANGE_DB = (-60.0, 120.0)       # a noisy record's; a clean one's is +inf
+SNR_RANGE_DB = SNR_DB               # a noisy record's; a clean one's is +inf
 _LINES = [f"{line}_{unit}" for line in ("bpfi", "bpfo", "bsf", "ftf", "fvc")
           for unit in ("hz", "order")] + [f"{line}_eff_hz" for line in ("bpfi", "bpfo", "bsf",
                                                                            "ftf")]
 # column: (low, high, whether NaN means "unknown" and is allowed), bounds inclusive.
 RANGES: dict[str, tuple[float, float, bool]] = {
-    "fs": (1.0, 1e8, False), "n_samples": (1, 2 ** 40, False),
+    "fs": (*RATE_HZ, False), "n_samples": (1, 2 ** 40, False),
     "hp_speed_hz": (0.1, 2000.0, False), "lp_speed_hz": (0.0, 2000.0, True),
     "fault_width_mm": (0.0, 1000.0, True), "fault_depth_mm": (0.0, 1000.0, True),
-    "fault_phase_deg": (-360.0, 360.0, True), "noise_seed": (0, 2 ** 63 - 1, False),
+    "fault_phase_deg": (*PHASE_DEG, True), "noise_seed": (*SEED, False),
     **{name: (0.0, 1e9, True) for name in _LINES}}
 
 

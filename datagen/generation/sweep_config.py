@@ -17,19 +17,17 @@ from scipy.special import ndtr, ndtri
 from ..config import ConfigError, load_config, read_toml
 from ..dataset import LAYOUTS, NOISE_AT_READ, SPLITS, STORED_NOISE
 from .machines import FAILURE_POLICIES, MachineSpec
-from ..physics.scenario import SCHEMA, Scenario, field_of
+from ..physics.scenario import SCHEMA, Scenario, field_at, field_of
 from ..physics.faults import HEALTHY
 from ..physics.model import CHANNELS
-from ..validation import Field, check_value
+from ..validation import SNR_DB, Field, as_table, check_keys, check_value
 from ..physics.noise import NOISE_KINDS
 
-RANDOM_KINDS = ("uniform", "loguniform", "normal", "choice", "integer")
 HOLDOUT_OPS = ("above", "below", "equals", "in")
 _TOP_KEYS = ("seed", "name", "base", "sweep", "noise", "split", "machines", "output")
 # The per-run seeds a sweep derives, one spawn index each.
 RUN_SEEDS = tuple(f"{section}.{key}" for section, fields in SCHEMA.items()
                   for key, field in fields.items() if field.run_seed)
-_SNR_RANGE = (-60.0, 120.0)
 
 
 @dataclass(frozen=True)
@@ -146,18 +144,6 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def _table(where: str, value: Any) -> dict:
-    if not isinstance(value, dict):
-        raise ConfigError(f"{where} = {value!r}: expected a table")
-    return value
-
-
-def _known_keys(where: str, table: dict, allowed: tuple[str, ...]) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ConfigError(f"unknown key {where}.{key}: expected one of " + ", ".join(allowed))
-
-
 def _is_random_spec(value: Any) -> bool:
     return (isinstance(value, dict) and sum(k in RANDOM_KINDS for k in value) == 1
             and all(k in RANDOM_KINDS or k == "factor" for k in value))
@@ -173,15 +159,6 @@ def _flatten(table: dict, prefix: str = "", leaf=lambda name, value: False) -> d
         else:
             out.update(_flatten(value, name + ".", leaf))
     return out
-
-
-def _scenario_key(where: str, key: str) -> Field:
-    """The field of a scenario config key, or ConfigError naming it."""
-    field = field_of(key)
-    if field is not None:
-        return field
-    raise ConfigError(f"{where}: unknown scenario key {key!r}: expected section.key of "
-                      + ", ".join(SCHEMA) + " (or catalog.NAME.field)")
 
 
 def _partial(overrides: dict) -> Scenario:
@@ -201,23 +178,10 @@ def _check_scenario_value(where: str, key: str, value: Any, base: dict) -> None:
         raise ConfigError(f"{where}: {err}") from None
 
 
-def _int(where: str, value: Any, low: int) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < low:
-        raise ConfigError(f"{where} = {value!r}: expected an integer >= {low}")
-    return value
-
-
-def _number(where: str, value: Any, low: float, high: float) -> float:
-    if (not isinstance(value, (int, float)) or isinstance(value, bool)
-            or not math.isfinite(value) or not low <= value <= high):
-        raise ConfigError(f"{where} = {value!r}: expected a number in [{low:g}, {high:g}]")
-    return float(value)
-
-
 def _grid(where: str, table: Any, base: dict) -> dict[str, list]:
     out = {}
-    for key, value in _flatten(_table(where, table)).items():
-        _scenario_key(where, key)
+    for key, value in _flatten(as_table(where, table)).items():
+        field_at(key, where)
         levels = value if isinstance(value, list) else [value]
         if not levels:
             raise ConfigError(f"{where}.{key} = []: expected a value or a non-empty list")
@@ -233,22 +197,15 @@ def _random(where: str, table: Any, base: dict) -> dict[str, RandomFactor]:
 
     nominal_cfg = _partial(base)
     out = {}
-    for key, spec in _flatten(_table(where, table), leaf=leaf).items():
-        field = _scenario_key(where, key)
+    for key, spec in _flatten(as_table(where, table), leaf=leaf).items():
+        field = field_at(key, where)
         if not _is_random_spec(spec):
             raise ConfigError(f"{where}.{key} = {spec!r}: expected a table with one of "
                               + ", ".join(RANDOM_KINDS) + " (and factor = true or false)")
         kind = next(k for k in spec if k in RANDOM_KINDS)
-        values, here = spec[kind], f"{where}.{key}.{kind}"
-        if not isinstance(values, list) or not values:
-            raise ConfigError(f"{here} = {values!r}: expected a non-empty list")
-        if kind == "integer":
-            values = _integer_bounds(here, values)
-        elif kind != "choice":
-            values = _bounds(here, kind, values)
-        factor = spec.get("factor", False)
-        if not isinstance(factor, bool):
-            raise ConfigError(f"{where}.{key}.factor = {factor!r}: expected true or false")
+        here = f"{where}.{key}.{kind}"
+        values = check_value(here, spec[kind], RANDOM_FIELDS[kind])
+        factor = check_value(f"{where}.{key}.factor", spec.get("factor", False), FLAG)
         nominal = None
         if factor:
             nominal = nominal_cfg.get(key)
@@ -261,39 +218,65 @@ def _random(where: str, table: Any, base: dict) -> dict[str, RandomFactor]:
     return out
 
 
-def _integer_bounds(here: str, values: list) -> list[int]:
+def _integer_bounds(here: str, values: Any) -> list[int]:
     """[low, high] of an integer factor."""
-    if not (len(values) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
-                                     for v in values) and values[0] <= values[1]):
-        raise ConfigError(f"{here} = {values!r}: expected [low, high], integers, low <= high")
+    if not (isinstance(values, list) and len(values) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in values)
+            and values[0] <= values[1]):
+        raise ValueError(f"{here} = {values!r}: expected [low, high], integers, low <= high")
     return list(values)
 
 
-def _bounds(here: str, kind: str, values: list) -> list[float]:
-    """[low, high] of a uniform or log-uniform factor, [mean, sd, low, high] of a normal."""
-    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                  for v in values)
-    if kind == "normal":
-        if not (numeric and len(values) == 4 and values[1] > 0 and values[2] < values[3]):
-            raise ConfigError(f"{here} = {values!r}: expected [mean, sd, low, high] of finite "
-                              "numbers with sd > 0 and low < high")
-        mean, sd, low, high = values
-        if not low <= mean <= high:
-            side, bound = ("above high", high) if mean > high else ("below low", low)
-            raise ConfigError(f"{here} = {values!r}: the mean lies {abs(mean - bound) / sd:.3g} "
-                              f"sd {side}, so the draws pile up at {bound:g}; expected "
-                              "low <= mean <= high")
-    elif not (numeric and len(values) == 2 and values[0] <= values[1]) or (
-            kind == "loguniform" and values[0] <= 0):
-        raise ConfigError(f"{here} = {values!r}: expected [low, high] of finite numbers with "
-                          "low <= high" + (" and low > 0" if kind == "loguniform" else ""))
+def _numbers(values: Any, count: int) -> bool:
+    return (isinstance(values, list) and len(values) == count
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in values))
+
+
+def _range_bounds(here: str, values: Any, positive: bool = False) -> list[float]:
+    """[low, high] of a uniform (or, ``positive``, a log-uniform) factor."""
+    if not (_numbers(values, 2) and values[0] <= values[1]) or (positive and values[0] <= 0):
+        raise ValueError(f"{here} = {values!r}: expected [low, high] of finite numbers with "
+                         "low <= high" + (" and low > 0" if positive else ""))
     return [float(v) for v in values]
 
 
+def _normal_bounds(here: str, values: Any) -> list[float]:
+    """[mean, sd, low, high] of a truncated normal factor, its mean within its bounds
+    (one far outside puts every draw on a bound)."""
+    if not (_numbers(values, 4) and values[1] > 0 and values[2] < values[3]):
+        raise ValueError(f"{here} = {values!r}: expected [mean, sd, low, high] of finite "
+                         "numbers with sd > 0 and low < high")
+    mean, sd, low, high = values
+    if not low <= mean <= high:
+        side, bound = ("above high", high) if mean > high else ("below low", low)
+        raise ValueError(f"{here} = {values!r}: the mean lies {abs(mean - bound) / sd:.3g} "
+                         f"sd {side}, so the draws pile up at {bound:g}; expected "
+                         "low <= mean <= high")
+    return [float(v) for v in values]
+
+
+def _choices(here: str, values: Any) -> list:
+    if not isinstance(values, list) or not values:
+        raise ValueError(f"{here} = {values!r}: expected a non-empty list")
+    return values
+
+
+# What each kind of random factor takes.
+RANDOM_FIELDS = {
+    "uniform": Field(check=_range_bounds),
+    "loguniform": Field(check=lambda here, values: _range_bounds(here, values, positive=True)),
+    "normal": Field(check=_normal_bounds), "integer": Field(check=_integer_bounds),
+    "choice": Field(check=_choices)}
+RANDOM_KINDS = tuple(RANDOM_FIELDS)
+COUNT, NONNEGATIVE = Field(int, 1), Field(int, 0)
+FLAG = Field(bool)
+
+
 def _groups(sweep: dict, base: dict) -> tuple[Group, ...]:
-    _known_keys("sweep", sweep, ("realizations", "grid", "random", "group", "on_failure",
+    check_keys("sweep", sweep, ("realizations", "grid", "random", "group", "on_failure",
                                  "max_redraws"))
-    realizations = _int("sweep.realizations", sweep.get("realizations", 1), 1)
+    realizations = check_value("sweep.realizations", sweep.get("realizations", 1), COUNT)
     grid = _grid("sweep.grid", sweep.get("grid", {}), base)
     random = _random("sweep.random", sweep.get("random", {}), base)
     _disjoint("sweep", grid, random)
@@ -302,12 +285,12 @@ def _groups(sweep: dict, base: dict) -> tuple[Group, ...]:
         raise ConfigError(f"sweep.group = {specs!r}: expected one or more [[sweep.group]] tables")
     groups = []
     for i, spec in enumerate(specs):
-        spec = _table(f"sweep.group[{i}]", spec)
+        spec = as_table(f"sweep.group[{i}]", spec)
         name = spec.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"sweep.group[{i}].name = {name!r}: expected a non-empty string")
         where = f"sweep.group[{name}]"
-        _known_keys(where, spec, ("name", "realizations", "grid", "random"))
+        check_keys(where, spec, ("name", "realizations", "grid", "random"))
         if any(g.name == name for g in groups):
             raise ConfigError(f"{where}: two groups are named {name!r}")
         own_grid = _grid(f"{where}.grid", spec.get("grid", {}), base)
@@ -315,7 +298,8 @@ def _groups(sweep: dict, base: dict) -> tuple[Group, ...]:
         _disjoint(where, own_grid, own_random)
         groups.append(Group(
             name=name,
-            realizations=_int(f"{where}.realizations", spec.get("realizations", realizations), 1),
+            realizations=check_value(f"{where}.realizations",
+                                     spec.get("realizations", realizations), COUNT),
             grid={**{k: v for k, v in grid.items() if k not in own_random}, **own_grid},
             random={**{k: v for k, v in random.items() if k not in own_grid}, **own_random}))
         _check_extremes(f"{where}.random", groups[-1].random, groups[-1].grid, base)
@@ -341,11 +325,9 @@ def _disjoint(where: str, grid: dict, random: dict) -> None:
 
 
 def _noise(noise: Any) -> tuple[NoiseLevel, ...]:
-    noise = _table("noise", noise)
-    _known_keys("noise", noise, ("clean", "kinds", "snr_db"))
-    clean = noise.get("clean", True)
-    if not isinstance(clean, bool):
-        raise ConfigError(f"noise.clean = {clean!r}: expected true or false")
+    noise = as_table("noise", noise)
+    check_keys("noise", noise, ("clean", "kinds", "snr_db"))
+    clean = check_value("noise.clean", noise.get("clean", True), FLAG)
     kinds = noise.get("kinds", ["white"])
     if not isinstance(kinds, list) or any(k not in NOISE_KINDS for k in kinds) \
             or len(set(kinds)) != len(kinds):
@@ -354,7 +336,7 @@ def _noise(noise: Any) -> tuple[NoiseLevel, ...]:
     levels = noise.get("snr_db", [])
     if not isinstance(levels, list):
         raise ConfigError(f"noise.snr_db = {levels!r}: expected a list of numbers")
-    snrs = [_number("noise.snr_db", v, *_SNR_RANGE) for v in levels]
+    snrs = [check_value("noise.snr_db", v, Field(float, *SNR_DB)) for v in levels]
     if len(set(snrs)) != len(snrs):
         raise ConfigError(f"noise.snr_db = {levels!r}: expected distinct levels")
     out = ([NoiseLevel("none", math.inf)] if clean else []) + [
@@ -366,16 +348,18 @@ def _noise(noise: Any) -> tuple[NoiseLevel, ...]:
 
 def _split(split: Any, group_names: list[str], base: dict,
            machines: MachineSpec | None) -> tuple[dict[str, float], tuple[Holdout, ...], int]:
-    split = _table("split", split)
-    _known_keys("split", split, (*SPLITS, "holdout", "holdout_machines", "val_machines"))
-    n_held = _int("split.holdout_machines", split.get("holdout_machines", 0), 0)
-    n_val = _int("split.val_machines", split.get("val_machines", 0), 0)
+    split = as_table("split", split)
+    check_keys("split", split, (*SPLITS, "holdout", "holdout_machines", "val_machines"))
+    n_held = check_value("split.holdout_machines", split.get("holdout_machines", 0),
+                         NONNEGATIVE)
+    n_val = check_value("split.val_machines", split.get("val_machines", 0), NONNEGATIVE)
     if (n_held or n_val) and (machines is None or n_held + n_val >= machines.count):
         raise ConfigError(f"split.holdout_machines + split.val_machines = {n_held + n_val}: "
                           "expected fewer than machines.count "
                           f"({machines.count if machines else 'no [machines]'})")
     defaults = {"train": 0.7, "val": 0.15, "test": 0.15}
-    fractions = {s: _number(f"split.{s}", split.get(s, defaults[s]), 0.0, 1.0) for s in SPLITS}
+    fractions = {s: check_value(f"split.{s}", split.get(s, defaults[s]), Field(float, 0.0, 1.0))
+                 for s in SPLITS}
     if not math.isclose(sum(fractions.values()), 1.0, abs_tol=1e-9):
         raise ConfigError("split: train + val + test = "
                           f"{sum(fractions.values()):g}: expected 1")
@@ -385,13 +369,13 @@ def _split(split: Any, group_names: list[str], base: dict,
         raise ConfigError(f"split.holdout = {specs!r}: expected [[split.holdout]] tables")
     for i, spec in enumerate(specs):
         where = f"split.holdout[{i}]"
-        spec = _table(where, spec)
-        _known_keys(where, spec, ("key", "groups", *HOLDOUT_OPS))
+        spec = as_table(where, spec)
+        check_keys(where, spec, ("key", "groups", *HOLDOUT_OPS))
         key = spec.get("key")
         if not isinstance(key, str):
             raise ConfigError(f"{where}.key = {key!r}: expected a scenario key such as "
                               "'operating.hp_speed_hz'")
-        field = _scenario_key(f"{where}.key", key)
+        field = field_at(key, f"{where}.key")
         ops = [op for op in HOLDOUT_OPS if op in spec]
         if len(ops) != 1:
             raise ConfigError(f"{where}: expected exactly one of " + ", ".join(HOLDOUT_OPS))
@@ -399,7 +383,7 @@ def _split(split: Any, group_names: list[str], base: dict,
         if op in ("above", "below"):
             if field.kind not in (int, float):
                 raise ConfigError(f"{where}.{op}: {key} is not a number; use equals or in")
-            value = _number(f"{where}.{op}", value, -math.inf, math.inf)
+            value = check_value(f"{where}.{op}", value, Field(float))
         else:
             if op == "in" and not isinstance(value, list):
                 raise ConfigError(f"{where}.in = {value!r}: expected a list")
@@ -418,8 +402,8 @@ def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec 
     """The ``[machines]`` table: how many machines, what they draw, what a bad draw does."""
     if table is None:
         return None
-    table = _table("machines", table)
-    _known_keys("machines", table, ("count", "on_failure", "max_redraws", "random"))
+    table = as_table("machines", table)
+    check_keys("machines", table, ("count", "on_failure", "max_redraws", "random"))
     on_failure, max_redraws = _failure_policy("machines", table)
     random = _random("machines.random", table.get("random", {}), base)
     if not random:
@@ -430,7 +414,7 @@ def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec 
             raise ConfigError(f"machines.random: {both[0]} is also swept in "
                               f"sweep.group[{group.name}]")
         _check_extremes(f"machines.random (sweep.group[{group.name}])", random, group.grid, base)
-    count = _int("machines.count", table.get("count", 1), 1)
+    count = check_value("machines.count", table.get("count", 1), COUNT)
     runs = sum(g.realizations * math.prod(len(v) for v in g.grid.values()) for g in groups)
     if count > runs:
         raise ConfigError(f"machines.count = {count}: more than the sweep's {runs} runs (each "
@@ -442,11 +426,10 @@ def _machines(table: Any, base: dict, groups: tuple[Group, ...]) -> MachineSpec 
 def _failure_policy(where: str, table: dict) -> tuple[str, int]:
     """``on_failure`` (redraw or fail) and ``max_redraws`` of a [machines] or [sweep]
     table."""
-    on_failure = table.get("on_failure", "redraw")
-    if on_failure not in FAILURE_POLICIES:
-        raise ConfigError(f"{where}.on_failure = {on_failure!r}: expected one of "
-                          + ", ".join(FAILURE_POLICIES))
-    return on_failure, _int(f"{where}.max_redraws", table.get("max_redraws", 20), 0)
+    on_failure = check_value(f"{where}.on_failure", table.get("on_failure", "redraw"),
+                             Field(str, choices=FAILURE_POLICIES))
+    return on_failure, check_value(f"{where}.max_redraws", table.get("max_redraws", 20),
+                                   NONNEGATIVE)
 
 
 def load_sweep(source: str | Path | dict, seed: int | None = None,
@@ -492,42 +475,41 @@ def load_sweep(source: str | Path | dict, seed: int | None = None,
 
 
 def _parse(tree: dict, seed: int | None, layout: str | None) -> Sweep:
-    _known_keys("sweep config", tree, _TOP_KEYS)
+    check_keys("sweep config", tree, _TOP_KEYS)
     tree = dict(tree)
     if seed is not None:
         tree["seed"] = seed
     if layout is not None:
-        tree["output"] = {**_table("output", tree.get("output", {})), "layout": layout}
+        tree["output"] = {**as_table("output", tree.get("output", {})), "layout": layout}
     seed = tree.setdefault("seed", 0)
-    _int("seed", seed, 0)
-    if not isinstance(tree.get("name", ""), str):
-        raise ConfigError(f"name = {tree['name']!r}: expected a string")
-    base = _flatten(_table("base", tree.get("base", {})))
+    check_value("seed", seed, NONNEGATIVE)
+    check_value("name", tree.get("name", ""), Field(str))
+    base = _flatten(as_table("base", tree.get("base", {})))
     for key in base:
-        _scenario_key("base", key)
+        field_at(key, "base")
     try:
         _partial(base)
     except ConfigError as err:
         raise ConfigError(f"base: {err}") from None
-    sweep_table = _table("sweep", tree.get("sweep", {}))
+    sweep_table = as_table("sweep", tree.get("sweep", {}))
     groups = _groups(sweep_table, base)
     runs_on_failure, runs_max_redraws = _failure_policy("sweep", sweep_table)
     noise = _noise(tree.get("noise", {}))
     machines = _machines(tree.get("machines"), base, groups)
     fractions, holdouts, n_held, n_val = _split(tree.get("split", {}), [g.name for g in groups], base,
                                          machines)
-    output = _table("output", tree.get("output", {}))
-    _known_keys("output", output, ("max_shard_mb", "layout", "channels", "fault_contribution"))
-    max_shard_mb = _number("output.max_shard_mb", output.get("max_shard_mb", 64.0), 1e-3, 1e5)
+    output = as_table("output", tree.get("output", {}))
+    check_keys("output", output, ("max_shard_mb", "layout", "channels", "fault_contribution"))
+    max_shard_mb = check_value("output.max_shard_mb", output.get("max_shard_mb", 64.0),
+                               Field(float, 1e-3, 1e5))
     layout = _layout(output.get("layout", STORED_NOISE), noise)
     channels = output.get("channels", list(CHANNELS))
     if (not isinstance(channels, list) or not channels or len(set(channels)) != len(channels)
             or any(c not in CHANNELS for c in channels)):
         raise ConfigError(f"output.channels = {channels!r}: expected distinct names among "
                           + ", ".join(CHANNELS))
-    contribution = output.get("fault_contribution", False)
-    if not isinstance(contribution, bool):
-        raise ConfigError(f"output.fault_contribution = {contribution!r}: expected true or false")
+    contribution = check_value("output.fault_contribution",
+                               output.get("fault_contribution", False), FLAG)
     return Sweep(seed=seed, base=base, groups=groups, noise=noise, fractions=fractions,
                  holdouts=holdouts, max_shard_mb=max_shard_mb, tree=tree, machines=machines,
                  holdout_machines=n_held, val_machines=n_val, layout=layout,
@@ -538,8 +520,7 @@ def _parse(tree: dict, seed: int | None, layout: str | None) -> Sweep:
 
 def _layout(layout: Any, noise: tuple[NoiseLevel, ...]) -> str:
     """output.layout, checked: noise_at_read draws the noisy records from the clean one."""
-    if layout not in LAYOUTS:
-        raise ConfigError(f"output.layout = {layout!r}: expected one of " + ", ".join(LAYOUTS))
+    layout = check_value("output.layout", layout, Field(str, choices=LAYOUTS))
     if layout == NOISE_AT_READ and all(level.kind != "none" for level in noise):
         raise ConfigError("output.layout = 'noise_at_read' stores each run's clean record and "
                           "draws the noisy ones from it: it needs noise.clean = true")

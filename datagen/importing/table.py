@@ -28,7 +28,7 @@ from typing import Any, Callable
 
 from ..physics.bearings import Bearing, MachineBearing
 from ..config import ConfigError, load_config, read_toml
-from ..validation import Field, check_value
+from ..validation import PHASE_DEG, RATE_HZ, Field, check_value, unknown_key
 from .formats import FORMATS, SUFFIXES
 from ..dataset.schema import SPLITS
 from ..physics.faults import FAULT_TYPES, HEALTHY, canonical_fault_type
@@ -188,8 +188,7 @@ def _bearing(position: str, value: Any, where: str) -> BearingSpec:
         raise TableError(f"{where} = {value!r}: expected a catalog name or a geometry")
     unknown = [k for k in value if k not in BEARING]
     if unknown:
-        raise TableError(f"{where}: unknown key {unknown[0]!r}: expected one of "
-                         + ", ".join(BEARING))
+        raise TableError(f"{where}: " + unknown_key(repr(unknown[0]), BEARING))
     got = {k: BEARING[k].check(v, f"{where}.{k}") for k, v in value.items()}
     for inches, mm in INCHES.items():
         if inches in got:
@@ -260,11 +259,11 @@ ROW: dict[str, Column] = {
     "fault_arc_deg": Column(_scalar(Field(float, 0.0, 360.0)), None,
                             "the same as an arc of the faulted raceway (inner or outer)"),
     "fault_depth_mm": Column(_scalar(Field(float, 0.0, 1000.0)), None, "as fault_width_mm"),
-    "fault_phase_deg": Column(_scalar(Field(float, -360.0, 360.0)), math.nan,
+    "fault_phase_deg": Column(_scalar(Field(float, *PHASE_DEG)), math.nan,
                               "the defect's angle, counterclockwise from 3 o'clock"),
     "bearings": Column(_bearings, None, "{position: catalog name or geometry}"),
     "channels": Column(_channels, None, "{acc_NAME: variable, column or [index]}"),
-    "fs_hz": Column(_scalar(Field(float, 1.0, 1e8)), None, "sampling rate"),
+    "fs_hz": Column(_scalar(Field(float, *RATE_HZ)), None, "sampling rate"),
     "fs_from": Column(_text, None, "the variable or column holding the sampling rate"),
     "unit": Column(_scalar(Field(str, choices=UNITS)), None, "of the file's values; default m/s^2"),
     "sensitivity_mv_per_g": Column(_scalar(Field(float, 1e-6, 1e6)), None, "for mV and V"),
@@ -341,7 +340,7 @@ def check_row(raw: dict, table: str, index: int, root: Path,
     where = f"{table} row {index}"
     unknown = [k for k in raw if k not in ROW]
     if unknown:
-        raise TableError(f"{where}: unknown key {unknown[0]!r}: expected one of " + ", ".join(ROW))
+        raise TableError(f"{where}: " + unknown_key(repr(unknown[0]), ROW))
     given = {k: v for k, v in raw.items() if v is not None and v != ""}
     for key in REQUIRED:
         if key not in given:
@@ -447,8 +446,7 @@ def raw_rows(path: Path) -> tuple[list[dict], dict]:
 def _toml_rows(path: Path, tree: dict) -> list[dict]:
     unknown = [k for k in tree if k not in TOP_LEVEL]
     if unknown:
-        raise TableError(f"{path.name}: unknown key {unknown[0]!r}: expected one of "
-                         + ", ".join(TOP_LEVEL))
+        raise TableError(f"{path.name}: " + unknown_key(repr(unknown[0]), TOP_LEVEL))
     defaults, rows = tree.get("defaults", {}), tree.get("recording")
     if not isinstance(defaults, dict):
         raise TableError(f"{path.name}: defaults: expected a table of row keys")
@@ -488,9 +486,9 @@ def _machines(path: Path, tables: Any) -> dict[str, dict]:
             if key not in ROW or key in NOT_MACHINE_KEYS:
                 allowed = [k for k in ROW if k not in NOT_MACHINE_KEYS]
                 raise TableError(f"{path.name} [machine.{name}]: "
-                                 + (f"{key} belongs to a recording" if key in ROW
-                                    else f"unknown key {key!r}")
-                                 + ": expected one of " + ", ".join(allowed))
+                                 + (f"{key} belongs to a recording: expected one of "
+                                    + ", ".join(allowed) if key in ROW
+                                    else unknown_key(repr(key), allowed)))
     return tables
 
 

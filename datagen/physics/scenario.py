@@ -14,7 +14,8 @@ import functools
 import math
 from typing import Any
 
-from ..validation import ConfigError, Field, check_table, check_value, declared, declared_fields
+from ..validation import (PHASE_DEG, SEED, SIMULATED_RATE_HZ, ConfigError, Field, check_table,
+                          check_value, declared, declared_fields)
 from .bearings import Bearing
 from .faults import FAULT_TYPES, HEALTHY, canonical_fault_type, check_lines, fault_kind
 from .model import BEARING_LOCATIONS, ring_orders
@@ -29,11 +30,11 @@ def _nonneg(high: float) -> Any:
 
 
 def _phase() -> Any:
-    return declared(float, -360.0, 360.0)
+    return declared(float, *PHASE_DEG)
 
 
 def _seed() -> Any:
-    return declared(int, 0, 2 ** 63 - 1, run_seed=True)
+    return declared(int, *SEED, run_seed=True)
 
 
 def _hz() -> Any:
@@ -145,7 +146,7 @@ class Simulation:
 
     duration_s: float = declared(float, 1e-3, 600.0)
     settle_s: float = _nonneg(60.0)
-    fs_hz: float = declared(float, 1000.0, 1e6)
+    fs_hz: float = declared(float, *SIMULATED_RATE_HZ)
     steps_per_sample: int = declared(int, 1, 64)
     split_at_defect_edges: bool = declared(bool)
     max_displacement_m: float = declared(float, 1e-6, 1.0)
