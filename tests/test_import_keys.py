@@ -71,10 +71,7 @@ def test_a_struct_is_bounded_as_a_whole_before_it_is_loaded(tmp_path, monkeypatc
         read_recording(rows[0], max_samples=1000)
 
 
-def test_machine_tables_give_their_rows_defaults(tmp_path):
-    for name in ("a", "b", "c"):
-        np.save(tmp_path / f"{name}.npy", X)
-    (tmp_path / "t.toml").write_text('''
+MACHINES = '''
 [defaults]
 fault_type = "normal"
 speed_hz = 30.0
@@ -87,42 +84,31 @@ load = "2 kN"
 bearings = { fe = "6203-2RS" }
 channels = { acc_x = "" }
 fs_hz = 24000.0
-[[recording]]
-file = "a.npy"
-machine_id = "rig-a"
-[[recording]]
-file = "b.npy"
-machine_id = "rig-a"
-load = "4 kN"
-[[recording]]
-file = "c.npy"
-machine_id = "rig-b"
-''')
+'''
+
+
+def recordings(*rows: str) -> str:
+    """[[recording]] tables of a file and a machine_id each (``file:machine[:load]``)."""
+    out = []
+    for row in rows:
+        file, machine, *load = row.split(":")
+        out += ["[[recording]]", f'file = "{file}"', f'machine_id = "{machine}"']
+        out += [f'load = "{value}"' for value in load]
+    return "\n".join(out) + "\n"
+
+
+def test_machine_tables_give_their_rows_defaults(tmp_path):
+    for name in ("a", "b", "c"):
+        np.save(tmp_path / f"{name}.npy", X)
+    (tmp_path / "t.toml").write_text(MACHINES + recordings("a.npy:rig-a", "b.npy:rig-a:4 kN",
+                                                           "c.npy:rig-b"))
     rows = read_table(tmp_path / "t.toml")
     assert [(r["machine_id"], r["load"], r["fs_hz"], r["bearings"][0].position) for r in rows] \
         == [("rig-a", "2 kN", FS, "de"), ("rig-a", "4 kN", FS, "de"), ("rig-b", "", 24000.0, "fe")]
 
 
-MACHINES = '''
-[defaults]
-fault_type = "normal"
-speed_hz = 30.0
-[machine.rig-a]
-bearings = { de = "6205-2RS" }
-channels = { acc_x = "" }
-fs_hz = 12000.0
-[machine.rig-b]
-bearings = { fe = "6203-2RS" }
-channels = { acc_x = "" }
-fs_hz = 24000.0
-[[recording]]
-file = "a.npy"
-machine_id = "MACHINE"
-'''
-
-
 def test_a_machine_id_that_names_no_machine_table_names_those_there_are(tmp_path):
-    (tmp_path / "t.toml").write_text(MACHINES.replace("MACHINE", "rig_a"))
+    (tmp_path / "t.toml").write_text(MACHINES + recordings("a.npy:rig_a"))
     with pytest.raises(TableError) as err:
         read_table(tmp_path / "t.toml")
     assert str(err.value) == ("t.toml row 1: machine_id 'rig_a' names no [machine.NAME] table: "
@@ -131,7 +117,7 @@ def test_a_machine_id_that_names_no_machine_table_names_those_there_are(tmp_path
 
 def test_a_machine_table_no_recording_names_is_a_warning(tmp_path, capsys):
     np.save(tmp_path / "a.npy", X)
-    (tmp_path / "t.toml").write_text(MACHINES.replace("MACHINE", "rig-a"))
+    (tmp_path / "t.toml").write_text(MACHINES + recordings("a.npy:rig-a"))
     out = import_table(tmp_path / "t.toml", tmp_path / "d", progress=False)
     assert open_dataset(out).manifest["config"]["warnings"] == [
         "[machine.rig-b]: no recording has machine_id 'rig-b', so its keys are not used"]
