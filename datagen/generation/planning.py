@@ -78,13 +78,18 @@ class Plan:
 
 @dataclass
 class _Draft:
-    """A run before its machine: its group, its values on top of the base (checked:
-    grid point, draws, derived seeds) and the scenario sections they make."""
+    """A run before its machine: its group and its values on top of the base
+    (checked: grid point, draws, derived seeds)."""
 
     group: Group
     realization: int
     values: dict[str, Any]
-    sections: dict[str, Any]
+
+    def section(self, start: dict[str, Any], name: str) -> Any:
+        """Its section ``name``: the start's with its values for it set."""
+        prefix = name + "."
+        change = {k: v for k, v in self.values.items() if k.startswith(prefix)}
+        return with_values(start, change)[name] if change else start[name]
 
 
 def _start(sweep: Sweep) -> tuple[dict[str, Any], dict[str, Any], Scenario]:
@@ -142,7 +147,7 @@ def _unseeded(sweep: Sweep, drafts: list[_Draft], defaults: Scenario,
             return {**vars(table), name: default[name]} != default
         base_uses = in_use(start[section])
         for d, draft in enumerate(drafts):
-            table = draft.sections[section]
+            table = draft.section(start, section)
             if key not in draft.values and (base_uses if table is start[section]
                                             else in_use(table)):
                 out.append((d, j))
@@ -152,7 +157,7 @@ def _unseeded(sweep: Sweep, drafts: list[_Draft], defaults: Scenario,
 def _seed(sweep: Sweep, drafts: list[_Draft], spawn: Callable[[int, int], tuple],
           defaults: Scenario, start: dict[str, Any]) -> None:
     """Give each draft a derived seed for every random table it uses unseeded, from
-    ``spawn(draft, j)`` (its values and sections updated)."""
+    ``spawn(draft, j)``."""
     wanted = _unseeded(sweep, drafts, defaults, start)
     if not wanted:
         return
@@ -162,7 +167,6 @@ def _seed(sweep: Sweep, drafts: list[_Draft], spawn: Callable[[int, int], tuple]
         given.setdefault(d, {})[RUN_SEEDS[j]] = seed
     for d, values in given.items():
         drafts[d].values.update(values)
-        drafts[d].sections = with_values(drafts[d].sections, values)
 
 
 def _checked(where: str, sections: dict[str, Any]) -> Scenario:
@@ -174,8 +178,8 @@ def _checked(where: str, sections: dict[str, Any]) -> Scenario:
         raise ConfigError(f"{where}: {err}") from None
 
 
-def _draw_machines(sweep: Sweep, drafts: list[_Draft], held: set[int], validating: set[int]
-                   ) -> tuple[list[Machine], list[int]]:
+def _draw_machines(sweep: Sweep, drafts: list[_Draft], start: dict[str, Any], held: set[int],
+                   validating: set[int]) -> tuple[list[Machine], list[int]]:
     """The machines of the sweep and the machine of each draft run, every group dealt
     over the machines of every split."""
     spec = sweep.machines
@@ -185,7 +189,7 @@ def _draw_machines(sweep: Sweep, drafts: list[_Draft], held: set[int], validatin
     machine_of = deal(sizes, spec.count, sweep.seed, split_of, [g.name for g in sweep.groups])
     steps = [0.0] * spec.count
     for draft, m in zip(drafts, machine_of):
-        steps[m] = max(steps[m], draft.sections["simulation"].step_s)
+        steps[m] = max(steps[m], draft.section(start, "simulation").step_s)
     machines = [draw_machine(spec, sweep.seed, m, sweep.base, steps[m] or 1e-6)
                 for m in range(spec.count)]
     return machines, machine_of
@@ -289,7 +293,7 @@ def _plan(sweep: Sweep, progress: bool) -> Plan:
                         drawn = _drawn(sweep, group, dict(zip(keys, values)), len(drafts), 0)
                     except ConfigError as err:
                         raise ConfigError(f"{where}: {err}") from None
-                    drafts.append(_Draft(group, realization, drawn, with_values(start, drawn)))
+                    drafts.append(_Draft(group, realization, drawn))
                     bar.update()
         _seed(sweep, drafts, lambda d, j: (3, d, j), defaults, start)
         machines, machine_of, held, validating = [], [None] * n, set(), set()
@@ -297,7 +301,7 @@ def _plan(sweep: Sweep, progress: bool) -> Plan:
             bar.set_description_str("plan: machines")
             held, validating = held_out(sweep.machines.count, sweep.holdout_machines,
                                         sweep.seed, sweep.val_machines)
-            machines, machine_of = _draw_machines(sweep, drafts, held, validating)
+            machines, machine_of = _draw_machines(sweep, drafts, start, held, validating)
         bar.reset(total=n)
         bar.set_description_str("plan: check")
         scenarios, overrides = _placed(sweep, drafts, base, start, machines, machine_of, bar)
@@ -362,7 +366,7 @@ def _placed(sweep: Sweep, drafts: list[_Draft], base: dict, start: dict,
         where = f"sweep.group[{draft.group.name}], run {index}"
         items = _json_items(draft.values)
         if m is None:
-            sections = draft.sections
+            sections = with_values(start, draft.values)
             overrides.append({**base_items, **items})
         else:
             own = {k: v for k, v in draft.values.items() if k not in checked[m]}
@@ -399,12 +403,12 @@ def redrawn(sweep: Sweep, run: Run, attempt: int) -> Run:
                        run.index, attempt)
     except ConfigError as err:
         raise ConfigError(f"{where}: {err}") from None
-    draft = _Draft(group, run.realization, drawn, with_values(start, drawn))
+    draft = _Draft(group, run.realization, drawn)
     _seed(sweep, [draft], lambda d, j: (8, run.index, attempt, j), defaults, start)
     machine = ({} if sweep.machines is None
                else {key: run.scenario.get(key) for key in sweep.machines.random})
     overrides = {**base, **draft.values, **machine}
-    scenario = _checked(where, with_values(draft.sections, machine))
+    scenario = _checked(where, with_values(start, {**draft.values, **machine}))
     derived = _Derived()(scenario)
     params = {key: value if key in MACHINE_COLUMNS
               else derived.get(key, math.nan) if key.startswith(CHAIN_PREFIX)
