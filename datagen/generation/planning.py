@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+import functools
 import gc
 import hashlib
 import itertools
@@ -113,14 +114,20 @@ def _json_items(values: dict[str, Any]) -> dict[str, str]:
         write = _JSON.get(type(value))
         text = (json.dumps(value) if write is None
                 or (type(value) is float and not math.isfinite(value)) else write(value))
-        out[key] = f"{encode_basestring_ascii(key)}: {text}"
+        out[key] = _json_key(key) + text
     return out
 
 
-def _run_id(items: dict[str, str]) -> str:
+@functools.lru_cache(maxsize=4096)
+def _json_key(key: str) -> str:
+    return f"{encode_basestring_ascii(key)}: "
+
+
+def _run_id(items: dict[str, str], order: list[str] | None = None) -> str:
     """16 hex digits of the SHA-256 of the scenario: its overrides as canonical JSON
-    (``json.dumps(overrides, sort_keys=True)``, from their :func:`_json_items`)."""
-    text = "{" + ", ".join(items[key] for key in sorted(items)) + "}"
+    (``json.dumps(overrides, sort_keys=True)``, from their :func:`_json_items`;
+    ``order``: their keys sorted, where the caller knows them)."""
+    text = "{" + ", ".join([items[key] for key in order or sorted(items)]) + "}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -304,10 +311,11 @@ def _plan(sweep: Sweep, progress: bool) -> Plan:
             machines, machine_of = _draw_machines(sweep, drafts, start, held, validating)
         bar.reset(total=n)
         bar.set_description_str("plan: check")
-        scenarios, overrides = _placed(sweep, drafts, base, start, machines, machine_of, bar)
+        scenarios, run_ids, keys = _placed(sweep, drafts, base, start, machines, machine_of,
+                                           bar)
     swept = list(dict.fromkeys(itertools.chain(
         sweep.base, *(list(g.grid) + list(g.random) for g in sweep.groups),
-        [k for k in RUN_SEEDS if any(k in o for o in overrides)],
+        [k for k in RUN_SEEDS if k in keys],
         sweep.machines.random if sweep.machines else ())))
     splits = assign_splits(sweep, [(d.group.name, s) for d, s in zip(drafts, scenarios)],
                            ["test" if m in held else "val" if m in validating else None
@@ -324,7 +332,7 @@ def _plan(sweep: Sweep, progress: bool) -> Plan:
     machine_values = [checked_values(m.values) for m in machines]
     runs, seen, padded = [], {}, {}
     for index, (draft, scenario, split) in enumerate(zip(drafts, scenarios, splits)):
-        run_id = _run_id(overrides[index])
+        run_id = run_ids[index]
         if run_id in seen:
             raise ConfigError(f"sweep.group[{draft.group.name}]: runs {seen[run_id]} and "
                               f"{index} are the same scenario; add a random factor or set "
@@ -354,28 +362,33 @@ def _plan(sweep: Sweep, progress: bool) -> Plan:
 
 
 def _placed(sweep: Sweep, drafts: list[_Draft], base: dict, start: dict,
-            machines: list[Machine], machine_of: list, bar) -> tuple[list[Scenario], list[dict]]:
-    """Each draft's scenario on its machine (checked) and its run_id's overrides (as
-    :func:`_json_items`): the base's values, the draft's and the machine's, in that
-    order of precedence."""
+            machines: list[Machine], machine_of: list, bar
+            ) -> tuple[list[Scenario], list[str], set[str]]:
+    """Each draft's scenario on its machine (checked), its run_id (of its overrides:
+    the base's values, the draft's and the machine's, in that order of precedence)
+    and the keys that any run's overrides set."""
     checked = [checked_values(m.values) for m in machines]
     on_machine = [with_values(start, values) for values in checked]
     base_items, machine_items = _json_items(base), [_json_items(m.values) for m in machines]
-    scenarios, overrides = [], []
+    scenarios, run_ids, orders = [], [], {}
     for index, (draft, m) in enumerate(zip(drafts, machine_of)):
         where = f"sweep.group[{draft.group.name}], run {index}"
-        items = _json_items(draft.values)
+        items = {**base_items, **_json_items(draft.values)}
         if m is None:
             sections = with_values(start, draft.values)
-            overrides.append({**base_items, **items})
         else:
             own = {k: v for k, v in draft.values.items() if k not in checked[m]}
             sections = with_values(on_machine[m], own)
             where += f", machine {m}"
-            overrides.append({**base_items, **items, **machine_items[m]})
+            items.update(machine_items[m])
+        # Runs of a group on a machine set the same keys: sorted once.
+        shape = (m, tuple(draft.values))
+        if shape not in orders:
+            orders[shape] = sorted(items)
+        run_ids.append(_run_id(items, orders[shape]))
         scenarios.append(_checked(where, sections))
         bar.update()
-    return scenarios, overrides
+    return scenarios, run_ids, {key for order in orders.values() for key in order}
 
 
 def _check_runs(runs: list[Run], twins: bool) -> None:
