@@ -110,7 +110,22 @@ def check_value(key: str, value: Any, field: Field, error: type[Exception] = Con
 
 
 def as_table(where: str, value: Any, error: type[Exception] = ConfigError) -> dict:
-    """``value`` if it is a table (a dict), else ``error`` naming ``where``."""
+    """A table's value checked to be one.
+
+    Parameters
+    ----------
+    where : str
+        The table's name in the message (``sweep.grid``).
+    value : object
+        What the config holds there.
+    error : type
+        The exception to raise.
+
+    Returns
+    -------
+    dict
+        ``value``, when it is a dict; else ``error`` in one line naming ``where``.
+    """
     if not isinstance(value, dict):
         raise error(f"{where} = {str(value)[:60]}: expected a table")
     return value
@@ -124,7 +139,20 @@ def unknown_key(name: str, allowed: Iterable[str]) -> str:
 
 def check_keys(where: str, table: dict, allowed: Iterable[str],
                error: type[Exception] = ConfigError) -> None:
-    """``error`` (:func:`unknown_key`) for the first key of ``table`` not allowed."""
+    """Refuse a key a table may not hold.
+
+    Parameters
+    ----------
+    where : str
+        The table's dotted name ("" for the top level).
+    table : dict
+        The table.
+    allowed : iterable of str
+        The keys it may hold, in the order the message lists them.
+    error : type
+        The exception to raise, with :func:`unknown_key`'s line, for the first key
+        not allowed.
+    """
     allowed = tuple(allowed)
     for key in table:
         if key not in allowed:

@@ -105,7 +105,8 @@ def test_the_readme_tour_runs_as_written(tmp_path, monkeypatch, capsys):
 
 # The modules whose docstrings hold Examples blocks.
 EXAMPLES = ("datagen.api", "datagen.config", "datagen.generation.generator",
-            "datagen.generation.sweep",
+            "datagen.generation.sweep", "datagen.generation.sweep_config",
+            "datagen.generation.seeds", "datagen.physics.scenario",
             "datagen.dsp.spectra", "datagen.dsp.filters", "datagen.dsp.resampling",
             "datagen.dsp.angular", "datagen.dsp.kurtogram", "datagen.dsp.measurement",
             "diagnostics.methods")

@@ -383,9 +383,30 @@ class Scenario:
         return {name: getattr(self, name) for name in (*SECTIONS, "catalog")}
 
     def with_values(self, values: dict[str, Any]) -> "Scenario":
-        """This scenario with dotted keys set (``{"fault.width_mm": 0.5}``), each value
-        checked against its key and every rule across keys checked again; the same
-        scenario as :func:`datagen.config.load_config` of these overrides on this one."""
+        """This scenario with dotted keys set, each value checked against its key and
+        every rule across keys checked again: the scenario
+        :func:`datagen.config.load_config` gives for these overrides on this one.
+
+        Parameters
+        ----------
+        values : dict
+            Dotted keys (``section.key`` or ``catalog.NAME.key``) to values.
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        ConfigError
+            In one line naming the first bad key, value or rule.
+
+        Examples
+        --------
+        >>> from datagen.config import load_config
+        >>> load_config(None).with_values({"fault.type": "ball"}).fault.type
+        'rolling_element'
+        """
         return Scenario(**with_values(self.sections(), checked_values(values)))
 
     def replace(self, **sections) -> "Scenario":
@@ -524,15 +545,43 @@ def field_at(dotted: str, where: str = "") -> Field:
 
 
 def checked_values(values: dict[str, Any]) -> dict[str, Any]:
-    """Dotted keys to values, each value checked against its key and coerced to its
-    type; ConfigError naming the first bad key or value."""
+    """Dotted keys to values, each value checked against its key.
+
+    Parameters
+    ----------
+    values : dict
+        Dotted scenario keys to values.
+
+    Returns
+    -------
+    dict
+        The same keys, each value coerced to its key's type (an integer to a float
+        where the key is a number, a fault type's alias to its name).
+
+    Raises
+    ------
+    ConfigError
+        Naming the first unknown key or bad value.
+    """
     return {key: check_value(key, value, field_at(key)) for key, value in values.items()}
 
 
 def with_values(sections: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
-    """Scenario sections (:meth:`Scenario.sections`) with dotted values set, values as
-    :func:`checked_values` gives them; a catalog entry changed is checked again. The
-    rules across keys are not: ``Scenario(**sections)`` checks them."""
+    """Scenario sections with dotted values set; a catalog entry changed is checked
+    again, the rules across keys are not (``Scenario(**sections)`` checks them).
+
+    Parameters
+    ----------
+    sections : dict
+        Section name to section, as :meth:`Scenario.sections` gives them.
+    values : dict
+        Dotted keys to values as :func:`checked_values` gives them.
+
+    Returns
+    -------
+    dict
+        New sections; those no value touches are the same objects.
+    """
     changes: dict[str, dict] = {}
     for dotted, value in values.items():
         section, _, name = dotted.partition(".")
