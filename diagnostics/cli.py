@@ -3,7 +3,7 @@
     diagnostics train DATASET --method {envelope,features-rf,features-linear,cnn} --out RUNDIR
     diagnostics evaluate RUNDIR DATASET [--split test] [--out DIR]
     diagnostics predict RUNDIR DATASET [--split test] [--out FILE.csv]
-    diagnostics report RUNDIR... --out report.html
+    diagnostics report RUNDIR... --out report.html [--realism JSON]
     diagnostics demo [--config SWEEP.toml] [--out data/demo] [--seed N]
 
 Each command is a thin layer on :mod:`diagnostics.api`. A bad argument, a missing
@@ -22,23 +22,24 @@ from pathlib import Path
 import sys
 import time
 import tomllib
+import warnings
 
 import datagen
 from datagen import ConfigError, run_command
 from datagen.cli.runner import (Parser, add_execution_arguments, add_progress_argument,
                                 wants_progress)
-from datagen.dataset import SPLITS, DatasetError, open_dataset, write_atomic
+from datagen.dataset import SPLITS, DatasetError, first_line, open_dataset, write_atomic
 from datagen.generation.executors import connect_scheduler
 from datagen.reading import read_json
 from datagen.validation import declared_fields
 
 from . import api
-from .errors import ArgumentError, DiagnosticsError, MethodError
-from .evaluation import EVALUATION_FILE, record_predictions
+from .errors import ArgumentError, DiagnosticsError, DiagnosticsWarning, MethodError
+from .evaluation.split_report import EVALUATION_FILE, record_predictions
 from .methods import METHODS, Method, load_method, method_class
 from .methods.base import check_seed
 from .report import write_report
-from .windows import WindowSpec
+from .representations.windows import WindowSpec
 
 
 def _read_params(path: str | None) -> dict:
@@ -224,11 +225,14 @@ def cmd_trust_pickle(args: argparse.Namespace) -> None:
 
 def cmd_report(args: argparse.Namespace) -> None:
     _check_output_file(Path(args.out), ".html")
-    out = write_report(args.rundirs, args.out)
+    out = write_report(args.rundirs, args.out, realism=args.realism)
     print(f"report: {out}")
 
 
 DEMO_CONFIG = "demo.toml"
+# The methods the demo trains, each at its defaults: the registered ones but the
+# line-map network, measured on the population instead (docs/benchmarks.md).
+DEMO_METHODS = ("envelope", "features-rf", "features-linear", "cnn")
 
 
 def cmd_demo(args: argparse.Namespace) -> None:
@@ -249,7 +253,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
     reports = {}
     common = {"dataset": str(dataset), "workers": None, "scheduler": None,
               "no_progress": args.no_progress}
-    for name in METHODS:
+    for name in DEMO_METHODS:
         rundir = out / "runs" / name
         cmd_train(argparse.Namespace(**common, method=name, out=str(rundir), epochs=None,
                                      config=None, seed=args.seed, overwrite=True))
@@ -324,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "epochs of a method that has one: cnn, "
                                                   "default 8)")
     train.add_argument("--config", help="TOML of method parameters (cnn: a [train] table "
-                                        "of diagnostics.cnn.TrainConfig)")
+                                        "of diagnostics.models.wdcnn.TrainConfig)")
     train.add_argument("--seed", type=int, help="seed of every random choice (default "
                        "the --config's seed, or 0)")
     train.add_argument("--overwrite", action="store_true",
@@ -370,6 +374,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("rundirs", nargs="+",
                         help="run or evaluation folders, or metrics.json files")
     report.add_argument("--out", required=True, help="HTML file")
+    report.add_argument("--realism", metavar="JSON",
+                        help="a realism report (datagen compare --out) to show (default: "
+                             "any realism.json below the run folders)")
     report.set_defaults(func=cmd_report)
 
     demo = sub.add_parser("demo", help="generate a small dataset, train and evaluate every "
@@ -384,10 +391,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning of the diagnostics as one line on stderr; any other as Python shows it."""
+    if issubclass(category, DiagnosticsWarning):
+        print(f"diagnostics: warning: {first_line(message)}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
+_python_show_warning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     # ValueError: what a method raises of its own (a training that diverged, ...).
-    return run_command("diagnostics", build_parser(), argv, (ArgumentError, ConfigError),
-                       (DiagnosticsError, DatasetError, ValueError))
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return run_command("diagnostics", build_parser(), argv, (ArgumentError, ConfigError),
+                           (DiagnosticsError, DatasetError, ValueError))
 
 
 if __name__ == "__main__":

@@ -1,15 +1,15 @@
-"""Line maps (diagnostics.linemaps): a bearing's lines read in the squared envelope
-spectrum over its own background, the same whatever the gain, the resonance or the
-speed; and decisions per bearing (diagnostics.bearingwise)."""
+"""Line maps (diagnostics.representations.linemaps): a bearing's lines read in the
+squared envelope spectrum over its own background, the same whatever the gain, the resonance or the
+speed; and decisions per bearing (diagnostics.representations.bearingwise)."""
 import math
 
 import numpy as np
 import pytest
 
 from datagen.dataset import CLASSES
-from diagnostics.bearingwise import Rows, row_labels, verdicts
-from diagnostics.linemaps import HARMONICS, OFFSETS, SERIES, SHAPE, window_maps
-from diagnostics.lines import BearingLines
+from diagnostics.representations.bearingwise import Rows, row_labels, verdicts
+from diagnostics.representations.linemaps import HARMONICS, OFFSETS, SERIES, SHAPE, window_maps
+from diagnostics.representations.lines import BearingLines
 
 FS = 25600.0
 CENTRE = len(OFFSETS) // 2
@@ -116,7 +116,7 @@ def test_rows_are_labelled_on_their_own_bearing_and_judged_by_the_worst():
 @pytest.mark.parametrize("name, params, auc", [
     ("features-rf", {"representation": "linemap"}, 0.9),
     # 192 training rows are few for a network: it reaches an AUC of 0.93 here.
-    ("cnn", {"representation": "linemap", "linemap_net": {"epochs": 30, "lr": 5e-3}}, 0.85),
+    ("cnn-linemap", {"linemap_net": {"epochs": 30, "lr": 5e-3}}, 0.85),
 ])
 def test_a_line_map_method_finds_the_faults_and_names_their_bearing(name, params, auc, quick,
                                                                     tmp_path):
@@ -142,7 +142,7 @@ def test_rows_read_by_worker_processes_are_those_of_the_windows_read_here(quick)
     rows they give are those of the whole array read in this process."""
     from datagen.dataset import open_dataset
     from diagnostics.methods import make_method
-    from diagnostics.windows import load_windows
+    from diagnostics.representations.windows import load_windows
 
     method = make_method("features-rf", representation="linemap")
     X, _, meta = load_windows(quick, "test", method.choose_window(open_dataset(quick)))
