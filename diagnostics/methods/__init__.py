@@ -10,6 +10,11 @@ line in :data:`METHODS`.
 - ``cnn`` (:mod:`.cnn`): a WDCNN on raw windows, early-stopped on val.
 - ``cnn-linemap`` (:mod:`.linemap_cnn`): a small network on each bearing's line maps,
   the machine judged by its worst bearing, early-stopped on val.
+
+Beside them: :mod:`.alarm`, the calibrated alarm every method's fit sets on the
+validation split's healthy windows; :mod:`.linemap`, what the line-map methods share;
+:mod:`.adapter`, a method as a scikit-learn classifier of one table (Pipeline,
+cross_val_score).
 """
 from __future__ import annotations
 
