@@ -148,6 +148,15 @@ def _print_headline(report: dict) -> None:
         parts = [f"{k.replace('_', ' ')} {v:.3f}" for k, v in a.items() if v is not None]
         if parts:
             print(f"  {level}: " + ", ".join(parts))
+    alarm = report.get("alarm")
+    if alarm:
+        split, val = alarm["splits"][report["split"]], alarm["splits"]["val"]
+        here = split["false_alarm_rate"]
+        print(f"  alarm ({alarm['false_alarm_rate_asked']:g} false alarms asked, confidence "
+              f"{alarm['confidence']:g}): {val['false_alarm_rate']:.1%} of {val['n_healthy']} "
+              f"healthy val windows called faulty, "
+              + ("no healthy window" if here is None else
+                 f"{here:.1%} of {split['n_healthy']}") + f" on {report['split']}")
     bpfi = report.get("bpfi")
     if bpfi and bpfi.get("n_inner_windows"):
         error = bpfi["median_error_bins"]

@@ -113,8 +113,24 @@ def test_a_forest_of_labels_out_of_range_is_refused(trained, quick, tmp_path, ca
                                                          "run saved")
     relist(rundir, "pipeline.skops")
     _refused(_evaluate(rundir, quick, tmp_path), capsys,
-             "pipeline.skops: the classifier's classes_ = [0 1 2 9]: expected distinct labels "
-             "0 to 3 (normal, inner, outer, rolling_element)")
+             "pipeline.skops: the classifier's classes_ = [0 1 2 9]: expected ascending "
+             "distinct labels 0 to 3 (normal, inner, outer, rolling_element)")
+
+
+def test_a_forest_of_permuted_classes_is_refused_whatever_its_hash(trained, quick, tmp_path,
+                                                                   capsys):
+    """classes_ permuted and method.json's sha256 fixed to match: each score would be read
+    as another class's, so it is refused."""
+    import skops.io
+
+    from diagnostics.methods.features import load_pipeline
+    rundir = _copy(trained, tmp_path, "features-rf")
+    pipeline = load_pipeline(rundir)
+    pipeline[-1].classes_ = pipeline[-1].classes_[[1, 0, 2, 3]]
+    (rundir / "pipeline.skops").write_bytes(skops.io.dumps(pipeline))
+    relist(rundir, "pipeline.skops")
+    _refused(_evaluate(rundir, quick, tmp_path), capsys,
+             "pipeline.skops: the classifier's classes_ = [1 0 2 3]: expected ascending")
 
 
 def _declare(path: Path, member: str, size: int) -> None:
