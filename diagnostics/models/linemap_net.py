@@ -23,7 +23,7 @@ from datagen.progress import progress_bar
 from datagen.reading import read_json, regular_size
 
 from ..representations.linemaps import SHAPE
-from .weights import load_weights, state_dict_problem
+from .weights import load_into
 
 WEIGHTS_FILE = "linemap.pt"
 CONFIG_FILE = "linemap.json"
@@ -206,15 +206,5 @@ def load(rundir: Path) -> tuple[LineMapNet, LineMapNetConfig]:
         regular_size(weights, 4 * config.parameter_count() + WEIGHTS_OVERHEAD_BYTES)
     except (OSError, ValueError) as err:
         raise LineMapError(f"{weights}: {first_line(err)}") from None
-    model = LineMapNet(config)
-    try:
-        state = load_weights(rundir / WEIGHTS_FILE)
-    except Exception as err:      # a damaged or foreign file fails in many ways
-        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not a readable weights file "
-                           f"({type(err).__name__})") from None
-    try:
-        model.load_state_dict(state)
-    except Exception as err:      # a state dict of another shape or kind
-        raise LineMapError(f"{rundir / WEIGHTS_FILE}: not this network's weights "
-                           f"({state_dict_problem(err)})") from None
+    model = load_into(LineMapNet(config), rundir / WEIGHTS_FILE, LineMapError)
     return model.eval(), config

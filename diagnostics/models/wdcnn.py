@@ -27,7 +27,7 @@ from datagen.dataset import CLASSES, first_line
 from datagen.reading import read_json, regular_size
 from datagen.progress import progress_bar
 
-from .weights import load_weights, state_dict_problem
+from .weights import load_into
 
 CHECKPOINT_FORMAT = "rotorbench.wdcnn"
 CHECKPOINT_CONFIG, CHECKPOINT_WEIGHTS = "model.json", "model.pt"
@@ -534,15 +534,5 @@ def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[WDCNN, 
     except (OSError, ValueError) as exc:
         raise CheckpointError(f"{paths[1]}: {first_line(exc)}, more than the weights of "
                               f"{paths[0].name}'s architecture") from None
-    model = WDCNN(config)
-    try:
-        state = load_weights(paths[1])
-    except Exception as exc:  # torch raises many kinds for a corrupt file
-        raise CheckpointError(f"{paths[1]}: not a readable weights file "
-                              f"({type(exc).__name__})") from None
-    try:
-        model.load_state_dict(state)
-    except Exception as exc:  # a state dict of another shape or kind
-        raise CheckpointError(f"{paths[1]}: cannot load the weights "
-                              f"({state_dict_problem(exc)})") from None
+    model = load_into(WDCNN(config), paths[1], CheckpointError)
     return model.to(select_device(device)).eval(), info

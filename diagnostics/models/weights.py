@@ -25,3 +25,18 @@ def state_dict_problem(exc: BaseException) -> str:
         or lines[:1]
     more = f"; {len(problems) - 1} more" if len(problems) > 1 else ""
     return (problems[0].rstrip(".") if problems else type(exc).__name__)[:200] + more
+
+
+def load_into(model: torch.nn.Module, path: Path, error: type[Exception]) -> torch.nn.Module:
+    """model with the weights of ``path`` loaded (:func:`load_weights`); ``error`` in
+    one line naming the file for one that does not read, or whose tensors do not fit
+    (the first by name, :func:`state_dict_problem`)."""
+    try:
+        state = load_weights(path)
+    except Exception as exc:  # torch raises many kinds for a corrupt file
+        raise error(f"{path}: not a readable weights file ({type(exc).__name__})") from None
+    try:
+        model.load_state_dict(state)
+    except Exception as exc:  # a state dict of another shape or kind
+        raise error(f"{path}: cannot load the weights ({state_dict_problem(exc)})") from None
+    return model
