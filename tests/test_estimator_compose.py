@@ -10,6 +10,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from datagen.dataset import CLASSES, open_dataset
+from diagnostics.errors import ArgumentError
 from diagnostics.methods import make_method
 from diagnostics.methods.adapter import WindowClassifier, window_table
 from diagnostics.methods.alarm import Alarm
@@ -64,3 +65,14 @@ def test_a_registered_method_enters_a_pipeline_and_cross_val_score(splits):
     assert scores.shape == (2,) and (scores > 0.5).all()
     fitted = model.fit(table, y)["method"].method_
     assert fitted.seed == 3 and fitted.alarm_ is not None
+
+
+def test_nested_settings_are_reachable_as_step_params():
+    """A table parameter's keys (the CNN's train table) are parameters of their own,
+    as scikit-learn names nested settings, from a Pipeline down."""
+    model = Pipeline([("method", WindowClassifier(make_method("cnn")))])
+    model.set_params(method__method__train__epochs=2, method__method__train__model__dropout=0.1)
+    assert model["method"].method.train == {"epochs": 2, "model": {"dropout": 0.1}}
+    assert model.get_params()["method__method__train__epochs"] == 2
+    with pytest.raises(ArgumentError, match="seed is not a table parameter"):
+        make_method("cnn").set_params(seed__x=1)

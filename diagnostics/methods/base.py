@@ -25,6 +25,7 @@ sha256, checked when it is loaded: :mod:`diagnostics.runfolder`) and those files
 from __future__ import annotations
 
 import collections
+import copy
 import inspect
 import itertools
 import warnings
@@ -165,12 +166,28 @@ class Method(BaseEstimator):
         return {name: getattr(self, name) for name in self.PARAMS}
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
-        """Every constructor argument: ``window`` and the parameters (defaults included)."""
-        return {"window": self.window, **self.params}
+        """Every constructor argument: ``window`` and the parameters (defaults included);
+        with ``deep``, also each key of a table parameter as ``name__key`` (the CNN's
+        ``train__epochs``), as scikit-learn names nested settings."""
+        out = {"window": self.window, **self.params}
+        if deep:
+            for name, value in self.params.items():
+                if isinstance(value, dict):
+                    out.update(_flattened(value, name))
+        return out
 
     def set_params(self, **params: Any) -> "Method":
-        """Set ``window`` and parameters, each checked (ArgumentError naming it); returns
+        """Set ``window`` and parameters, each checked (ArgumentError naming it), a key
+        of a table parameter as ``name__key`` (``train__model__dropout``); returns
         self."""
+        for key in [k for k in params if "__" in k]:
+            name, *path = key.split("__")
+            if not isinstance(self.PARAMS.get(name) and self.PARAMS[name].default, dict):
+                raise ArgumentError(f"{self.name}: {key}: {name} is not a table parameter")
+            table = params.setdefault(name, copy.deepcopy(getattr(self, name)))
+            for part in path[:-1]:
+                table = table.setdefault(part, {})
+            table[path[-1]] = params.pop(key)
         unknown = sorted(set(params) - set(self.PARAMS) - {"window"})
         if unknown:
             raise ArgumentError(f"{self.name}: unknown parameter(s) {', '.join(unknown)}; "
@@ -475,6 +492,17 @@ class Method(BaseEstimator):
         write_atomic(rundir / METHOD_FILE,
                      (json.dumps(info, indent=2, default=_json_default) + "\n").encode())
         return rundir
+
+
+def _flattened(table: dict, prefix: str) -> dict[str, Any]:
+    """{prefix__key: value} of a nested table, tables within it flattened too."""
+    out = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flattened(value, f"{prefix}__{key}"))
+        else:
+            out[f"{prefix}__{key}"] = value
+    return out
 
 
 def _call_block(method: "Method", job: tuple) -> Any:
