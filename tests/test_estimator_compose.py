@@ -76,3 +76,15 @@ def test_nested_settings_are_reachable_as_step_params():
     assert model.get_params()["method__method__train__epochs"] == 2
     with pytest.raises(ArgumentError, match="seed is not a table parameter"):
         make_method("cnn").set_params(seed__x=1)
+
+
+def test_every_method_shows_its_parameters_in_its_signature():
+    """help(), an IDE's call tips and inspect see each parameter with its default."""
+    import inspect
+
+    from diagnostics.methods import METHODS
+    for kind in METHODS.values():
+        signature = inspect.signature(kind)
+        assert list(signature.parameters) == ["window", *kind.PARAMS]
+        assert all(signature.parameters[name].default == spec.default
+                   for name, spec in kind.PARAMS.items())
