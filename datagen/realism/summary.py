@@ -29,13 +29,16 @@ def side_summary(values: np.ndarray) -> dict:
     return out
 
 
+def _finite(values) -> np.ndarray:
+    """The finite values of an array, flat (float)."""
+    values = np.asarray(values, dtype=float).ravel()
+    return values[np.isfinite(values)]
+
+
 def coverage(simulated: np.ndarray, measured: np.ndarray) -> float:
     """The share of the finite measured values within the simulated p1-p99 (NaN where
     either side has none)."""
-    sim = np.asarray(simulated, dtype=float)
-    sim = sim[np.isfinite(sim)]
-    meas = np.asarray(measured, dtype=float)
-    meas = meas[np.isfinite(meas)]
+    sim, meas = _finite(simulated), _finite(measured)
     if not (sim.size and meas.size):
         return float("nan")
     low, high = np.percentile(sim, COVERED_BETWEEN)
@@ -45,10 +48,7 @@ def coverage(simulated: np.ndarray, measured: np.ndarray) -> float:
 def statistic_auc(simulated: np.ndarray, measured: np.ndarray) -> float:
     """P(a measured value > a simulated one) + P(equal) / 2 over the finite values
     (the Mann-Whitney AUC; NaN where either side has none)."""
-    sim = np.asarray(simulated, dtype=float)
-    sim = sim[np.isfinite(sim)]
-    meas = np.asarray(measured, dtype=float)
-    meas = meas[np.isfinite(meas)]
+    sim, meas = _finite(simulated), _finite(measured)
     if not (sim.size and meas.size):
         return float("nan")
     ranks = pd.Series(np.concatenate([sim, meas])).rank().to_numpy()[sim.size:]
