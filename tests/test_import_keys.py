@@ -123,8 +123,8 @@ def test_a_machine_table_no_recording_names_is_a_warning(tmp_path, capsys):
         "[machine.rig-b]: no recording has machine_id 'rig-b', so its keys are not used"]
     code, out, err = run_cli(["import", "table", tmp_path / "t.toml", "--out", tmp_path / "e"],
                              capsys)
-    assert code == 0 and ("warning: [machine.rig-b]: no recording has machine_id 'rig-b', so "
-                          "its keys are not used") in out
+    assert code == 0 and err == ["warning: [machine.rig-b]: no recording has machine_id "
+                                 "'rig-b', so its keys are not used"]
 
 
 @pytest.mark.parametrize("body, needle", [
