@@ -115,8 +115,10 @@ def test_rows_are_labelled_on_their_own_bearing_and_judged_by_the_worst():
 @pytest.mark.slow
 @pytest.mark.parametrize("name, params, auc", [
     ("features-rf", {"representation": "linemap"}, 0.9),
-    # 192 training rows are few for a network: it reaches an AUC of 0.93 here.
-    ("cnn-linemap", {"linemap_net": {"epochs": 30, "lr": 5e-3}}, 0.85),
+    # 192 training rows are few for a network; its faulty score is the alarm's
+    # exceedance, each class's threshold set on 9 healthy validation windows: an AUC
+    # of 0.82 here (0.93 on the evidence before the alarm per class).
+    ("cnn-linemap", {"linemap_net": {"epochs": 30, "lr": 5e-3}}, 0.78),
 ])
 def test_a_line_map_method_finds_the_faults_and_names_their_bearing(name, params, auc, quick,
                                                                     tmp_path):
