@@ -8,7 +8,7 @@ from scipy.signal import welch
 
 from datagen.dsp import SignalError, amplitude_spectrum, fast_kurtogram
 from datagen.dsp.angular import order_track, shaft_revolutions
-from datagen.dsp.interference import InterferenceSpec, harmonics, impulses, interference
+from datagen.physics.interference import InterferenceSpec, harmonics, impulses, interference
 from datagen.dsp.measurement import Chain, ChainRanges, apply_chain, draw_chain
 
 FS = 25600.0

@@ -10,7 +10,7 @@ from scipy.signal import welch
 
 from datagen import simulate
 from datagen.dsp import amplitude_spectrum
-from datagen.dsp.interference import interference
+from datagen.physics.interference import interference
 from datagen.physics.measurement import chains, interfered, interference_spec, sensed
 from datagen.config import load_config
 from datagen.physics.model import CHANNELS

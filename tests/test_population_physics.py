@@ -11,7 +11,7 @@ import pytest
 from datagen import simulate
 from datagen.config import load_config
 from datagen.dsp import envelope_spectrum, resample
-from datagen.dsp.interference import HealthySpec, healthy_sources
+from datagen.physics.interference import HealthySpec, healthy_sources
 from datagen.dsp.measurement import Chain, digitize
 from datagen.physics.bearings import characteristic_frequencies
 from datagen.physics.model import CHANNELS

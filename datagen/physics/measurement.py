@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from ..dsp.interference import HealthySpec, InterferenceSpec, healthy_sources, interference
+from .interference import HealthySpec, InterferenceSpec, healthy_sources, interference
 from ..dsp.measurement import Chain, ChainRanges, apply_chain, digitize, draw_chain
 from ..dsp.resampling import resample
 from .model import CHANNELS

@@ -247,7 +247,7 @@ class Interference:
     impulse_high_hz: float = _hz()
     impulse_decay_low_ms: float = declared(float, 0.01, 1000.0)
     impulse_decay_high_ms: float = declared(float, 0.01, 1000.0)
-    # What a healthy machine adds besides (datagen.dsp.interference.HealthySpec).
+    # What a healthy machine adds besides (datagen.physics.interference.HealthySpec).
     modulation_depth: float = declared(float, 0.0, 1.0)
     modulation_harmonics: int = declared(int, 0, 20)
     looseness_rel: float = _nonneg(1000.0)

@@ -20,7 +20,7 @@ import numpy as np
 
 from scipy import signal
 
-from .errors import SignalError, check_rate
+from ..dsp.errors import SignalError, check_rate
 
 TWO_PI = 2 * math.pi
 IMPULSE_SPAN_DECAYS = 12    # an impulse is cut after this many decay times
