@@ -200,7 +200,7 @@ def main() -> None:
         votes["cell"] = [f"{v} ({i:.2f}/{f:.2f})" for v, i, f in
                          zip(votes["vote"], votes["inner_share"], votes["faulty_share"])]
         votes["column"] = [f"{m} s{seed}" for m, seed in zip(votes["method"], votes["seed"])]
-        print(votes.pivot(index=["measured", "record_id", "true"], columns="column",
+        print(votes.pivot(index=["measured", "recording", "true"], columns="column",
                           values="cell").to_string())
     if recordings and figures:
         first = votes[votes["seed"] == seeds[0]]

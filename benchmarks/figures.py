@@ -202,9 +202,9 @@ def sim_to_real(recordings: list[dict], methods: list[str], path: Path,
     faulty as text."""
     if not recordings:
         return None
-    ids = list(dict.fromkeys(r["record_id"] for r in recordings))
-    true = {r["record_id"]: r["true"] for r in recordings}
-    cell = {(r["record_id"], r["method"]): r for r in recordings}
+    ids = list(dict.fromkeys(r["recording"] for r in recordings))
+    true = {r["recording"]: r["true"] for r in recordings}
+    cell = {(r["recording"], r["method"]): r for r in recordings}
     share = [[cell[(i, m)]["inner_share"] if (i, m) in cell else math.nan for m in methods]
              for i in ids]
     fig, ax = plt.subplots(figsize=(1.7 * len(methods) + 2.5, 0.5 * len(ids) + 1.6))

@@ -272,12 +272,18 @@ def measured_section(reports: list[dict]) -> str:
                 f"called faulty {'–' if alarms is None else f'{100 * alarms:.1f} %'}; "
                 f"recordings right in {len(CLASSES)} classes {right} of {len(recordings)}.</p>")
         rows = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in (
-            x["record_id"], x["true"], x["vote"], x["n_windows"], x["inner_share"],
+            _recording(x), x["true"], x["vote"], x["n_windows"], x["inner_share"],
             x["faulty_share"])) + "</tr>" for x in recordings)
         parts.append(head + "<table><tr><th>recording</th><th>true</th><th>vote</th>"
                      "<th>windows</th><th>share called inner</th><th>share called faulty"
                      "</th></tr>" + rows + "</table>")
     return "<h2>Measured data</h2>" + "".join(parts) if parts else ""
+
+
+def _recording(vote: dict) -> str:
+    """A recording's id in metrics.json's recordings (``record_id`` before they were
+    voted per recording)."""
+    return vote.get("recording", vote.get("record_id"))
 
 
 def find_realism(paths: list[str | Path], given: str | Path | None = None) -> list[dict]:

@@ -48,9 +48,9 @@ def test_each_figure_is_a_png_of_what_there_is(tmp_path):
         figures.accuracy_by_width(summary(), "trained speeds", tmp_path / "width.png", footer),
         figures.detection_limits({"envelope": limits(), "cnn": None}, tmp_path / "limits.png",
                                  footer),
-        figures.sim_to_real([{"method": "envelope", "record_id": "cwru-105", "true": "inner",
+        figures.sim_to_real([{"method": "envelope", "recording": "cwru-105", "true": "inner",
                               "vote": "inner", "inner_share": 0.9, "faulty_share": 1.0},
-                             {"method": "cnn", "record_id": "cwru-97", "true": "normal",
+                             {"method": "cnn", "recording": "cwru-97", "true": "normal",
                               "vote": "normal", "inner_share": 0.0, "faulty_share": 0.1}],
                             ["envelope", "cnn"], tmp_path / "s2r.png", footer)]
     for path in written:

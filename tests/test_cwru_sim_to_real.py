@@ -18,7 +18,7 @@ NORMAL = "cwru-97"
 
 @pytest.fixture(scope="module")
 def recordings(cwru_dir, tmp_path_factory):
-    """{record_id: its entry of metrics.json's recordings} of the documented commands."""
+    """{recording: its entry of metrics.json's recordings} of the documented commands."""
     from datagen.config import config_dir
     root = tmp_path_factory.mktemp("s2r")
     assert datagen_main(["import", "cwru", *map(str, sorted(cwru_dir.glob("*.mat"))),
@@ -30,7 +30,7 @@ def recordings(cwru_dir, tmp_path_factory):
     assert main(["evaluate", str(root / "envelope"), str(root / "cwru"), "--out",
                  str(root / "eval")]) == 0
     report = json.loads((root / "eval" / "metrics.json").read_text())
-    return {r["record_id"]: r for r in report["recordings"]}
+    return {r["recording"]: r for r in report["recordings"]}
 
 
 @pytest.mark.parametrize("record", INNER)

@@ -147,3 +147,24 @@ def test_bad_inputs():
         summary([0, 1], [0, 1], np.ones((2, 3)))
     with pytest.raises(ValueError, match="meta has 2 rows"):
         breakdown(Y_TRUE, Y_PRED, SCORES, META.iloc[:2], "snr")
+
+
+def test_a_measured_recording_cut_into_records_gets_one_vote():
+    """The records cut from one recording share its run_id: the recording is voted
+    once by all its windows (two records of "a": 3 windows inner, 1 normal), not once
+    per record; a recording of one record stays one."""
+    import pandas as pd
+    from diagnostics.evaluation.split_report import Predictions, recording_votes
+    from diagnostics.representations.windows import CLASSES
+    inner, normal = CLASSES.index("inner"), CLASSES.index("normal")
+    meta = pd.DataFrame({"record_id": ["a-000", "a-000", "a-001", "a-001", "b-000"],
+                         "run_id": ["a", "a", "a", "a", "b"]})
+    y_true = np.array([inner] * 4 + [normal])
+    y_pred = np.array([inner, inner, inner, normal, normal])
+    scores = np.eye(len(CLASSES))[y_pred]
+    votes = recording_votes(Predictions(y_true, y_pred, scores, meta, ["acc"]))
+    assert votes == [
+        {"recording": "a", "true": "inner", "vote": "inner", "n_windows": 4,
+         "inner_share": 0.75, "faulty_share": 0.75},
+        {"recording": "b", "true": "normal", "vote": "normal", "n_windows": 1,
+         "inner_share": 0.0, "faulty_share": 0.0}]

@@ -126,18 +126,20 @@ def alarm_figures(alarm, split: str, y_true: np.ndarray, y_pred: np.ndarray) -> 
 SIMULATED_SOURCE = "datagen generate"
 
 
-def recording_votes(pred: Predictions, records) -> list[dict]:
-    """Per record (aggregate_records' output ``records``): its id, true class, voted
-    class, windows, and the shares of its windows called inner race and called
-    faulty: the sim-to-real view of a measured dataset."""
+def recording_votes(pred: Predictions) -> list[dict]:
+    """Per measured recording (the records cut from one recording share its run_id):
+    its id, true class, the vote of its windows, their count, and the shares of them
+    called inner race and called faulty: the sim-to-real view of a measured dataset."""
     inner, normal = CLASSES.index("inner"), CLASSES.index("normal")
-    y_true, y_pred, _, meta = records
-    rows = []
-    codes = pd.factorize(pred.meta["record_id"].reset_index(drop=True))[0]
+    key = "run_id" if "run_id" in pred.meta else "record_id"
+    y_true, y_pred, _, meta = aggregate_records(pred.y_true, pred.y_pred, pred.scores,
+                                                pred.meta, key=key)
+    codes = pd.factorize(pred.meta[key].reset_index(drop=True))[0]
     members = pd.Series(np.arange(len(codes))).groupby(codes, sort=True).indices
-    for code, (true, vote, record_id) in enumerate(zip(y_true, y_pred, meta["record_id"])):
+    rows = []
+    for code, (true, vote, recording) in enumerate(zip(y_true, y_pred, meta[key])):
         calls = pred.y_pred[members[code]]
-        rows.append({"record_id": record_id, "true": CLASSES[true], "vote": CLASSES[vote],
+        rows.append({"recording": recording, "true": CLASSES[true], "vote": CLASSES[vote],
                      "n_windows": int(len(calls)), "inner_share": float(np.mean(calls == inner)),
                      "faulty_share": float(np.mean(calls != normal))})
     return rows
@@ -193,7 +195,7 @@ def evaluation_report(method: Method, pred: Predictions, dataset: DatasetInfo, s
                                        None if alarm is None else 0.0, pred.meta)}
     report["alarm"] = alarm_figures(alarm, split, pred.y_true, pred.y_pred)
     if (dataset.manifest or {}).get("source") != SIMULATED_SOURCE:    # measured recordings
-        report["recordings"] = recording_votes(pred, records)
+        report["recordings"] = recording_votes(pred)
     if all(column in pred.meta for column in LIMIT_COLUMNS):
         report["detection_limits"] = detection_limits(pred.y_true, pred.y_pred, pred.meta)
     if method.finding_threshold_db is not None and set(FINDING_COLUMNS) <= set(pred.extra):
