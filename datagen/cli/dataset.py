@@ -10,9 +10,8 @@ import io
 from pathlib import Path
 import sys
 
-from .runner import (PLOT_SUFFIXES, add_execution_arguments, add_progress_argument,
-                     check_writable, positive_int, seed_number, wants_progress)
-from ..config import ConfigError
+from .runner import (add_execution_arguments, add_progress_argument, check_figure,
+                     positive_int, seed_number, wants_progress)
 from ..dataset import (LAYOUTS, PREVIOUS, SPLITS, DatasetError, describe, is_empty_dir,
                        redraw_lines, verify, write_atomic)
 from ..dataset.info import MAX_LISTED
@@ -55,10 +54,7 @@ def _count(n: int, noun: str) -> str:
 
 def _info(args: argparse.Namespace) -> None:
     if args.figure:                 # before the coverage is spent on it
-        check_writable("--figure", Path(args.figure), "figure")
-        if Path(args.figure).suffix.lower() not in PLOT_SUFFIXES:
-            raise ConfigError(f"--figure {args.figure}: expected a file ending in "
-                              + ", ".join(PLOT_SUFFIXES))
+        check_figure("--figure", args.figure)
     print(describe(args.dir, everything=args.all))
     if args.coverage or args.figure:
         from ..dataset.coverage import coverage, describe_coverage, plot_coverage

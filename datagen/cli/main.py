@@ -10,12 +10,11 @@ import argparse
 import hashlib
 import io
 import json
-import os
 from pathlib import Path
 
 from . import dataset as cli_dataset, importing as cli_import, realism as cli_realism
 from ..physics.bearings import machine_position
-from .runner import PLOT_SUFFIXES, Parser, check_writable, run_command
+from .runner import Parser, check_figure, check_writable, run_command
 from ..config import ConfigError, default_config_path, load_config, parse_assignment
 from ..dataset import (DatasetError, encode_shard, records_table, simulated_record,
                        write_all_atomic)
@@ -41,12 +40,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     """The output paths and the plotted channel, before a simulation is spent on them."""
     check_writable("--out", Path(args.out), "record (e.g. run.parquet)")
     if args.plot:
-        check_writable("--plot", Path(args.plot), "figure")
-        if Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
-            raise ConfigError(f"--plot {args.plot}: expected a file ending in "
-                              + ", ".join(PLOT_SUFFIXES))
-        if Path(os.path.abspath(args.plot)) == Path(os.path.abspath(args.out)):
-            raise ConfigError(f"--plot {args.plot}: the same file as --out")
+        check_figure("--plot", args.plot, args.out)
         if args.channel not in CHANNELS:
             raise ConfigError(f"--channel {args.channel!r}: expected one of " + ", ".join(CHANNELS))
 

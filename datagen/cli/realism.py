@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
 from pathlib import Path
 
-from ..config import ConfigError
 from ..dataset import SPLITS, write_atomic
-from .runner import (PLOT_SUFFIXES, add_progress_argument, check_writable, positive_int,
+from .runner import (add_progress_argument, check_figure, check_writable, positive_int,
                      seed_number, wants_progress)
 
 
@@ -45,12 +43,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     if args.out:
         check_writable("--out", Path(args.out), "report")
     if args.figure:
-        check_writable("--figure", Path(args.figure), "figure")
-        if Path(args.figure).suffix.lower() not in PLOT_SUFFIXES:
-            raise ConfigError(f"--figure {args.figure}: expected a file ending in "
-                              + ", ".join(PLOT_SUFFIXES))
-        if args.out and os.path.abspath(args.figure) == os.path.abspath(args.out):
-            raise ConfigError(f"--figure {args.figure}: the same file as --out")
+        check_figure("--figure", args.figure, args.out)
 
 
 def _compare(args: argparse.Namespace) -> None:

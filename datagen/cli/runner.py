@@ -44,6 +44,16 @@ def check_writable(option: str, path: Path, what: str) -> None:
         raise ConfigError(f"{option} {path}: {folder} cannot be written in")
 
 
+def check_figure(option: str, path: str, out: str | None = None) -> None:
+    """A figure the command will write (:func:`check_writable`), its suffix one of
+    PLOT_SUFFIXES, and not the file ``out`` names (the command's other output)."""
+    check_writable(option, Path(path), "figure")
+    if Path(path).suffix.lower() not in PLOT_SUFFIXES:
+        raise ConfigError(f"{option} {path}: expected a file ending in " + ", ".join(PLOT_SUFFIXES))
+    if out and os.path.abspath(path) == os.path.abspath(out):
+        raise ConfigError(f"{option} {path}: the same file as --out")
+
+
 def positive_int(text: str) -> int:
     """An argparse type: an integer >= 1."""
     try:
