@@ -135,6 +135,8 @@ def test_every_variability_key_is_checked_and_named(key):
     ({"interference.impulse_rate_hz": 5.0, "interference.impulse_low_hz": 12000.0,
       "interference.impulse_high_hz": 12000.0}, "interference.impulse_low_hz = 12000.0"),
     ({"interference.impulse_decay_low_ms": 9.0}, "impulse_decay_low_ms = 9.0: expected at most"),
+    ({"interference.reference": "twin"},
+     "interference.reference = 'twin': expected one of record, healthy"),
     ({"speed.profile": "ramp", "speed.ramp_end_factor": 0.02},
      "speed.ramp_end_factor = 0.02: the ramp from operating.hp_speed_hz = 30 Hz would end at "
      "0.6 Hz"),
