@@ -176,8 +176,7 @@ def main() -> None:
                          diagnostics_main)
                     report = json.loads((evaluation / "metrics.json").read_text())
                     rows.append({"measured": real.name, "seed": seed,
-                                 **_summary(label, " ".join(flags.get(name, [])), report,
-                                            evaluation)})
+                                 **_summary(label, " ".join(flags.get(name, [])), report)})
                     recordings += [{"measured": real.name, "seed": seed, "method": label, **r}
                                    for r in report.get("recordings", [])]
                 if name == "envelope":
@@ -269,23 +268,20 @@ def _goals(table: pd.DataFrame, measured: str) -> None:
               + (f"; missed by {', '.join(missed)}" if missed else ""))
 
 
-def _summary(label: str, options: str, report: dict, evaluation: Path) -> dict:
-    """One method's row of the printed table, from its metrics.json and, per measured
-    recording (the records cut from one recording share its run_id), the majority
-    vote of its windows in predictions.csv."""
-    alarms = report["alarms"]
-    windows = pd.read_csv(evaluation / "predictions.csv", usecols=["run_id", "true", "predicted"])
-    votes = windows.groupby("run_id").agg(true=("true", lambda t: t.mode()[0]),
-                                          vote=("predicted", lambda p: p.mode()[0]))
-    inner = votes[votes["true"] == "inner"]
+def _summary(label: str, options: str, report: dict) -> dict:
+    """One method's row of the printed table, from its metrics.json: window figures,
+    and per measured recording (``recordings``, each voted by all its windows) the
+    inner-race recordings flagged and the 4-class recording accuracy."""
+    alarms, votes = report["alarms"], report["recordings"]
+    inner = [v for v in votes if v["true"] == "inner"]
+    flagged = sum(v["vote"] == "inner" for v in inner)
     return {"method": label, "options": options or "defaults",
             "inner recall (windows)": alarms["windows"]["inner_recall"],
-            "inner recordings flagged": f"{int((inner['vote'] == 'inner').sum())}/{len(inner)}",
-            "inner recall (records)": float((inner["vote"] == "inner").mean())
-            if len(inner) else float("nan"),
+            "inner recordings flagged": f"{flagged}/{len(inner)}",
+            "inner recall (records)": flagged / len(inner) if inner else float("nan"),
             "normal false alarms (windows)": alarms["windows"]["normal_false_alarm_rate"],
             "normal as inner (windows)": alarms["windows"]["normal_as_inner_rate"],
-            "record accuracy, 4 classes": float((votes["vote"] == votes["true"]).mean())}
+            "record accuracy, 4 classes": sum(v["vote"] == v["true"] for v in votes) / len(votes)}
 
 
 if __name__ == "__main__":
